@@ -23,7 +23,7 @@ from typing import Any, Callable
 import numpy as np
 
 from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
-from mbsim.integrators import RK4, Integrator
+from mbsim.integrators import RK4, Integrator, Manifold
 from mbsim.model import ContinuousState, Model
 
 __all__ = ["DynamicObject"]
@@ -42,7 +42,6 @@ class DynamicObject(Model):
     #: Sizes of the configuration block; subclasses with one override them.
     n_yc: int = 0
     n_tc: int = 0
-    has_rotations: bool = False
 
     def __init__(self, name: str | None = None, integrator: Integrator | None = None) -> None:
         super().__init__(name)
@@ -55,6 +54,7 @@ class DynamicObject(Model):
         self.y = np.zeros(0)
         self.ydot = np.zeros(0)
         self._y_prop = np.zeros(0)
+        self.manifold = Manifold.euclidean(0)
 
     # -- configuration -------------------------------------------------------
     def set_integrator(self, integrator: Integrator) -> None:
@@ -92,15 +92,10 @@ class DynamicObject(Model):
     def _config_initial(self, y_c: np.ndarray) -> None:
         """Fill the initial configuration block (n_yc,)."""
 
-    def _config_integrate(self, y_c: np.ndarray, dy_c: np.ndarray, h: float, out_c: np.ndarray
-                          ) -> None:
-        """``out_c = y_c ⊕ h dy_c`` for the configuration block."""
-
-    def _config_correct_tangent(self, theta_c: np.ndarray, k_c: np.ndarray) -> None:
-        """Lie-group correction of a stage's configuration tangent (in place)."""
-
-    def _config_magnitude(self, y_c: np.ndarray, out_c: np.ndarray) -> None:
-        """Magnitudes (n_tc,) for relative tolerances."""
+    def _config_manifold(self) -> tuple[list[int], list[int], list[int], list[int]]:
+        """The configuration block's layout ``(eu_y, eu_t, rot_q, rot_v)``, indices
+        within the block (see :class:`mbsim.integrators.Manifold`)."""
+        return [], [], [], []
 
     def _config_names(self) -> list[str]:
         return []
@@ -141,6 +136,11 @@ class DynamicObject(Model):
         self._states = states
         self._y_prop = self.y.copy()
         self.n_y, self.n_t = len(self.y), len(self.ydot)
+        # Model-owned states are Euclidean, after the configuration block.
+        eu_y, eu_t, rot_q, rot_v = self._config_manifold()
+        self.manifold = Manifold.of(
+            self.n_y, self.n_t, list(eu_y) + list(range(self.n_yc, self.n_y)),
+            list(eu_t) + list(range(self.n_tc, self.n_t)), rot_q, rot_v)
 
     def update(self, t: float) -> None:
         # Propagation happens in propagate_to, called by the simulation at every
@@ -189,21 +189,6 @@ class DynamicObject(Model):
         if not math.isfinite(self.ydot.sum()):
             self._diagnose_non_finite(t, y)
         return self.ydot
-
-    def integrate(self, y: np.ndarray, dy: np.ndarray, h: float, out: np.ndarray) -> None:
-        nyc, ntc = self.n_yc, self.n_tc
-        if nyc:
-            self._config_integrate(y[:nyc], dy[:ntc], h, out[:nyc])
-        np.multiply(dy[ntc:], h, out=out[nyc:])
-        out[nyc:] += y[nyc:]
-
-    def correct_tangent(self, theta: np.ndarray, k: np.ndarray) -> None:
-        self._config_correct_tangent(theta[: self.n_tc], k[: self.n_tc])
-
-    def tangent_magnitude(self, y: np.ndarray, out: np.ndarray) -> None:
-        if self.n_yc:
-            self._config_magnitude(y[: self.n_yc], out[: self.n_tc])
-        np.abs(y[self.n_yc :], out=out[self.n_tc :])
 
     def tangent_names(self) -> list[str]:
         names = self._config_names()

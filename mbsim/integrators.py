@@ -3,20 +3,15 @@
 States live on a manifold: attitude quaternions are never advanced by adding to
 them. An integrator therefore works with two sizes: the coordinates ``y``
 (``system.n_y``) and the tangent vectors ``dy`` (``system.n_t``) in which
-derivatives, stage combinations and errors live. The system's hook
-``integrate(y, dy, h, out)`` maps ``y`` and a tangent step to ``y ⊕ h dy``.
+derivatives, stage combinations and errors live. The system describes the
+map between them once, as a :class:`Manifold`; the integrators apply it in
+compiled kernels (``mbsim._kernels``), so a stage costs one call.
 
 The system protocol (implemented by :class:`mbsim.dynamics.DynamicObject`):
 
 * ``n_y``, ``n_t``: sizes.
+* ``manifold``: a :class:`Manifold` of those sizes.
 * ``derivative(t, y) -> (n_t,)`` array (may be a reused buffer: copy it).
-* ``integrate(y, dy, h, out)``: ``out = y ⊕ h dy``, shapes (n_y,), (n_t,), (n_y,).
-* ``has_rotations`` and ``correct_tangent(theta, k)``: for Lie-group
-  (Munthe-Kaas) Runge-Kutta: maps a stage's body rate ``k`` (in place) to the
-  derivative of the algebra increment ``theta`` accumulated for that stage,
-  ``dexp^-1_theta(k)``. Without it a Runge-Kutta method drops to second order in
-  attitude whenever the body rate changes.
-* ``tangent_magnitude(y, out)``: (n_t,) magnitudes used by relative tolerances.
 * ``tangent_names()``: a name for every tangent component (error messages).
 """
 
@@ -24,10 +19,12 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
+from mbsim import _kernels as _k
 from mbsim.errors import ConfigurationError, IntegrationError
 
 __all__ = [
@@ -37,19 +34,67 @@ __all__ = [
     "RK4",
     "RKF45",
     "DOP853",
+    "Manifold",
     "OdeSystem",
 ]
+
+
+@dataclass(frozen=True)
+class Manifold:
+    """How a state ``y`` (n_y,) and its tangent ``dy`` (n_t,) correspond.
+
+    * Euclidean components: ``y[eu_y[k]]`` has tangent ``dy[eu_t[k]]``;
+      ``y ⊕ h dy`` adds, and a component's magnitude (for relative
+      tolerances) is ``|y|``.
+    * Rotations: ``y[rot_q[b] : rot_q[b] + 4]`` is a unit quaternion (w x y z)
+      of a frame relative to its parent, with tangent ``dy[rot_v[b] : + 3]``,
+      the angular velocity in the frame's own axes (MuJoCo's free and ball
+      joints): ``y ⊕ h dy`` is ``q ⊗ exp(h dy / 2)``; its magnitude is 1 rad.
+      With ``lie_correction`` the Runge-Kutta stages pass these rates through
+      ``dexp^-1`` (Munthe-Kaas); without it a method drops to second order in
+      attitude whenever the body rate changes.
+
+    Every y and every tangent index appears exactly once. All arrays int64.
+    """
+
+    eu_y: np.ndarray
+    eu_t: np.ndarray
+    rot_q: np.ndarray
+    rot_v: np.ndarray
+
+    @classmethod
+    def euclidean(cls, n: int) -> Manifold:
+        """R^n: y and dy alike."""
+        idx = np.arange(n, dtype=np.int64)
+        empty = np.zeros(0, dtype=np.int64)
+        return cls(idx, idx.copy(), empty, empty.copy())
+
+    @classmethod
+    def of(cls, n_y: int, n_t: int, eu_y: Any, eu_t: Any, rot_q: Any, rot_v: Any) -> Manifold:
+        """Check and build; raises ValueError naming the first inconsistency."""
+        arrays = [np.asarray(a, dtype=np.int64).reshape(-1) for a in (eu_y, eu_t, rot_q, rot_v)]
+        eu_y, eu_t, rot_q, rot_v = arrays
+        if len(eu_y) != len(eu_t) or len(rot_q) != len(rot_v):
+            raise ValueError("Manifold: eu_y/eu_t and rot_q/rot_v must pair up")
+        ys = np.concatenate([eu_y, (rot_q[:, None] + np.arange(4)).reshape(-1)])
+        ts = np.concatenate([eu_t, (rot_v[:, None] + np.arange(3)).reshape(-1)])
+        if sorted(ys.tolist()) != list(range(n_y)):
+            raise ValueError(f"Manifold: state indices do not cover 0..{n_y - 1} exactly once")
+        if sorted(ts.tolist()) != list(range(n_t)):
+            raise ValueError(f"Manifold: tangent indices do not cover 0..{n_t - 1} exactly once")
+        return cls(eu_y, eu_t, rot_q, rot_v)
+
+    def step(self, y: np.ndarray, dy: np.ndarray, h: float, out: np.ndarray) -> None:
+        """``out = y ⊕ h dy``; shapes (n_y,), (n_t,), (n_y,)."""
+        _k.manifold_step(y, dy, float(h), out, self.eu_y, self.eu_t, self.rot_q, self.rot_v)
 
 
 class OdeSystem(Protocol):
     n_y: int
     n_t: int
-    has_rotations: bool
+    manifold: Manifold
 
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray: ...
-    def integrate(self, y: np.ndarray, dy: np.ndarray, h: float, out: np.ndarray) -> None: ...
-    def correct_tangent(self, theta: np.ndarray, k: np.ndarray) -> None: ...
-    def tangent_magnitude(self, y: np.ndarray, out: np.ndarray) -> None: ...
     def tangent_names(self) -> list[str]: ...
 
 
@@ -91,7 +136,7 @@ class Integrator(ABC):
         self.n_evaluations = 0
         self.n_steps = 0
         self.n_rejected = 0
-        self._prepared_for: tuple[int, int] | None = None
+        self._prepared_for: tuple[int, int, int] | None = None
 
     def _f(self, system: OdeSystem, t: float, y: np.ndarray) -> np.ndarray:
         self.n_evaluations += 1
@@ -99,11 +144,11 @@ class Integrator(ABC):
 
     def prepare(self, system: OdeSystem) -> None:
         self._y_tmp = np.empty(system.n_y)
-        self._prepared_for = (system.n_y, system.n_t)
+        self._prepared_for = (id(system.manifold), system.n_y, system.n_t)
 
     def propagate(self, system: OdeSystem, t0: float, t1: float, y: np.ndarray) -> None:
         """Advance ``y`` in place from ``t0`` to ``t1`` (seconds)."""
-        if self._prepared_for != (system.n_y, system.n_t):
+        if self._prepared_for != (id(system.manifold), system.n_y, system.n_t):
             self.prepare(system)
         interval = t1 - t0
         if interval <= 0.0:
@@ -165,7 +210,7 @@ class ExplicitRungeKutta(Integrator):
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
-    E: np.ndarray | None = None
+    E: np.ndarray | None = None  # B - B_embedded, the error weights
     safety = 0.9
     min_factor = 0.2
     max_factor = 5.0
@@ -196,51 +241,39 @@ class ExplicitRungeKutta(Integrator):
         self._dy = np.zeros(n_t)
         self._y_stage = np.zeros(system.n_y)
         self._scale = np.zeros(n_t)
-        self._mag0 = np.zeros(n_t)
         self._err = np.zeros(n_t)
         self._atol = np.broadcast_to(np.asarray(self.atol, dtype=float), (n_t,)).copy()
         self._rtol = np.broadcast_to(np.asarray(self.rtol, dtype=float), (n_t,)).copy()
-        self._correct = self.lie_correction and system.has_rotations
+        mf = system.manifold
+        self._manifold = (mf.eu_y, mf.eu_t, mf.rot_q, mf.rot_v)
+        self._correct = self.lie_correction and len(mf.rot_v) > 0
+        self._rows = [np.ascontiguousarray(self.A[i]) for i in range(self._stages)]
 
     def step(self, system: OdeSystem, t: float, y: np.ndarray, h: float, y_out: np.ndarray
              ) -> float | None:
-        A, C, K, dy = self.A, self.C, self._K, self._dy
+        C, K, dy, ys = self.C, self._K, self._dy, self._y_stage
+        eu_y, eu_t, rot_q, rot_v = self._manifold
         K[0] = self._f(system, t, y)
         for i in range(1, self._stages):
-            np.dot(A[i, :i], K[:i], out=dy)
-            system.integrate(y, dy, h, self._y_stage)
-            K[i] = self._f(system, t + C[i] * h, self._y_stage)
+            _k.rk_combine(y, K, self._rows[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v)
+            K[i] = self._f(system, t + C[i] * h, ys)
             if self._correct:
-                dy *= h
-                system.correct_tangent(dy, K[i])
-        np.dot(self.B, K, out=dy)
-        system.integrate(y, dy, h, y_out)
+                _k.lie_correct(dy, h, K[i], rot_v)
+        _k.rk_combine(y, K, self.B, self._stages, h, dy, y_out, eu_y, eu_t, rot_q, rot_v)
         if self.E is None:
             return None
-        return self._error_norm(system, y, y_out, h)
+        _k.error_scale(y, y_out, self._atol, self._rtol, eu_y, eu_t, self._scale)
+        return self._error_norm(h)
 
-    def _error_norm(self, system: OdeSystem, y: np.ndarray, y_new: np.ndarray, h: float) -> float:
-        err = self._err
-        np.dot(self.E, self._K, out=err)
-        err *= h
-        return self._scaled_max(system, y, y_new, err)
-
-    def _scaled_max(self, system: OdeSystem, y: np.ndarray, y_new: np.ndarray,
-                    err: np.ndarray) -> float:
-        system.tangent_magnitude(y, self._mag0)
-        system.tangent_magnitude(y_new, self._scale)
-        np.maximum(self._scale, self._mag0, out=self._scale)
-        self._scale *= self._rtol
-        self._scale += self._atol
-        np.abs(err, out=err)
-        err /= self._scale
-        return float(err.max()) if err.size else 0.0
+    def _error_norm(self, h: float) -> float:
+        """Max-norm of the scaled error estimate; ``self._err`` keeps the components."""
+        return _k.scaled_error(self.E, self._K, h, self._scale, self._err)
 
     def propagate(self, system: OdeSystem, t0: float, t1: float, y: np.ndarray) -> None:
         if not self.adaptive:
             super().propagate(system, t0, t1, y)
             return
-        if self._prepared_for != (system.n_y, system.n_t):
+        if self._prepared_for != (id(system.manifold), system.n_y, system.n_t):
             self.prepare(system)
         if t1 <= t0:
             return
@@ -361,21 +394,5 @@ class DOP853(ExplicitRungeKutta):
     _E3 = _t["E3"]
     del _t
 
-    def prepare(self, system: OdeSystem) -> None:
-        super().prepare(system)
-        self._err3 = np.zeros(system.n_t)
-
-    def _error_norm(self, system: OdeSystem, y: np.ndarray, y_new: np.ndarray, h: float) -> float:
-        err5, err3 = self._err, self._err3
-        np.dot(self.E, self._K, out=err5)
-        np.dot(self._E3, self._K, out=err3)
-        err5 *= h
-        err3 *= h
-        self._scaled_max(system, y, y_new, err5)  # scales err5 in place
-        np.abs(err3, out=err3)
-        err3 /= self._scale
-        # Component-wise combination (scaled): err5^2 / sqrt(err5^2 + 0.01 err3^2).
-        denom = np.sqrt(err5 * err5 + 0.01 * err3 * err3)
-        np.divide(err5 * err5, denom, out=err5, where=denom > 0)
-        err5[denom == 0] = 0.0
-        return float(err5.max()) if err5.size else 0.0
+    def _error_norm(self, h: float) -> float:
+        return _k.scaled_error_dop853(self.E, self._E3, self._K, h, self._scale, self._err)

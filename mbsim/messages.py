@@ -433,7 +433,7 @@ class MessageGroup:
             starts = np.array([msgs[i]._offset + first for i in rows])
             idx = (starts[:, None] + np.arange(size)[None, :]).ravel()
             times = np.array([msgs[i]._offset for i in rows])
-            self._plans.append((_ARENA.blocks[block_id], rows_a, idx, times))
+            self._plans.append((_ARENA.blocks[block_id], rows_a, idx, times, starts))
         self._single = len(self._plans) == 1 and len(self._plans[0][1]) == n
         self.out = np.zeros(self._shape)
         self._recorded = [m for m in msgs if m._recorders]
@@ -441,32 +441,105 @@ class MessageGroup:
     def gather(self) -> np.ndarray:
         """The field of every message, shape ``(n, *field.shape)`` (a reused array)."""
         if self._single:
-            block, _, idx, _ = self._plans[0]
+            block, _, idx, _, _ = self._plans[0]
             np.take(block, idx, out=self.out.reshape(-1))
             return self.out
         flat = self.out.reshape(self._shape[0], -1)
-        for block, rows, idx, _ in self._plans:
+        for block, rows, idx, _, _ in self._plans:
             flat[rows] = block[idx].reshape(len(rows), -1)
         return self.out
 
     def scatter(self, values: np.ndarray, time: float) -> None:
         """Write ``values`` (shape ``(n, *field.shape)``) into the messages at ``time``."""
         if self._single:
-            block, _, idx, times = self._plans[0]
+            block, _, idx, times, _ = self._plans[0]
             block[idx] = values.reshape(-1)
             block[times] = time
         else:
             flat = np.reshape(values, (self._shape[0], -1))
-            for block, rows, idx, times in self._plans:
+            for block, rows, idx, times, _ in self._plans:
                 block[idx] = flat[rows].reshape(-1)
                 block[times] = time
+        self.notify_recorders()
+
+    def notify_recorders(self) -> None:
+        """Tell the recorders of the group's messages that they were written."""
         for m in self._recorded:
             for rec in m._recorders:
                 rec._on_write(m)
 
+    @property
+    def size(self) -> int:
+        """Floats per message in the group's field."""
+        return int(np.prod(self._shape[1:], dtype=int))
+
     def times(self) -> np.ndarray:
         """Write times of the messages (s), NaN where never written."""
         return np.array([m.time for m in self.messages])
+
+
+class KernelSlots:
+    """The slots of several message groups, addressed in one float64 array by
+    compiled kernels (``mbsim._kernels``).
+
+    Element k of message i of group ``g`` is ``array[starts[g][i] + k]``, its
+    write time ``array[times[g][i]]``. In practice every message lives in one
+    arena block and ``array`` *is* that block: kernels read and write the
+    messages themselves, with no copy. When the groups span several blocks
+    (more than ``_Arena.BLOCK_SIZE`` floats of messages exist), ``array`` is a
+    private staging array instead: :meth:`pull` copies the ``inputs`` in before
+    a kernel runs, :meth:`push` copies the ``outputs`` out after it. Either way
+    :meth:`push` notifies the outputs' recorders.
+
+    Args:
+        inputs: Groups the kernels read, by name.
+        outputs: Groups the kernels write, by name.
+    """
+
+    def __init__(self, inputs: dict[str, MessageGroup], outputs: dict[str, MessageGroup]) -> None:
+        self._inputs = [g for g in inputs.values() if g.messages]
+        self._outputs = [g for g in outputs.values() if g.messages]
+        groups = {**inputs, **outputs}
+        blocks = {id(p[0]): p[0] for g in groups.values() for p in g._plans}
+        self.direct = len(blocks) <= 1
+        self.starts: dict[str, np.ndarray] = {}
+        self.times: dict[str, np.ndarray] = {}
+        self._staged: list[tuple[MessageGroup, slice, slice]] = []
+        if self.direct:
+            self.array = next(iter(blocks.values())) if blocks else np.zeros(1)
+            for name, g in groups.items():
+                if g.messages:
+                    _, _, _, times, starts = g._plans[0]
+                    self.starts[name], self.times[name] = starts.astype(np.int64), times.astype(np.int64)
+                else:
+                    self.starts[name] = self.times[name] = np.zeros(0, dtype=np.int64)
+            return
+        offset, where = 0, {}
+        for name, g in groups.items():
+            n, size = len(g.messages), g.size
+            self.starts[name] = offset + size * np.arange(n, dtype=np.int64)
+            self.times[name] = offset + n * size + np.arange(n, dtype=np.int64)
+            where[id(g)] = (slice(offset, offset + n * size), slice(offset + n * size, offset + n * (size + 1)))
+            offset += n * (size + 1)
+        self.array = np.zeros(max(offset, 1))
+        self._staged = [(g, *where[id(g)]) for g in self._inputs]
+        self._out_staged = [(g, *where[id(g)]) for g in self._outputs]
+
+    def pull(self) -> None:
+        """Before a kernel reads: copy the inputs into the staging array (if staged)."""
+        for g, values, _ in self._staged:
+            self.array[values] = g.gather().reshape(-1)
+
+    def push(self) -> None:
+        """After a kernel wrote: copy the outputs out (if staged); notify recorders."""
+        if self.direct:
+            for g in self._outputs:
+                if g._recorded:
+                    g.notify_recorders()
+            return
+        for g, values, times in self._out_staged:
+            t = self.array[times]
+            g.scatter(self.array[values].reshape(g._shape), float(t[0]) if len(t) else 0.0)
 
 
 class Recorder:
@@ -488,12 +561,14 @@ class Recorder:
         self._n = 0
         self._sampled = False
         msg._recorders.append(self)
+        _wiring[0] += 1  # precomputed write plans must learn about the recorder
 
     # Called by Simulation.add_model_to_task: switch from per-write to per-tick.
     def _attach_to_task(self) -> None:
         if not self._sampled:
             self._sampled = True
             self.msg._recorders.remove(self)
+            _wiring[0] += 1
 
     def reset(self, t: float) -> None:
         pass

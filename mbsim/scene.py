@@ -29,6 +29,7 @@ from typing import Any, Iterator
 import mujoco
 import numpy as np
 
+from mbsim import _kernels as _k
 from mbsim.attitude import mrp_to_quat
 from mbsim.backends import get_backend_class
 from mbsim.backends.base import MultibodyBackend
@@ -44,6 +45,7 @@ from mbsim.messages import (
     InertialForceAtSiteMsg,
     InMsg,
     MassPropertiesMsg,
+    KernelSlots,
     MessageGroup,
     ScalarJointStateMsg,
     SingleActuatorMsg,
@@ -444,8 +446,6 @@ class Scene(DynamicObject):
         integrator: Defaults to RK4.
     """
 
-    has_rotations = True
-
     def __init__(self, vehicle: VehicleDescription, backend: str = "mujoco",
                  name: str = "scene", integrator: Integrator | None = None) -> None:
         super().__init__(name, integrator)
@@ -506,21 +506,19 @@ class Scene(DynamicObject):
         # Passive joint forces, applied by mbsim identically on every backend.
         self._damping = np.zeros(nv)
         stiff_q, stiff_v, stiff_k, stiff_ref = [], [], [], []
-        rot_dofs, names_v, names_q = [], [""] * nv, [""] * self.nq
+        names_v, names_q = [""] * nv, [""] * self.nq
         for i, kind in enumerate(j.type):
             name = j.names[i] or f"joint{i}"
             qa, da = int(j.qpos_adr[i]), int(j.dof_adr[i])
             ndof = {"free": 6, "ball": 3}.get(kind, 1)
             self._damping[da : da + ndof] = j.damping[i]
             if kind == "free":
-                rot_dofs.append([da + 3, da + 4, da + 5])
                 for k, c in enumerate("xyz"):
                     names_v[da + k], names_v[da + 3 + k] = f"{name}.v_{c}", f"{name}.omega_{c}"
                     names_q[qa + k] = f"{name}.r_{c}"
                 for k, c in enumerate("wxyz"):
                     names_q[qa + 3 + k] = f"{name}.quat_{c}"
             elif kind == "ball":
-                rot_dofs.append([da, da + 1, da + 2])
                 for k, c in enumerate("xyz"):
                     names_v[da + k] = f"{name}.omega_{c}"
                 for k, c in enumerate("wxyz"):
@@ -537,18 +535,7 @@ class Scene(DynamicObject):
         self._stiff_v = np.array(stiff_v, dtype=int)
         self._stiff_k = np.array(stiff_k)
         self._stiff_ref = np.array(stiff_ref)
-        self._has_damping = bool(np.any(self._damping))
-        self._rot_flat = np.array(rot_dofs, dtype=int).reshape(-1)
         self._names_v, self._names_q = names_v, names_q
-        # Tangent magnitudes for relative tolerances: |q| for translations and
-        # scalar joints, 1 rad for rotations (a quaternion has no magnitude).
-        self._mag_index = np.full(nv, -1, dtype=int)
-        for i, kind in enumerate(j.type):
-            qa, da = int(j.qpos_adr[i]), int(j.dof_adr[i])
-            if kind == "free":
-                self._mag_index[da : da + 3] = np.arange(qa, qa + 3)
-            elif kind in ("hinge", "slide"):
-                self._mag_index[da] = qa
         free = [i for i, k in enumerate(j.type) if k == "free"]
         self._free_pos = np.array([[j.qpos_adr[i] + k for k in range(3)] for i in free],
                                   dtype=int).reshape(-1, 3)
@@ -565,8 +552,6 @@ class Scene(DynamicObject):
         self._origin_v = np.zeros(3)
         self._q_shifted = np.zeros(self.nq)
         self._v_shifted = np.zeros(nv)
-        self._mag_is_rot = self._mag_index < 0
-        self._mag_index[self._mag_is_rot] = 0
         # Joint stops: every limited hinge and slide (ranges as MuJoCo compiled them).
         limited = [i for i, k in enumerate(j.type) if k in ("hinge", "slide") and j.limited[i]]
         if any(j.limited[i] for i, k in enumerate(j.type) if k == "ball"):
@@ -778,14 +763,15 @@ class Scene(DynamicObject):
                           np.array([f._quat for f in frames]).reshape(-1, 4))
         nf = len(frames)
         shown = [f for f in frames if f._published]
-        self._frame_group = MessageGroup("*", [f.state_out_msg for f in shown])
-        self._frame_rows = None if len(shown) == nf else np.array([f.index for f in shown], dtype=int)
-        self._frame_buf = np.zeros((len(shown), 12))
+        frame_group = MessageGroup("*", [f.state_out_msg for f in shown])
+        self._frame_rows = np.array([f.index for f in shown], dtype=np.int64)
         joints = list(self._joints.values())
-        self._joint_q = np.array([j.qpos_adr for j in joints], dtype=int)
-        self._joint_v = np.array([j.dof_adr for j in joints], dtype=int)
-        self._joint_pos_group = MessageGroup("state", [j.state_out_msg for j in joints])
-        self._joint_vel_group = MessageGroup("state", [j.state_dot_out_msg for j in joints])
+        self._joint_q = np.array([j.qpos_adr for j in joints], dtype=np.int64)
+        self._joint_v = np.array([j.dof_adr for j in joints], dtype=np.int64)
+        self._kin_slots = KernelSlots({}, {
+            "frames": frame_group,
+            "pos": MessageGroup("state", [j.state_out_msg for j in joints]),
+            "vel": MessageGroup("state", [j.state_dot_out_msg for j in joints])})
 
         acts = list(self._actuators.values())
         for act in acts:
@@ -795,43 +781,47 @@ class Scene(DynamicObject):
         site_acts = [a for a in acts if isinstance(a, SingleActuator) and a.frame is not None]
         force_acts = [a for a in acts if isinstance(a, (ForceActuator, ForceTorqueActuator))]
         torque_acts = [a for a in acts if isinstance(a, (TorqueActuator, ForceTorqueActuator))]
-        # Joint actuators: tau += G_joint @ u.
-        self._ja_group = MessageGroup("input", [a.actuator_in_msg for a in joint_acts])
-        self._ja_gear = np.zeros((self.nv, len(joint_acts)))
-        for k, a in enumerate(joint_acts):
-            self._ja_gear[a.dof, k] = float(a.gear)
-        self._ja_lo, self._ja_hi = self._ctrl_bounds(joint_acts)
-        self._ja_clip = bool(np.isfinite(self._ja_lo).any() or np.isfinite(self._ja_hi).any())
-        # Frame wrenches: rows in frame axes, then rotated and summed per frame.
-        self._sa_group = MessageGroup("input", [a.actuator_in_msg for a in site_acts])
-        self._sa_gear = np.array([a.gear for a in site_acts]).reshape(-1, 6)
-        self._sa_lo, self._sa_hi = self._ctrl_bounds(site_acts)
-        self._sa_clip = bool(np.isfinite(self._sa_lo).any() or np.isfinite(self._sa_hi).any())
-        self._fa_group = MessageGroup("force_S", [a.force_in_msg for a in force_acts])
-        self._ta_group = MessageGroup("torque_S", [a.torque_in_msg for a in torque_acts])
-        rows = ([a.frame.index for a in site_acts] + [a.frame.index for a in force_acts]
-                + [a.frame.index for a in torque_acts])
-        n_s, n_f, n_t = len(site_acts), len(force_acts), len(torque_acts)
-        self._slices = (slice(0, n_s), slice(n_s, n_s + n_f), slice(n_s + n_f, n_s + n_f + n_t))
-        self._wrench_rows = np.array(rows, dtype=int)
-        self._wrench_local = np.zeros((len(rows), 6))
-        self._wrench_sum = np.zeros((nf, len(rows)))  # frames x rows, sums rows acting on a frame
-        self._wrench_sum[self._wrench_rows, np.arange(len(rows))] = 1.0
-        # Inertial forces need no rotation: summed per frame straight into the wrench.
         inertial_acts = [a for a in acts if isinstance(a, InertialForceActuator)]
-        self._ia_group = MessageGroup("force_N", [a.force_in_msg for a in inertial_acts])
-        self._ia_sum = np.zeros((nf, len(inertial_acts)))
-        self._ia_sum[[a.frame.index for a in inertial_acts], np.arange(len(inertial_acts))] = 1.0
-        self._frame_wrench = np.zeros((nf, 6))
-        self._tau = np.zeros(self.nv)
         # Joint locks: the joints whose constrained_state_in_msg is linked.
         locked = [j for j in joints if j.constrained_state_in_msg.is_linked()]
-        self._lock_group = MessageGroup("state", [j.constrained_state_in_msg for j in locked])
-        self._lock_q = np.array([j.qpos_adr for j in locked], dtype=int)
-        self._lock_v = np.array([j.dof_adr for j in locked], dtype=int)
+        slots = self._load_slots = KernelSlots({
+            "joint": MessageGroup("input", [a.actuator_in_msg for a in joint_acts]),
+            "site": MessageGroup("input", [a.actuator_in_msg for a in site_acts]),
+            "force": MessageGroup("force_S", [a.force_in_msg for a in force_acts]),
+            "torque": MessageGroup("torque_S", [a.torque_in_msg for a in torque_acts]),
+            "inertial": MessageGroup("force_N", [a.force_in_msg for a in inertial_acts]),
+            "lock": MessageGroup("state", [j.constrained_state_in_msg for j in locked]),
+        }, {"constraint_force": MessageGroup("force", [j.constraint_force_out_msg
+                                                       for j in joints])})
+        # Joint actuators: tau[dof] += gear * u.
+        self._ja_dof = np.array([a.dof for a in joint_acts], dtype=np.int64)
+        self._ja_gear = np.array([float(a.gear) for a in joint_acts])
+        self._ja_lo, self._ja_hi = self._ctrl_bounds(joint_acts)
+        # Frame loads, one row per actuator input (see _kernels.assemble_loads).
+        kinds = ([_k.LOAD_SITE] * len(site_acts) + [_k.LOAD_FORCE] * len(force_acts)
+                 + [_k.LOAD_TORQUE] * len(torque_acts)
+                 + [_k.LOAD_INERTIAL_FORCE] * len(inertial_acts))
+        by_kind = site_acts + force_acts + torque_acts + inertial_acts
+        self._load_kind = np.array(kinds, dtype=np.int64)
+        self._load_frame = np.array([a.frame.index for a in by_kind], dtype=np.int64)
+        self._load_gear = np.zeros((len(by_kind), 6))
+        self._load_gear[: len(site_acts)] = np.array([a.gear for a in site_acts]).reshape(-1, 6)
+        self._load_lo = np.full(len(by_kind), -np.inf)
+        self._load_hi = np.full(len(by_kind), np.inf)
+        self._load_lo[: len(site_acts)], self._load_hi[: len(site_acts)] = self._ctrl_bounds(site_acts)
+        self._load_starts = np.concatenate([slots.starts[k] for k in
+                                            ("site", "force", "torque", "inertial")]).astype(np.int64)
+        self._frame_wrench = np.zeros((nf, 6))
+        self._tau = np.zeros(self.nv)
+        self._lock_q = np.array([j.qpos_adr for j in locked], dtype=np.int64)
+        self._lock_v = np.array([j.dof_adr for j in locked], dtype=np.int64)
         self._lim_free = ~np.isin(self._lim_v, self._lock_v)  # a lock overrides the stops
         self._has_constraints = bool(len(locked) or len(self._lim_v))
-        self._force_group = MessageGroup("force", [j.constraint_force_out_msg for j in joints])
+        rows = len(locked) + len(self._lim_v)
+        self._c_dofs = np.zeros(rows, dtype=np.int64)
+        self._c_target = np.zeros(rows)
+        self._c_sign = np.zeros(rows)
+        self._c_unit = np.zeros((rows, self.nv))
         bodies = list(self._bodies.values())
         self._mass_abs = [b for b in bodies if b.mass_properties_in_msg.is_linked()]
         for b in bodies:
@@ -853,8 +843,8 @@ class Scene(DynamicObject):
 
     @staticmethod
     def _ctrl_bounds(acts: list[SingleActuator]) -> tuple[np.ndarray, np.ndarray]:
-        lo = np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts])
-        hi = np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts])
+        lo = np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts], dtype=float)
+        hi = np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts], dtype=float)
         return lo, hi
 
     def _ensure_plan(self) -> None:
@@ -885,47 +875,26 @@ class Scene(DynamicObject):
         mujoco.mj_normalizeQuat(self._mj_model, q)
         y_c[self.nq :] = self._v0
 
-    def _config_integrate(self, y_c: np.ndarray, dy_c: np.ndarray, h: float, out_c: np.ndarray
-                          ) -> None:
-        nq, nv = self.nq, self.nv
-        q = out_c[:nq]
-        q[:] = y_c[:nq]
-        mujoco.mj_integratePos(self._mj_model, q, dy_c[:nv], h)
-        np.multiply(dy_c[nv:], h, out=out_c[nq:])
-        out_c[nq:] += y_c[nq:]
-
-    def _config_correct_tangent(self, theta_c: np.ndarray, k_c: np.ndarray) -> None:
-        # Right-trivialised SO(3) (Munthe-Kaas): d(theta)/dt = J_r^-1(theta) omega,
-        # J_r^-1 w = w + 1/2 theta x w + c (theta (theta . w) - |theta|^2 w),
-        # c = 1/|theta|^2 - (1 + cos|theta|) / (2 |theta| sin|theta|)  (-> 1/12 as |theta| -> 0).
-        # Rotational joints are few (free roots, ball joints) and their arrays are
-        # tiny: plain floats cost a fraction of numpy's per-call overhead here.
-        idx = self._rot_flat
-        if not len(idx):
-            return
-        th, w = theta_c[idx].tolist(), k_c[idx].tolist()
-        out = []
-        for i in range(0, len(th), 3):
-            tx, ty, tz = th[i : i + 3]
-            wx, wy, wz = w[i : i + 3]
-            n2 = tx * tx + ty * ty + tz * tz
-            if n2 < 1e-8:
-                c = 1.0 / 12.0 + n2 / 720.0
+    def _config_manifold(self) -> tuple[list[int], list[int], list[int], list[int]]:
+        # y_c = [qpos (nq) | qvel (nv)], tangent = [qvel-like (nv) | qacc-like (nv)]:
+        # MuJoCo's layout, where free and ball joints carry a quaternion in qpos
+        # and a body-frame angular velocity in qvel.
+        j, nq, nv = self.vehicle.joints, self.nq, self.nv
+        eu_y, eu_t, rot_q, rot_v = [], [], [], []
+        for i, kind in enumerate(j.type):
+            qa, da = int(j.qpos_adr[i]), int(j.dof_adr[i])
+            if kind == "free":
+                eu_y += [qa, qa + 1, qa + 2]
+                eu_t += [da, da + 1, da + 2]
+                rot_q.append(qa + 3)
+                rot_v.append(da + 3)
+            elif kind == "ball":
+                rot_q.append(qa)
+                rot_v.append(da)
             else:
-                n = math.sqrt(n2)
-                c = 1.0 / n2 - (1.0 + math.cos(n)) / (2.0 * n * math.sin(n))
-            dot = tx * wx + ty * wy + tz * wz
-            out += (wx + 0.5 * (ty * wz - tz * wy) + c * (tx * dot - n2 * wx),
-                    wy + 0.5 * (tz * wx - tx * wz) + c * (ty * dot - n2 * wy),
-                    wz + 0.5 * (tx * wy - ty * wx) + c * (tz * dot - n2 * wz))
-        k_c[idx] = out
-
-    def _config_magnitude(self, y_c: np.ndarray, out_c: np.ndarray) -> None:
-        nv = self.nv
-        mag = out_c[:nv]
-        np.abs(y_c[self._mag_index], out=mag)
-        mag[self._mag_is_rot] = 1.0
-        np.abs(y_c[self.nq :], out=out_c[nv:])
+                eu_y.append(qa)
+                eu_t.append(da)
+        return eu_y + list(range(nq, nq + nv)), eu_t + list(range(nv, 2 * nv)), rot_q, rot_v
 
     def _config_names(self) -> list[str]:
         return [f"{n} (position)" for n in self._names_v] + [f"{n} (rate)" for n in self._names_v]
@@ -947,33 +916,19 @@ class Scene(DynamicObject):
             # body rates, at 10^7 m world-frame lever arms lose ~1e-9 m.
             # Positions and velocities get the offsets back when published.
             q_s, v_s = self._q_shifted, self._v_shifted
-            q_s[:] = q
-            v_s[:] = v
-            self._origin[:] = q[self._free_pos[0]]
-            self._origin_v[:] = v[self._free_vel[0]]
-            q_s[self._free_pos] -= self._origin
-            v_s[self._free_vel] -= self._origin_v
+            _k.shift_to_origin(q, v, self._free_pos, self._free_vel, q_s, v_s,
+                               self._origin, self._origin_v)
             be.set_state(q_s, v_s)
         else:
             be.set_state(q, v)
         be.forward_kinematics()
-        buf = self._frame_buf
-        if len(buf):
-            rows = self._frame_rows
-            if rows is None:
-                np.add(be.frame_r_N, self._origin, out=buf[:, 0:3])
-                np.add(be.frame_v_N, self._origin_v, out=buf[:, 3:6])
-                _mrp_from_dcm_NF(be.frame_dcm_NF, buf[:, 6:9])
-                buf[:, 9:12] = be.frame_omega_F
-            else:
-                np.add(be.frame_r_N[rows], self._origin, out=buf[:, 0:3])
-                np.add(be.frame_v_N[rows], self._origin_v, out=buf[:, 3:6])
-                _mrp_from_dcm_NF(be.frame_dcm_NF[rows], buf[:, 6:9])
-                buf[:, 9:12] = be.frame_omega_F[rows]
-            self._frame_group.scatter(buf, t)
-        if len(self._joint_q):
-            self._joint_pos_group.scatter(q[self._joint_q], t)
-            self._joint_vel_group.scatter(v[self._joint_v], t)
+        slots = self._kin_slots
+        _k.publish_kinematics(
+            be.frame_r_N, be.frame_v_N, be.frame_dcm_NF, be.frame_omega_F, self._frame_rows,
+            self._origin, self._origin_v, q, v, self._joint_q, self._joint_v, slots.array,
+            slots.starts["frames"], slots.times["frames"], slots.starts["pos"],
+            slots.times["pos"], slots.starts["vel"], slots.times["vel"], t)
+        slots.push()
 
     def _before_models(self, t: float) -> None:
         if self._mass_states or self._mass_abs:
@@ -1035,7 +990,8 @@ class Scene(DynamicObject):
                 d[4:] = state.value[4:] * (float(rate.mass) / state.value[0])
 
     # -- joint locks and stops -------------------------------------------------------
-    def _apply_constraints(self, q: np.ndarray, v: np.ndarray, qacc: np.ndarray) -> np.ndarray:
+    def _apply_constraints(self, q: np.ndarray, v: np.ndarray, qacc: np.ndarray, t: float
+                           ) -> None:
         """Exact joint locks and one-sided stops on the scene's forward dynamics.
 
         Each active constraint fixes one joint acceleration to a critically
@@ -1047,88 +1003,38 @@ class Scene(DynamicObject):
         joint is at or beyond its range and the stop pushes (lambda >= 0 at the
         lower, <= 0 at the upper end); rows that would pull are released and
         the rest solved again. In steady contact the joint sits on the limit
-        to round-off, unlike a penalty (soft) contact.
+        to round-off, unlike a penalty (soft) contact. ``qacc`` is updated in place.
         """
-        w = self.constraint_frequency
-        kp, kd = w * w, 2.0 * w
-        rows, target, sign = [self._lock_v], [], [np.zeros(len(self._lock_v))]
-        if len(self._lock_v):
-            e = q[self._lock_q] - self._lock_group.gather()
-            target.append(-kp * e - kd * v[self._lock_v])
-        if len(self._lim_v):
-            ql, vl = q[self._lim_q], v[self._lim_v]
-            for excess, side in ((ql - self._lim_hi, -1.0), (self._lim_lo - ql, 1.0)):
-                act = (excess >= 0.0) & self._lim_free
-                if act.any():
-                    rows.append(self._lim_v[act])
-                    # excess = side * (limit - q) => e = q - limit = -side * excess
-                    target.append(-kp * (-side * excess[act]) - kd * vl[act])
-                    sign.append(np.full(int(act.sum()), side))
-        force = self._constraint_force
-        force[:] = 0.0
-        dofs = np.concatenate(rows).astype(int)
-        if len(dofs):
-            target_a, sign_a = np.concatenate(target), np.concatenate(sign)
-            while len(dofs):
-                unit = np.zeros((len(dofs), self.nv))
-                unit[np.arange(len(dofs)), dofs] = 1.0
-                A = self.backend.solve_mass_matrix(unit)  # rows: M^-1 e_j
-                lam = np.linalg.solve(A[:, dofs], target_a - qacc[dofs])
-                pulls = sign_a * lam < 0.0
-                if not pulls.any():
-                    qacc = qacc + lam @ A
-                    force[dofs] = lam
-                    break
-                keep = ~pulls
-                dofs, target_a, sign_a = dofs[keep], target_a[keep], sign_a[keep]
-        if len(self._force_group.messages):
-            self._force_group.scatter(force[self._joint_v], self._t_eval)
-        return qacc
+        slots = self._load_slots
+        arena = slots.array
+        n = _k.constraint_rows(
+            q, v, arena, self._lock_q, self._lock_v, slots.starts["lock"], self._lim_q,
+            self._lim_v, self._lim_lo, self._lim_hi, self._lim_free,
+            float(self.constraint_frequency), self._c_dofs, self._c_target, self._c_sign,
+            self._c_unit)
+        minv = self.backend.solve_mass_matrix(self._c_unit[:n]) if n else self._c_unit
+        _k.solve_constraints(minv, n, self._c_dofs, self._c_target, self._c_sign, qacc,
+                             self._constraint_force, arena, self._joint_v,
+                             slots.starts["constraint_force"], slots.times["constraint_force"], t)
+        slots.push()
 
     def _after_models(self, t: float) -> None:
         nq, nv = self.nq, self.nv
         q, v = self.y[:nq], self.y[nq : nq + nv]
-        tau = self._tau
-        if self._ja_gear.shape[1]:
-            u = self._ja_group.gather()
-            if self._ja_clip:
-                u = np.clip(u, self._ja_lo, self._ja_hi)
-            np.dot(self._ja_gear, u, out=tau)
-        else:
-            tau[:] = 0.0
-        if self._has_damping:
-            tau -= self._damping * v
-        if len(self._stiff_q):
-            tau[self._stiff_v] -= self._stiff_k * (q[self._stiff_q] - self._stiff_ref)
-        wrench = self._frame_wrench
-        if len(self._wrench_rows):
-            local = self._wrench_local
-            s_sl, f_sl, t_sl = self._slices
-            if s_sl.stop > s_sl.start:
-                u = self._sa_group.gather()
-                if self._sa_clip:
-                    u = np.clip(u, self._sa_lo, self._sa_hi)
-                np.multiply(self._sa_gear, u[:, None], out=local[s_sl])
-            if f_sl.stop > f_sl.start:
-                local[f_sl, :3] = self._fa_group.gather()
-                local[f_sl, 3:] = 0.0
-            if t_sl.stop > t_sl.start:
-                local[t_sl, :3] = 0.0
-                local[t_sl, 3:] = self._ta_group.gather()
-            # Frame axes -> world axes, then sum the rows acting on each frame.
-            R = self.backend.frame_dcm_NF[self._wrench_rows]
-            rotated = np.einsum("nij,nkj->nki", R, local.reshape(-1, 2, 3)).reshape(-1, 6)
-            np.dot(self._wrench_sum, rotated, out=wrench)
-        elif len(wrench):
-            wrench[:] = 0.0
-        if self._ia_sum.shape[1]:
-            wrench[:, :3] += self._ia_sum @ self._ia_group.gather()
+        slots = self._load_slots
+        slots.pull()
+        be = self.backend
+        _k.assemble_loads(
+            slots.array, q, v, slots.starts["joint"], self._ja_dof, self._ja_gear, self._ja_lo,
+            self._ja_hi, self._damping, self._stiff_q, self._stiff_v, self._stiff_k,
+            self._stiff_ref, self._load_kind, self._load_frame, self._load_starts,
+            self._load_gear, self._load_lo, self._load_hi, be.frame_dcm_NF, self._tau,
+            self._frame_wrench)
         if self._mass_abs:
             self._apply_mass_inputs(t)  # values the dynamics task just wrote (fuel tanks)
-        qacc = self.backend.forward_dynamics(tau, wrench)
+        qacc = be.forward_dynamics(self._tau, self._frame_wrench)
         if self._has_constraints:
-            self._t_eval = t
-            qacc = self._apply_constraints(q, v, qacc)
+            self._apply_constraints(q, v, qacc, t)
         if self._mass_states:
             self._mass_rates()
         ydot = self.ydot

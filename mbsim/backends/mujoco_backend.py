@@ -16,7 +16,8 @@ import copy
 import mujoco
 import numpy as np
 
-from mbsim.backends.base import MultibodyBackend, skew
+from mbsim.backends import _mujoco_kernels as _k
+from mbsim.backends.base import MultibodyBackend
 
 __all__ = ["MujocoBackend", "smooth_dynamics_model"]
 
@@ -33,13 +34,6 @@ _DISABLED = (
     | _D.mjDSBL_GRAVITY
     | _D.mjDSBL_SENSOR
 )
-
-# cvel row [w, v_ref] @ _POINT_VELOCITY, reshaped (3, 4), is [skew(w) | v_ref]:
-# times [p - ref; 1] it gives the velocity of point p, in one matrix product.
-_POINT_VELOCITY = np.zeros((6, 12))
-_POINT_VELOCITY[:3].reshape(3, 3, 4)[:, :, :3] = skew(np.eye(3))
-_POINT_VELOCITY[3:].reshape(3, 3, 4)[:, :, 3] = np.eye(3)
-
 
 def smooth_dynamics_model(m: mujoco.MjModel) -> mujoco.MjModel:
     """A copy of ``m`` whose forward dynamics is the bare tree: no gravity,
@@ -76,64 +70,39 @@ class MujocoBackend(MultibodyBackend):
         self.data = d = mujoco.MjData(m)
         for i in range(m.neq):
             d.eq_active[i] = bool(self.vehicle.equalities.active[i]) and i in welds
-        # Views into mjData, fetched once: each attribute access costs ~0.3 us.
+        # Raw pointers for the compiled kernels, and views into mjData fetched
+        # once: each attribute access of the bindings costs ~0.3 us.
+        self._m, self._d = m._address, d._address
         self._qpos, self._qvel, self._qacc_d = d.qpos, d.qvel, d.qacc
         self._xpos, self._xmat = d.xpos, d.xmat.reshape(m.nbody, 3, 3)
+        self._xipos = d.xipos
         self._cvel, self._subtree_com = d.cvel, d.subtree_com
-        self._xfrc = d.xfrc_applied.reshape(m.nbody, 2, 3)
+        self._xfrc = d.xfrc_applied
         self._qfrc = d.qfrc_applied
-        self._xmat_T = self._xmat.transpose(0, 2, 1)
         self._qacc = np.zeros(m.nv)
         self._bias = np.zeros(m.nv)
+        self._solve_out = np.zeros((0, m.nv))
 
     def _frames_changed(self) -> None:
-        nf, b = self.nframes, self.frame_body
         # cvel's linear part is the velocity of the point subtree_com[root].
-        self._frame_root = self.vehicle.bodies.root[b]
-        self._R_NB = np.zeros((nf, 3, 3))
-        self._arm = np.ones((nf, 4, 1))  # [r - subtree_com; 1]
-        self._frame_wrench_B = np.zeros((nf, 2, 3))
-        self._com_wrench_B = np.zeros((nf, 6))
-        self._body_wrench_B = np.zeros((self.nbody, 2, 3))
-        self._frame_to_body = np.zeros((self.nbody, nf))
-        self._frame_to_body[b, np.arange(nf)] = 1.0
-        self._update_wrench_map()
-
-    def _update_wrench_map(self) -> None:
-        """Per frame, the map of its wrench (body axes) to the same wrench about the
-        body CoM, where xfrc_applied acts; constant in body axes until the CoM moves."""
-        arm_B = self.frame_pos_F_B - self.body_com_B[self.frame_body]
-        self._wrench_map = np.zeros((self.nframes, 6, 6))
-        self._wrench_map[:, :3, :3] = np.eye(3)
-        self._wrench_map[:, 3:, :3] = skew(arm_B)
-        self._wrench_map[:, 3:, 3:] = np.eye(3)
+        self._frame_root = np.ascontiguousarray(self.vehicle.bodies.root[self.frame_body],
+                                                dtype=np.int64)
+        self.frame_body = np.ascontiguousarray(self.frame_body, dtype=np.int64)
 
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
         self._qpos[:] = q
         self._qvel[:] = v
 
     def forward_kinematics(self) -> None:
-        b, r = self.frame_body, self.frame_r_N
-        mujoco.mj_fwdPosition(self.model, self.data)
-        mujoco.mj_fwdVelocity(self.model, self.data)
-        self._R_NB = R_NB = self._xmat[b]
-        np.add(self._xpos[b], (R_NB @ self.frame_pos_F_B[:, :, None])[:, :, 0], out=r)
-        np.matmul(R_NB, self.frame_dcm_BF, out=self.frame_dcm_NF)
-        cvel = self._cvel[b]
-        np.subtract(r, self._subtree_com[self._frame_root], out=self._arm[:, :3, 0])
-        np.matmul((cvel @ _POINT_VELOCITY).reshape(-1, 3, 4), self._arm, out=self.frame_v_N[:, :, None])
-        np.matmul(cvel[:, None, :3], self.frame_dcm_NF, out=self.frame_omega_F[:, None, :])
+        _k.forward_kinematics(self._m, self._d, self._xpos, self._xmat, self._cvel,
+                              self._subtree_com, self.frame_body, self._frame_root,
+                              self.frame_pos_F_B, self.frame_dcm_BF, self.frame_r_N,
+                              self.frame_dcm_NF, self.frame_v_N, self.frame_omega_F)
 
     def forward_dynamics(self, tau: np.ndarray, frame_wrench_N: np.ndarray) -> np.ndarray:
-        # rows [f; t] @ R_NB = [f_B; t_B]; moved to the CoM; summed per body; back to world
-        w = self._frame_wrench_B
-        np.matmul(frame_wrench_N.reshape(-1, 2, 3), self._R_NB, out=w)
-        np.matmul(self._wrench_map, w.reshape(-1, 6, 1), out=self._com_wrench_B[:, :, None])
-        np.matmul(self._frame_to_body, self._com_wrench_B, out=self._body_wrench_B.reshape(-1, 6))
-        np.matmul(self._body_wrench_B, self._xmat_T, out=self._xfrc)
-        self._qfrc[:] = tau
-        mujoco.mj_forwardSkip(self.model, self.data, mujoco.mjtStage.mjSTAGE_VEL, 1)
-        self._qacc[:] = self._qacc_d
+        _k.forward_dynamics(self._m, self._d, tau, frame_wrench_N, self.frame_body,
+                            self.frame_r_N, self._xipos, self._xfrc, self._qfrc,
+                            self._qacc_d, self._qacc)
         return self._qacc
 
     def mass_matrix(self, out: np.ndarray | None = None) -> np.ndarray:
@@ -150,9 +119,11 @@ class MujocoBackend(MultibodyBackend):
     def solve_mass_matrix(self, rhs: np.ndarray) -> np.ndarray:
         # mj_fwdPosition factorised M (with armature) already: two sparse triangular solves.
         rhs = np.ascontiguousarray(rhs, dtype=float).reshape(-1, self.nv)
-        out = np.empty_like(rhs)
-        mujoco.mj_solveM(self.model, self.data, out, rhs)
-        return out
+        n = len(rhs)
+        if len(self._solve_out) < n:
+            self._solve_out = np.zeros((n, self.nv))
+        _k.solve_m(self._m, self._d, rhs, self._solve_out, n)
+        return self._solve_out[:n]
 
     def bias_forces(self) -> np.ndarray:
         self._bias[:] = self.data.qfrc_bias
@@ -184,5 +155,4 @@ class MujocoBackend(MultibodyBackend):
         qpos, qvel = d.qpos.copy(), d.qvel.copy()
         mujoco.mj_setConst(m, d)
         d.qpos[:], d.qvel[:] = qpos, qvel
-        self._update_wrench_map()
         self.forward_kinematics()

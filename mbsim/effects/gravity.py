@@ -101,6 +101,8 @@ class NBodyGravity(Model):
         self._r = MessageGroup("r_BN_N", self.target_state_in_msgs)
         self._mass = MessageGroup("mass", self.target_mass_in_msgs)
         self._force = MessageGroup("force_N", self.force_out_msgs)
+        self._F_N = np.zeros((len(self.force_out_msgs), 3))
+        self._a_S = np.zeros((len(self.force_out_msgs), 3))
 
     def acceleration(self, t: float, r_PN_N: np.ndarray) -> np.ndarray:
         """Gravitational acceleration (m/s^2) in N at points r_PN_N (n, 3)."""
@@ -119,6 +121,10 @@ class NBodyGravity(Model):
     def update(self, t: float) -> None:
         if not self.force_out_msgs:
             return
-        F_N = self.acceleration(t, self._r.gather())
-        F_N *= self._mass.gather()[:, None]
+        F_N, r = self._F_N, self._r.gather()
+        if len(self._sources) == 1:  # the common case: one central body, no temporaries
+            self._sources[0].model.acceleration_into(r, F_N)
+        else:
+            F_N[:] = self.acceleration(t, r)
+        np.multiply(F_N, self._mass.gather()[:, None], out=F_N)
         self._force.scatter(F_N, t)

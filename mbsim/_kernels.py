@@ -1,0 +1,444 @@
+"""Compiled kernels of the per-evaluation path (numba, cached on disk).
+
+Why they exist: one derivative evaluation of a small vehicle touches some thirty
+arrays of 3 to 12 elements. A numpy call on such an array costs ~1 us of
+interpreter and dispatch overhead, more than its arithmetic and more than the
+backend's own forward dynamics (2-5 us). Each kernel here does one phase of an
+evaluation in one compiled call, its loops over frames, joints and actuators
+included, so the framework costs a handful of calls per evaluation whatever
+the vehicle's size. The Python code that calls them (``mbsim.scene``,
+``mbsim.integrators``) owns the logic; the kernels are plain arithmetic.
+
+Conventions shared by every kernel:
+
+* Arrays are C-contiguous ``float64`` or ``int64``; shapes are documented per
+  argument (``nf`` frames, ``nv`` velocities, ``nt`` tangent size).
+* Messages are addressed in a float64 ``arena`` array: element ``k`` of
+  message ``i`` of a group is ``arena[starts[i] + k]`` and its write time is
+  ``arena[times[i]]`` (see :class:`mbsim.messages.KernelSlots`).
+* Comparisons are written so that a NaN input stays NaN (``u < lo`` is False
+  for NaN): the evaluation's non-finite guard must see it, never a clamped value.
+
+The first import compiles them (~10-20 s) and caches the machine code next to
+this file (``__pycache__``); later imports load the cache in well under a second.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__: list[str] = []
+
+# error_model="numpy": a division by zero gives inf or NaN (caught by the
+# evaluation's non-finite guard, which names the culprit) instead of raising
+# from compiled code without context.
+jit = njit(cache=True, nogil=True, error_model="numpy")
+
+
+# -- attitude ------------------------------------------------------------------
+
+@jit
+def mrp_from_dcm_NF(N: np.ndarray, out: np.ndarray) -> None:
+    """sigma_FN (3,) of a frame F whose [NF] is ``N`` (3, 3), |sigma| <= 1.
+
+    Shepperd's method on [FN] = N^T: with b the Euler parameters, the matrix
+    4 b b^T is linear in the DCM; its row with the largest diagonal entry gives
+    b without cancellation at any angle (spinning wheels pass 180 deg all the time).
+    """
+    n00, n11, n22 = N[0, 0], N[1, 1], N[2, 2]
+    tr = n00 + n11 + n22
+    d0, d1, d2, d3 = 1.0 + tr, 1.0 + 2.0 * n00 - tr, 1.0 + 2.0 * n11 - tr, 1.0 + 2.0 * n22 - tr
+    a1, a2, a3 = N[2, 1] - N[1, 2], N[0, 2] - N[2, 0], N[1, 0] - N[0, 1]
+    s12, s23, s31 = N[1, 0] + N[0, 1], N[2, 1] + N[1, 2], N[0, 2] + N[2, 0]
+    if d0 >= d1 and d0 >= d2 and d0 >= d3:
+        f = 0.5 / math.sqrt(d0)
+        w, x, y, z = d0 * f, a1 * f, a2 * f, a3 * f
+    elif d1 >= d2 and d1 >= d3:
+        f = 0.5 / math.sqrt(d1)
+        w, x, y, z = a1 * f, d1 * f, s12 * f, s31 * f
+    elif d2 >= d3:
+        f = 0.5 / math.sqrt(d2)
+        w, x, y, z = a2 * f, s12 * f, d2 * f, s23 * f
+    else:
+        f = 0.5 / math.sqrt(d3)
+        w, x, y, z = a3 * f, s31 * f, s23 * f, d3 * f
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    out[0] = x / (1.0 + w)
+    out[1] = y / (1.0 + w)
+    out[2] = z / (1.0 + w)
+
+
+@jit
+def mrp_from_dcm_NF_rows(dcm_NF: np.ndarray, out: np.ndarray) -> None:
+    """Row-wise :func:`mrp_from_dcm_NF`: ``dcm_NF`` (n, 3, 3) -> ``out`` (n, 3)."""
+    for i in range(dcm_NF.shape[0]):
+        mrp_from_dcm_NF(dcm_NF[i], out[i])
+
+
+# -- scene: kinematics out, loads in ------------------------------------------------
+
+@jit
+def shift_to_origin(q: np.ndarray, v: np.ndarray, free_pos: np.ndarray, free_vel: np.ndarray,
+                    q_s: np.ndarray, v_s: np.ndarray, origin: np.ndarray,
+                    origin_v: np.ndarray) -> None:
+    """The state seen from the first free body (the co-moving origin).
+
+    ``q_s`` (nq,), ``v_s`` (nv,) = q, v with every free joint's position
+    ``q[free_pos[i]]`` and velocity ``v[free_vel[i]]`` ((k, 3) indices) taken
+    relative to the first one's, which go to ``origin``, ``origin_v`` (3,).
+    """
+    q_s[:] = q
+    v_s[:] = v
+    for k in range(3):
+        origin[k] = q[free_pos[0, k]]
+        origin_v[k] = v[free_vel[0, k]]
+    for i in range(free_pos.shape[0]):
+        for k in range(3):
+            q_s[free_pos[i, k]] -= origin[k]
+            v_s[free_vel[i, k]] -= origin_v[k]
+
+
+@jit
+def publish_kinematics(r_N: np.ndarray, v_N: np.ndarray, dcm_NF: np.ndarray,
+                       omega_F: np.ndarray, rows: np.ndarray, origin: np.ndarray,
+                       origin_v: np.ndarray, q: np.ndarray, v: np.ndarray,
+                       joint_q: np.ndarray, joint_v: np.ndarray, arena: np.ndarray,
+                       frame_starts: np.ndarray, frame_times: np.ndarray,
+                       pos_starts: np.ndarray, pos_times: np.ndarray,
+                       vel_starts: np.ndarray, vel_times: np.ndarray, t: float) -> None:
+    """Write frame and scalar-joint state messages.
+
+    Frames: backend outputs ``r_N``, ``v_N`` (nf, 3), ``dcm_NF`` (nf, 3, 3),
+    ``omega_F`` (nf, 3) of the frames ``rows`` (m,), shifted back by the
+    co-moving ``origin`` and ``origin_v`` (3,), into FrameStateMsg slots laid out
+    [r_BN_N, v_BN_N, sigma_BN, omega_BN_B]. Joints: ``q[joint_q]`` and
+    ``v[joint_v]`` (k,) into ScalarJointStateMsg slots.
+    """
+    for i in range(rows.size):
+        f, s = rows[i], frame_starts[i]
+        for k in range(3):
+            arena[s + k] = r_N[f, k] + origin[k]
+            arena[s + 3 + k] = v_N[f, k] + origin_v[k]
+            arena[s + 9 + k] = omega_F[f, k]
+        mrp_from_dcm_NF(dcm_NF[f], arena[s + 6 : s + 9])
+        arena[frame_times[i]] = t
+    for i in range(joint_q.size):
+        arena[pos_starts[i]] = q[joint_q[i]]
+        arena[pos_times[i]] = t
+        arena[vel_starts[i]] = v[joint_v[i]]
+        arena[vel_times[i]] = t
+
+
+@jit
+def _clamped(u: float, lo: float, hi: float) -> float:
+    if u < lo:
+        return lo
+    if u > hi:
+        return hi
+    return u  # NaN passes through
+
+
+#: Kinds of frame-load rows in :func:`assemble_loads`.
+LOAD_SITE, LOAD_FORCE, LOAD_TORQUE, LOAD_INERTIAL_FORCE = 0, 1, 2, 3
+
+
+@jit
+def assemble_loads(arena: np.ndarray, q: np.ndarray, v: np.ndarray,
+                   ja_starts: np.ndarray, ja_dof: np.ndarray, ja_gear: np.ndarray,
+                   ja_lo: np.ndarray, ja_hi: np.ndarray, damping: np.ndarray,
+                   stiff_q: np.ndarray, stiff_v: np.ndarray, stiff_k: np.ndarray,
+                   stiff_ref: np.ndarray, load_kind: np.ndarray, load_frame: np.ndarray,
+                   load_starts: np.ndarray, load_gear: np.ndarray, load_lo: np.ndarray,
+                   load_hi: np.ndarray, dcm_NF: np.ndarray, tau: np.ndarray,
+                   wrench: np.ndarray) -> None:
+    """Generalized forces ``tau`` (nv,) and frame wrenches ``wrench`` (nf, 6).
+
+    tau = sum of joint actuators (input at ``ja_starts`` clamped to
+    [ja_lo, ja_hi], times ``ja_gear`` on dof ``ja_dof``, all (a,)) - damping (nv,) v
+    - stiffness (s,) (q - ref). Each frame-load row r (all (L,)) adds to
+    ``wrench[load_frame[r]]`` = [force, torque] in world axes: a site actuator
+    (kind 0: clamped scalar input times ``load_gear[r]`` (L, 6), frame axes), a
+    force or a torque in frame axes (kinds 1, 2: 3 values), or a force in world
+    axes (kind 3). Frame axes are rotated by ``dcm_NF`` (nf, 3, 3).
+    """
+    tau[:] = 0.0
+    for k in range(ja_starts.size):
+        tau[ja_dof[k]] += ja_gear[k] * _clamped(arena[ja_starts[k]], ja_lo[k], ja_hi[k])
+    for i in range(tau.size):
+        tau[i] -= damping[i] * v[i]
+    for k in range(stiff_q.size):
+        tau[stiff_v[k]] -= stiff_k[k] * (q[stiff_q[k]] - stiff_ref[k])
+    wrench[:] = 0.0
+    local = np.empty(6)
+    for r in range(load_kind.size):
+        f, s, kind = load_frame[r], load_starts[r], load_kind[r]
+        if kind == LOAD_INERTIAL_FORCE:
+            for k in range(3):
+                wrench[f, k] += arena[s + k]
+            continue
+        if kind == LOAD_SITE:
+            u = _clamped(arena[s], load_lo[r], load_hi[r])
+            for k in range(6):
+                local[k] = load_gear[r, k] * u
+        elif kind == LOAD_FORCE:
+            for k in range(3):
+                local[k] = arena[s + k]
+                local[3 + k] = 0.0
+        else:
+            for k in range(3):
+                local[k] = 0.0
+                local[3 + k] = arena[s + k]
+        R = dcm_NF[f]
+        for i in range(3):
+            wrench[f, i] += R[i, 0] * local[0] + R[i, 1] * local[1] + R[i, 2] * local[2]
+            wrench[f, 3 + i] += R[i, 0] * local[3] + R[i, 1] * local[4] + R[i, 2] * local[5]
+
+
+# -- scene: joint locks and stops ------------------------------------------------------
+
+@jit
+def constraint_rows(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.ndarray,
+                    lock_v: np.ndarray, lock_starts: np.ndarray, lim_q: np.ndarray,
+                    lim_v: np.ndarray, lim_lo: np.ndarray, lim_hi: np.ndarray,
+                    lim_free: np.ndarray, w: float, dofs: np.ndarray, target: np.ndarray,
+                    sign: np.ndarray, unit: np.ndarray) -> int:
+    """Select the active constraint rows; returns their number n.
+
+    Locks (``lock_*``, (l,)): joint q at ``lock_q`` held at the message value at
+    ``lock_starts``. Stops (``lim_*``, (s,)): active while the joint is at or
+    beyond [lo, hi] and not locked (``lim_free``, bool). Row i gets its dof
+    ``dofs[i]``, Baumgarte target acceleration ``target[i]`` = -w^2 e - 2 w de/dt,
+    ``sign[i]`` (0: bilateral, +1: lower stop pushes up, -1: upper pushes down),
+    and ``unit[i]`` (nv,) = e_dof, the right-hand side for M^-1 rows.
+    """
+    kp, kd = w * w, 2.0 * w
+    n = 0
+    for i in range(lock_q.size):
+        dofs[n] = lock_v[i]
+        target[n] = -kp * (q[lock_q[i]] - arena[lock_starts[i]]) - kd * v[lock_v[i]]
+        sign[n] = 0.0
+        n += 1
+    for i in range(lim_q.size):
+        if not lim_free[i]:
+            continue
+        x = q[lim_q[i]]
+        if x >= lim_hi[i]:
+            dofs[n], sign[n] = lim_v[i], -1.0
+            target[n] = -kp * (x - lim_hi[i]) - kd * v[lim_v[i]]
+            n += 1
+        elif x <= lim_lo[i]:
+            dofs[n], sign[n] = lim_v[i], 1.0
+            target[n] = -kp * (x - lim_lo[i]) - kd * v[lim_v[i]]
+            n += 1
+    for i in range(n):
+        unit[i, :] = 0.0
+        unit[i, dofs[i]] = 1.0
+    return n
+
+
+@jit
+def solve_constraints(minv_rows: np.ndarray, n: int, dofs: np.ndarray, target: np.ndarray,
+                      sign: np.ndarray, qacc: np.ndarray, force: np.ndarray,
+                      arena: np.ndarray, joint_v: np.ndarray, force_starts: np.ndarray,
+                      force_times: np.ndarray, t: float) -> None:
+    """Exact constraint forces on the active rows, by an active-set loop.
+
+    ``minv_rows`` (>= n, nv): row i = M^-1 e_dofs[i]. Solves (E M^-1 E^T) lam =
+    target - E qacc_free (Cholesky; the matrix is a principal block of M^-1,
+    symmetric positive definite), drops stop rows that would pull
+    (sign * lam < 0) and solves again, then ``qacc`` (nv,) += lam M^-1 E^T and
+    ``force`` (nv,) gets lam on the constrained dofs, 0 elsewhere. Constraint
+    forces of the joints (dofs ``joint_v``) go to their messages.
+    """
+    force[:] = 0.0
+    keep = np.ones(n, dtype=np.bool_)
+    idx = np.empty(n, dtype=np.int64)
+    A = np.empty((n, n))
+    lam = np.empty(n)
+    while True:
+        m = 0
+        for i in range(n):
+            if keep[i]:
+                idx[m] = i
+                m += 1
+        if m == 0:
+            break
+        for a in range(m):
+            for b in range(m):
+                A[a, b] = minv_rows[idx[a], dofs[idx[b]]]
+            lam[a] = target[idx[a]] - qacc[dofs[idx[a]]]
+        # Cholesky A = L L^T in place (lower triangle), then two triangular solves.
+        for j in range(m):
+            s = A[j, j]
+            for k in range(j):
+                s -= A[j, k] * A[j, k]
+            A[j, j] = math.sqrt(s)
+            for i in range(j + 1, m):
+                s = A[i, j]
+                for k in range(j):
+                    s -= A[i, k] * A[j, k]
+                A[i, j] = s / A[j, j]
+        for i in range(m):
+            s = lam[i]
+            for k in range(i):
+                s -= A[i, k] * lam[k]
+            lam[i] = s / A[i, i]
+        for i in range(m - 1, -1, -1):
+            s = lam[i]
+            for k in range(i + 1, m):
+                s -= A[k, i] * lam[k]
+            lam[i] = s / A[i, i]
+        pulls = False
+        for a in range(m):
+            if sign[idx[a]] * lam[a] < 0.0:
+                keep[idx[a]] = False
+                pulls = True
+        if not pulls:
+            for a in range(m):
+                row = minv_rows[idx[a]]
+                for j in range(qacc.size):
+                    qacc[j] += lam[a] * row[j]
+                force[dofs[idx[a]]] = lam[a]
+            break
+    for i in range(force_starts.size):
+        arena[force_starts[i]] = force[joint_v[i]]
+        arena[force_times[i]] = t
+
+
+# -- integrators: Runge-Kutta stages on the state manifold ------------------------------
+
+@jit
+def manifold_step(y: np.ndarray, dy: np.ndarray, h: float, out: np.ndarray,
+                  eu_y: np.ndarray, eu_t: np.ndarray, rot_q: np.ndarray,
+                  rot_v: np.ndarray) -> None:
+    """``out`` (n_y,) = y ⊕ h dy (see :class:`mbsim.integrators.Manifold`).
+
+    Euclidean components: out[eu_y] = y[eu_y] + h dy[eu_t]. Unit quaternion
+    blocks y[rot_q[b] : +4] (w x y z) with body-frame rotation vectors
+    dy[rot_v[b] : +3]: normalised, then q ⊗ exp(h dy / 2) (MuJoCo's
+    ``mju_quatIntegrate``, hence ``mj_integratePos``, to round-off).
+    """
+    for k in range(eu_y.size):
+        out[eu_y[k]] = y[eu_y[k]] + h * dy[eu_t[k]]
+    for b in range(rot_q.size):
+        i, j = rot_q[b], rot_v[b]
+        w0, x0, y0, z0 = y[i], y[i + 1], y[i + 2], y[i + 3]
+        norm = math.sqrt(w0 * w0 + x0 * x0 + y0 * y0 + z0 * z0)
+        if norm > 1e-15:
+            w0, x0, y0, z0 = w0 / norm, x0 / norm, y0 / norm, z0 / norm
+        else:
+            w0, x0, y0, z0 = 1.0, 0.0, 0.0, 0.0
+        ax, ay, az = dy[j], dy[j + 1], dy[j + 2]
+        speed = math.sqrt(ax * ax + ay * ay + az * az)
+        if speed < 1e-15:
+            out[i], out[i + 1], out[i + 2], out[i + 3] = w0, x0, y0, z0
+            continue
+        half = 0.5 * h * speed
+        s = math.sin(half) / speed
+        rw, rx, ry, rz = math.cos(half), ax * s, ay * s, az * s
+        out[i] = w0 * rw - x0 * rx - y0 * ry - z0 * rz
+        out[i + 1] = w0 * rx + x0 * rw + y0 * rz - z0 * ry
+        out[i + 2] = w0 * ry - x0 * rz + y0 * rw + z0 * rx
+        out[i + 3] = w0 * rz + x0 * ry - y0 * rx + z0 * rw
+
+
+@jit
+def rk_combine(y: np.ndarray, K: np.ndarray, a: np.ndarray, n: int, h: float,
+               dy: np.ndarray, out: np.ndarray, eu_y: np.ndarray, eu_t: np.ndarray,
+               rot_q: np.ndarray, rot_v: np.ndarray) -> None:
+    """dy (nt,) = sum_{j<n} a[j] K[j] (K: (s, nt)); out = y ⊕ h dy."""
+    for i in range(dy.size):
+        s = 0.0
+        for j in range(n):
+            s += a[j] * K[j, i]
+        dy[i] = s
+    manifold_step(y, dy, h, out, eu_y, eu_t, rot_q, rot_v)
+
+
+@jit
+def lie_correct(dy: np.ndarray, h: float, k: np.ndarray, rot_v: np.ndarray) -> None:
+    """Munthe-Kaas stage correction, in place on the stage derivative ``k`` (nt,).
+
+    For each rotation block b, theta = h dy[rot_v[b] : +3] is the stage's
+    algebra increment and k's body rate w becomes d(theta)/dt = J_r^-1(theta) w:
+    w + 1/2 theta x w + c (theta (theta . w) - |theta|^2 w), with
+    c = 1/|theta|^2 - (1 + cos|theta|) / (2 |theta| sin|theta|) (-> 1/12).
+    """
+    for b in range(rot_v.size):
+        j = rot_v[b]
+        tx, ty, tz = h * dy[j], h * dy[j + 1], h * dy[j + 2]
+        wx, wy, wz = k[j], k[j + 1], k[j + 2]
+        n2 = tx * tx + ty * ty + tz * tz
+        if n2 < 1e-8:
+            c = 1.0 / 12.0 + n2 / 720.0
+        else:
+            nn = math.sqrt(n2)
+            c = 1.0 / n2 - (1.0 + math.cos(nn)) / (2.0 * nn * math.sin(nn))
+        dot = tx * wx + ty * wy + tz * wz
+        k[j] = wx + 0.5 * (ty * wz - tz * wy) + c * (tx * dot - n2 * wx)
+        k[j + 1] = wy + 0.5 * (tz * wx - tx * wz) + c * (ty * dot - n2 * wy)
+        k[j + 2] = wz + 0.5 * (tx * wy - ty * wx) + c * (tz * dot - n2 * wz)
+
+
+@jit
+def error_scale(y: np.ndarray, y_new: np.ndarray, atol: np.ndarray, rtol: np.ndarray,
+                eu_y: np.ndarray, eu_t: np.ndarray, scale: np.ndarray) -> None:
+    """scale (nt,) = atol + rtol max(|y|, |y_new|) per tangent component; a
+    rotation's magnitude is 1 rad (a quaternion has none)."""
+    for i in range(scale.size):
+        scale[i] = atol[i] + rtol[i]
+    for k in range(eu_y.size):
+        mag = max(abs(y[eu_y[k]]), abs(y_new[eu_y[k]]))
+        scale[eu_t[k]] = atol[eu_t[k]] + rtol[eu_t[k]] * mag
+
+
+@jit
+def scaled_error(E: np.ndarray, K: np.ndarray, h: float, scale: np.ndarray,
+                 err: np.ndarray) -> float:
+    """err (nt,) = |h sum_j E[j] K[j]| / scale; returns the max (0 if empty)."""
+    worst = 0.0
+    for i in range(err.size):
+        s = 0.0
+        for j in range(E.size):
+            s += E[j] * K[j, i]
+        e = abs(h * s) / scale[i]
+        err[i] = e
+        if e > worst or e != e:  # a NaN stays the result
+            worst = e
+    return worst
+
+
+@jit
+def scaled_error_dop853(E5: np.ndarray, E3: np.ndarray, K: np.ndarray, h: float,
+                        scale: np.ndarray, err: np.ndarray) -> float:
+    """Hairer's DOP853 estimate per component, scaled: e5^2 / sqrt(e5^2 + 0.01 e3^2)
+    with e5, e3 = |h sum_j E[j] K[j]| / scale; into ``err``, returns the max."""
+    worst = 0.0
+    for i in range(err.size):
+        s5, s3 = 0.0, 0.0
+        for j in range(E5.size):
+            s5 += E5[j] * K[j, i]
+            s3 += E3[j] * K[j, i]
+        e5, e3 = abs(h * s5) / scale[i], abs(h * s3) / scale[i]
+        denom = math.sqrt(e5 * e5 + 0.01 * e3 * e3)
+        e = e5 * e5 / denom if denom > 0.0 else (0.0 if denom == 0.0 else denom)
+        err[i] = e
+        if e > worst or e != e:
+            worst = e
+    return worst
+
+
+# -- effects ---------------------------------------------------------------------------
+
+@jit
+def point_mass_acceleration(mu: float, r: np.ndarray, out: np.ndarray) -> None:
+    """out (n, 3) = -mu r / |r|^3 for points r (n, 3)."""
+    for i in range(r.shape[0]):
+        x, y, z = r[i, 0], r[i, 1], r[i, 2]
+        r2 = x * x + y * y + z * z
+        f = -mu / (r2 * math.sqrt(r2))
+        out[i, 0], out[i, 1], out[i, 2] = f * x, f * y, f * z

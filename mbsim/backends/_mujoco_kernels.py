@@ -1,0 +1,113 @@
+"""Compiled kernels of the MuJoCo backend: MuJoCo's C API called from numba.
+
+The mujoco package ships ``libmujoco``; loading it into llvmlite's symbol table
+lets compiled code call ``mj_fwdPosition`` and friends directly on the raw
+``mjModel*``/``mjData*`` of the Python bindings (``MjModel._address``), which
+skips the bindings' per-call argument conversion (~1 us a call) and lets the
+frame and wrench arithmetic around those calls run in the same compiled call.
+The symbols are resolved by name when a kernel is loaded, so the on-disk cache
+stays valid across processes (raw function addresses would not).
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+
+import llvmlite.binding as llvm
+import mujoco
+import numpy as np
+from numba import types
+
+from mbsim._kernels import jit
+
+__all__ = ["forward_kinematics", "forward_dynamics", "solve_m"]
+
+
+def _load_libmujoco() -> None:
+    here = os.path.dirname(mujoco.__file__)
+    libs = sorted(glob.glob(os.path.join(here, "libmujoco.so*"))
+                  + glob.glob(os.path.join(here, "libmujoco*.dylib"))
+                  + glob.glob(os.path.join(here, "mujoco*.dll")))
+    if not libs:
+        raise ImportError(f"mbsim: no libmujoco shared library found in {here}")
+    llvm.load_library_permanently(libs[0])
+
+
+_load_libmujoco()
+_mm = types.ExternalFunction("mj_fwdPosition", types.void(types.voidptr, types.voidptr))
+_mv = types.ExternalFunction("mj_fwdVelocity", types.void(types.voidptr, types.voidptr))
+_skip = types.ExternalFunction(
+    "mj_forwardSkip", types.void(types.voidptr, types.voidptr, types.intc, types.intc))
+_solve = types.ExternalFunction(
+    "mj_solveM", types.void(types.voidptr, types.voidptr, types.CPointer(types.float64),
+                            types.CPointer(types.float64), types.intc))
+_STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
+
+
+@jit
+def forward_kinematics(m: int, d: int, xpos: np.ndarray, xmat: np.ndarray,
+                       cvel: np.ndarray, subtree_com: np.ndarray, frame_body: np.ndarray,
+                       frame_root: np.ndarray, frame_pos_F_B: np.ndarray,
+                       frame_dcm_BF: np.ndarray, r_N: np.ndarray, dcm_NF: np.ndarray,
+                       v_N: np.ndarray, omega_F: np.ndarray) -> None:
+    """Position and velocity stages at mjData's qpos/qvel, then the frames.
+
+    mjData views: ``xpos`` (nbody, 3), ``xmat`` (nbody, 3, 3), ``cvel``
+    (nbody, 6) = [w, v] with v the velocity of the point ``subtree_com[root]``
+    (nbody, 3), all in world axes. Frames (nf,): body, its tree's root body,
+    offset ``frame_pos_F_B`` (nf, 3) and axes ``frame_dcm_BF`` (nf, 3, 3). Out:
+    ``r_N``, ``v_N`` (nf, 3), ``dcm_NF`` (nf, 3, 3), ``omega_F`` (nf, 3).
+    """
+    _mm(m, d)
+    _mv(m, d)
+    for i in range(frame_body.size):
+        b = frame_body[i]
+        R, p, c = xmat[b], frame_pos_F_B[i], subtree_com[frame_root[i]]
+        for k in range(3):
+            r_N[i, k] = xpos[b, k] + R[k, 0] * p[0] + R[k, 1] * p[1] + R[k, 2] * p[2]
+            for col in range(3):
+                dcm_NF[i, k, col] = (R[k, 0] * frame_dcm_BF[i, 0, col]
+                                     + R[k, 1] * frame_dcm_BF[i, 1, col]
+                                     + R[k, 2] * frame_dcm_BF[i, 2, col])
+        wx, wy, wz = cvel[b, 0], cvel[b, 1], cvel[b, 2]
+        ax, ay, az = r_N[i, 0] - c[0], r_N[i, 1] - c[1], r_N[i, 2] - c[2]
+        v_N[i, 0] = cvel[b, 3] + wy * az - wz * ay
+        v_N[i, 1] = cvel[b, 4] + wz * ax - wx * az
+        v_N[i, 2] = cvel[b, 5] + wx * ay - wy * ax
+        for k in range(3):
+            omega_F[i, k] = dcm_NF[i, 0, k] * wx + dcm_NF[i, 1, k] * wy + dcm_NF[i, 2, k] * wz
+
+
+@jit
+def forward_dynamics(m: int, d: int, tau: np.ndarray, frame_wrench_N: np.ndarray,
+                     frame_body: np.ndarray, r_N: np.ndarray, xipos: np.ndarray,
+                     xfrc: np.ndarray, qfrc: np.ndarray, qacc_d: np.ndarray,
+                     qacc: np.ndarray) -> None:
+    """qacc (nv,) under ``tau`` (nv,) and ``frame_wrench_N`` (nf, 6) at the frames.
+
+    A wrench [f, t] at a frame origin r_N (world axes) is the wrench
+    [f, t + (r_N - xipos) x f] at the body's CoM ``xipos`` (nbody, 3), where
+    mjData's ``xfrc`` (nbody, 6) acts. Then the acceleration stage of
+    ``mj_forward`` (positions and velocities are current: forward_kinematics ran).
+    """
+    xfrc[:] = 0.0
+    for i in range(frame_body.size):
+        b = frame_body[i]
+        fx, fy, fz = frame_wrench_N[i, 0], frame_wrench_N[i, 1], frame_wrench_N[i, 2]
+        ax, ay, az = r_N[i, 0] - xipos[b, 0], r_N[i, 1] - xipos[b, 1], r_N[i, 2] - xipos[b, 2]
+        xfrc[b, 0] += fx
+        xfrc[b, 1] += fy
+        xfrc[b, 2] += fz
+        xfrc[b, 3] += frame_wrench_N[i, 3] + ay * fz - az * fy
+        xfrc[b, 4] += frame_wrench_N[i, 4] + az * fx - ax * fz
+        xfrc[b, 5] += frame_wrench_N[i, 5] + ax * fy - ay * fx
+    qfrc[:] = tau
+    _skip(m, d, _STAGE_VEL, 1)
+    qacc[:] = qacc_d
+
+
+@jit
+def solve_m(m: int, d: int, rhs: np.ndarray, out: np.ndarray, n: int) -> None:
+    """out[:n] = rows of M^-1 rhs[:n] (both (>= n, nv)), on mjData's factorised M."""
+    _solve(m, d, out.ctypes, rhs.ctypes, n)
