@@ -241,6 +241,49 @@ def constraint_rows(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.
 
 
 @jit
+def clamp_stops(q: np.ndarray, v: np.ndarray, lock_v: np.ndarray, lim_q: np.ndarray,
+                lim_v: np.ndarray, lim_lo: np.ndarray, lim_hi: np.ndarray,
+                lim_free: np.ndarray, dofs: np.ndarray, target: np.ndarray,
+                sign: np.ndarray, unit: np.ndarray) -> int:
+    """Project an accepted state onto the joint stops; returns the impact rows n.
+
+    Every free stop (``lim_*`` as in :func:`constraint_rows`) whose joint is
+    past its range is put back on the limit (``q`` (nq,) in place). If a joint
+    on a limit moves into it, the impact rows are, as in
+    :func:`constraint_rows` but on velocities: every lock (dofs ``lock_v``,
+    bilateral, target: its present rate, so the impulse leaves it alone), and
+    every stop on its limit not moving away (target rate 0, unilateral);
+    otherwise n = 0 (no impact).
+    """
+    n, moving_in = 0, False
+    for i in range(lock_v.size):
+        dofs[n], sign[n], target[n] = lock_v[i], 0.0, v[lock_v[i]]
+        n += 1
+    for i in range(lim_q.size):
+        if not lim_free[i]:
+            continue
+        j, d = lim_q[i], lim_v[i]
+        if q[j] > lim_hi[i]:
+            q[j] = lim_hi[i]
+        elif q[j] < lim_lo[i]:
+            q[j] = lim_lo[i]
+        if q[j] >= lim_hi[i] and v[d] >= 0.0:
+            dofs[n], sign[n], target[n] = d, -1.0, 0.0
+            moving_in = moving_in or v[d] > 0.0
+            n += 1
+        elif q[j] <= lim_lo[i] and v[d] <= 0.0:
+            dofs[n], sign[n], target[n] = d, 1.0, 0.0
+            moving_in = moving_in or v[d] < 0.0
+            n += 1
+    if not moving_in:
+        return 0
+    for i in range(n):
+        unit[i, :] = 0.0
+        unit[i, dofs[i]] = 1.0
+    return n
+
+
+@jit
 def solve_constraints(minv_rows: np.ndarray, n: int, dofs: np.ndarray, target: np.ndarray,
                       sign: np.ndarray, qacc: np.ndarray, force: np.ndarray,
                       arena: np.ndarray, joint_v: np.ndarray, force_starts: np.ndarray,
@@ -253,6 +296,9 @@ def solve_constraints(minv_rows: np.ndarray, n: int, dofs: np.ndarray, target: n
     (sign * lam < 0) and solves again, then ``qacc`` (nv,) += lam M^-1 E^T and
     ``force`` (nv,) gets lam on the constrained dofs, 0 elsewhere. Constraint
     forces of the joints (dofs ``joint_v``) go to their messages.
+
+    The same equations on velocities (``qacc`` -> v, target 0) give the
+    impulse of an inelastic impact that stops the rows' joints.
     """
     force[:] = 0.0
     keep = np.ones(n, dtype=np.bool_)

@@ -176,6 +176,9 @@ class DynamicObject(Model):
         """Hook run once per interval before integration (rewiring checks)."""
 
     # -- the OdeSystem protocol used by integrators ---------------------------------
+    def accept_step(self, t: float, y: np.ndarray) -> None:
+        """An accepted step ended at ``(t, y)``; subclasses may project ``y`` in place."""
+
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt at ``(t, y)``; returns the reused buffer ``self.ydot`` (n_t,)."""
         self.y[:] = y

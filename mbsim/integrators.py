@@ -12,6 +12,8 @@ The system protocol (implemented by :class:`mbsim.dynamics.DynamicObject`):
 * ``n_y``, ``n_t``: sizes.
 * ``manifold``: a :class:`Manifold` of those sizes.
 * ``derivative(t, y) -> (n_t,)`` array (may be a reused buffer: copy it).
+* ``accept_step(t, y)``: called with the end state of every accepted step;
+  may project it in place onto the system's constraints (joint stops).
 * ``tangent_names()``: a name for every tangent component (error messages).
 """
 
@@ -95,6 +97,7 @@ class OdeSystem(Protocol):
     manifold: Manifold
 
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray: ...
+    def accept_step(self, t: float, y: np.ndarray) -> None: ...
     def tangent_names(self) -> list[str]: ...
 
 
@@ -163,6 +166,7 @@ class Integrator(ABC):
             t = t0 + i * h
             self.step(system, t, y, h, out)
             y[:] = out
+            system.accept_step(t + h, y)
             self.n_steps += 1
 
     @abstractmethod
@@ -288,6 +292,7 @@ class ExplicitRungeKutta(Integrator):
             err = self.step(system, t, y, h_step, out)
             if err <= 1.0:
                 y[:] = out
+                system.accept_step(t + h_step, y)
                 self.n_steps += 1
                 factor = self.max_factor if err == 0.0 else min(
                     self.max_factor, self.safety * err ** exponent)

@@ -349,66 +349,7 @@ def _vector(value: Any, size: int, what: str) -> np.ndarray:
     return arr
 
 
-def _mrp_from_dcm_NF(dcm_NF: np.ndarray, out: np.ndarray) -> None:
-    """sigma_BN (n, 3) of frames whose [NB] is ``dcm_NF`` (n, 3, 3), into ``out``.
-
-    Schaub's direct formula sigma = [C23 - C32, C31 - C13, C12 - C21] / (z (z + 2)),
-    z = sqrt(1 + tr C), with C = [BN] = dcm_NF^T, takes a handful of array
-    operations; it gives |sigma| <= 1 but loses precision as the rotation nears
-    180 deg (tr C -> -1). Rows with tr C < -0.5 (spinning wheels pass there
-    all the time) take Shepperd's route instead: with b the Euler parameters,
-    the matrix P = 4 b b^T is linear in C; its row with the largest diagonal
-    entry gives b without cancellation.
-    """
-    tr = dcm_NF[:, 0, 0] + dcm_NF[:, 1, 1] + dcm_NF[:, 2, 2]
-    # C_ij = dcm_NF[j, i]: C23 - C32 = N[2,1] - N[1,2], etc.
-    np.subtract(dcm_NF[:, 2, 1], dcm_NF[:, 1, 2], out=out[:, 0])
-    np.subtract(dcm_NF[:, 0, 2], dcm_NF[:, 2, 0], out=out[:, 1])
-    np.subtract(dcm_NF[:, 1, 0], dcm_NF[:, 0, 1], out=out[:, 2])
-    far = tr < -0.5
-    z = np.sqrt(np.maximum(1.0 + tr, 0.0))
-    out /= np.where(far, 1.0, z * (z + 2.0))[:, None]
-    if not far.any():
-        return
-    rows_far = np.flatnonzero(far)
-    if len(rows_far) <= 8:
-        # A few frames (spinning wheels): floats beat numpy's per-call overhead.
-        for i in rows_far.tolist():
-            out[i] = _mrp_shepperd(dcm_NF[i].T.tolist())
-        return
-    C = dcm_NF[far]
-    t = tr[far]
-    m = len(t)
-    P = np.empty((m, 4, 4))
-    P[:, 1:, 1:] = C + np.swapaxes(C, 1, 2)
-    P[:, _DIAG3, _DIAG3] += (1.0 - t)[:, None]
-    P[:, 0, 0] = 1.0 + t
-    P[:, 0, 1:] = out[far]
-    P[:, 1:, 0] = P[:, 0, 1:]
-    rows = np.arange(m)
-    pivot = np.argmax(P[:, _DIAG4, _DIAG4], axis=1)
-    b = P[rows, pivot] / (2.0 * np.sqrt(P[rows, pivot, pivot]))[:, None]
-    b *= np.where(b[:, 0] < 0.0, -1.0, 1.0)[:, None]
-    out[far] = b[:, 1:] / (1.0 + b[:, :1])
-
-
-def _mrp_shepperd(C: list[list[float]]) -> tuple[float, float, float]:
-    """sigma of [BN] = C (nested lists) by Shepperd's method, |sigma| <= 1."""
-    tr = C[0][0] + C[1][1] + C[2][2]
-    d = (1.0 + tr, 1.0 + 2.0 * C[0][0] - tr, 1.0 + 2.0 * C[1][1] - tr, 1.0 + 2.0 * C[2][2] - tr)
-    k = max(range(4), key=d.__getitem__)
-    f = 0.5 / math.sqrt(d[k])  # b_k = d_k f, b_j = P_kj f with P = 4 b b^T
-    a1, a2, a3 = C[1][2] - C[2][1], C[2][0] - C[0][2], C[0][1] - C[1][0]
-    s12, s23, s31 = C[0][1] + C[1][0], C[1][2] + C[2][1], C[2][0] + C[0][2]
-    P = ((d[0], a1, a2, a3), (a1, d[1], s12, s31), (a2, s12, d[2], s23), (a3, s31, s23, d[3]))
-    w, x, y, z = (P[k][j] * f for j in range(4))
-    if w < 0.0:
-        w, x, y, z = -w, -x, -y, -z
-    return x / (1.0 + w), y / (1.0 + w), z / (1.0 + w)
-
-
-_DIAG3 = np.array([1, 2, 3])
-_DIAG4 = np.arange(4)
+_NO_INDEX = np.zeros(0, dtype=np.int64)
 
 
 def _explicit_gravity(source: str | os.PathLike, is_string: bool) -> np.ndarray | None:
@@ -466,7 +407,11 @@ class Scene(DynamicObject):
         self._dirty = True
         #: Natural frequency (rad/s) of the critically damped Baumgarte correction
         #: of joint locks and stops: a violation e decays as e'' + 2 w e' + w^2 e = 0.
-        self.constraint_frequency = 10.0
+        #: The constraint forces are exact, so this only removes the integrator's
+        #: drift and pulls a lock to a new target (in ~5/w s); stops take their
+        #: arrivals as impacts. Its eigenvalues -w bound an explicit step to ~3/w,
+        #: so a stiffer correction costs evaluations without adding accuracy.
+        self.constraint_frequency = 1.0
         self._mass_states: dict[int, Any] = {}
         self._equalities: dict[int, Equality] = {}
         self.com_state_out_msg = CenterOfMassStateMsg(f"{name}.com_state_out_msg")
@@ -562,6 +507,7 @@ class Scene(DynamicObject):
         self._lim_lo = np.array([j.range[i][0] for i in limited])
         self._lim_hi = np.array([j.range[i][1] for i in limited])
         self._constraint_force = np.zeros(nv)
+        self._impulse = np.zeros(nv)
 
     def _load_xml_actuators(self) -> None:
         a = self.vehicle.actuators
@@ -906,6 +852,17 @@ class Scene(DynamicObject):
         nq, nv = self.nq, self.nv
         q, v = self.y[:nq], self.y[nq : nq + nv]
         be = self.backend
+        self._set_backend_state(q, v)
+        be.forward_kinematics()
+        slots = self._kin_slots
+        _k.publish_kinematics(
+            be.frame_r_N, be.frame_v_N, be.frame_dcm_NF, be.frame_omega_F, self._frame_rows,
+            self._origin, self._origin_v, q, v, self._joint_q, self._joint_v, slots.array,
+            slots.starts["frames"], slots.times["frames"], slots.starts["pos"],
+            slots.times["pos"], slots.starts["vel"], slots.times["vel"], t)
+        slots.push()
+
+    def _set_backend_state(self, q: np.ndarray, v: np.ndarray) -> None:
         if self._galilean:
             # Floating, co-moving origin: the backend sees the vehicle relative to
             # its first free body, in position and in velocity. The backends'
@@ -915,20 +872,33 @@ class Scene(DynamicObject):
             # spatial-vector algebra (Pinocchio's ABA) loses ~1e-7 rad/s^2 in the
             # body rates, at 10^7 m world-frame lever arms lose ~1e-9 m.
             # Positions and velocities get the offsets back when published.
-            q_s, v_s = self._q_shifted, self._v_shifted
-            _k.shift_to_origin(q, v, self._free_pos, self._free_vel, q_s, v_s,
-                               self._origin, self._origin_v)
-            be.set_state(q_s, v_s)
+            _k.shift_to_origin(q, v, self._free_pos, self._free_vel, self._q_shifted,
+                               self._v_shifted, self._origin, self._origin_v)
+            self.backend.set_state(self._q_shifted, self._v_shifted)
         else:
-            be.set_state(q, v)
-        be.forward_kinematics()
-        slots = self._kin_slots
-        _k.publish_kinematics(
-            be.frame_r_N, be.frame_v_N, be.frame_dcm_NF, be.frame_omega_F, self._frame_rows,
-            self._origin, self._origin_v, q, v, self._joint_q, self._joint_v, slots.array,
-            slots.starts["frames"], slots.times["frames"], slots.starts["pos"],
-            slots.times["pos"], slots.starts["vel"], slots.times["vel"], t)
-        slots.push()
+            self.backend.set_state(q, v)
+
+    def accept_step(self, t: float, y: np.ndarray) -> None:
+        """Joint stops at an accepted step: a joint past its range is put back
+        on the limit, and a joint moving into its stop is stopped by an
+        inelastic impact, the impulse that zeroes its rate (and changes the
+        others' by M^-1 E^T lambda, so momentum goes where the tree sends it;
+        locked joints and joints resting on their stops take their share).
+        Between impacts the stop holds by its exact constraint force."""
+        if not len(self._lim_q):
+            return
+        nq, nv = self.nq, self.nv
+        q, v = y[:nq], y[nq : nq + nv]
+        n = _k.clamp_stops(q, v, self._lock_v, self._lim_q, self._lim_v, self._lim_lo,
+                           self._lim_hi, self._lim_free, self._c_dofs, self._c_target,
+                           self._c_sign, self._c_unit)
+        if not n:
+            return
+        self._set_backend_state(q, v)
+        self.backend.forward_kinematics()  # the mass matrix at the impact
+        minv = self.backend.solve_mass_matrix(self._c_unit[:n])
+        _k.solve_constraints(minv, n, self._c_dofs, self._c_target, self._c_sign, v,
+                             self._impulse, self._c_target, _NO_INDEX, _NO_INDEX, _NO_INDEX, t)
 
     def _before_models(self, t: float) -> None:
         if self._mass_states or self._mass_abs:
@@ -942,8 +912,11 @@ class Scene(DynamicObject):
         self._kinematics(t)
         be = self.backend
         r_C, v_C = be.system_com()
-        r_C, v_C = r_C + self._origin, v_C + self._origin_v
-        self.com_state_out_msg.write(time=t, mass=be.total_mass(), r_CN_N=r_C, v_CN_N=v_C)
+        com = self.com_state_out_msg.payload
+        com.mass[...] = be.total_mass()
+        np.add(r_C, self._origin, out=com.r_CN_N)
+        np.add(v_C, self._origin_v, out=com.v_CN_N)
+        self.com_state_out_msg.stamp(t)
         be.mass_matrix(self.mass_matrix_out_msg.payload.M)
         self.mass_matrix_out_msg.stamp(t)
 

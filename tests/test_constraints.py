@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from mbsim import RKF45, RK4, Scene, ScalarJointStateMsg, Simulation, SingleActuatorMsg
+from mbsim.attitude import mrp_to_dcm
 
 MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "models"
 BACKENDS = ["mujoco", "pinocchio"]
@@ -125,3 +126,63 @@ def test_stop_releases_when_the_torque_reverses():
     cmd.write(time=5.0, input=-2.0)
     sim.run(5.5)
     assert scene.q[0] < np.radians(45.0) - 0.01
+
+
+HUB_PANEL = """<mujoco><worldbody><body name="hub"><freejoint/>
+  <geom type="box" size="1 0.8 0.6" density="500"/>
+  <body name="panel" pos="1 0 0"><joint name="hinge" type="hinge" axis="0 1 0" range="-20 20"/>
+    <geom type="box" pos="0.8 0 0" size="0.8 0.4 0.02" density="300"/></body>
+</body></worldbody></mujoco>"""
+
+
+def momentum_and_energy(scene, bodies):
+    """Angular momentum about the system CoM (N) and kinetic energy, from messages."""
+    m = np.array([float(b.mass_properties_out_msg.payload.mass) for b in bodies])
+    states = [b.get_center_of_mass().state_out_msg.payload for b in bodies]
+    r = np.array([s.r_BN_N for s in states])
+    v = np.array([s.v_BN_N for s in states])
+    r_c, v_c = m @ r / m.sum(), m @ v / m.sum()
+    H, T = np.zeros(3), 0.0
+    for k, (b, s) in enumerate(zip(bodies, states)):
+        I_B, w = b.mass_properties_out_msg.payload.I_B, s.omega_BN_B
+        H += m[k] * np.cross(r[k] - r_c, v[k] - v_c) + mrp_to_dcm(s.sigma_BN).T @ (I_B @ w)
+        T += 0.5 * m[k] * (v[k] - v_c) @ (v[k] - v_c) + 0.5 * w @ I_B @ w
+    return H, T
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_arrival_at_a_stop_is_an_inelastic_impact(backend):
+    """A panel swung into its stop on a free hub at rest: no penetration, and
+    since the impulse is internal the angular momentum stays zero, so after a
+    perfectly inelastic impact everything is at rest in the CoM frame (the
+    kinetic energy there is lost) with the panel on its stop."""
+    scene = Scene.from_xml_string(HUB_PANEL, backend=backend,
+                                  integrator=RKF45(rtol=1e-10, atol=1e-12))
+    hub, panel = scene.get_body("hub"), scene.get_body("panel")
+    hinge = panel.get_scalar_joint("hinge")
+    rec = hinge.state_out_msg.recorder()
+    rate = hinge.state_dot_out_msg.recorder()
+    sim = Simulation(progress=False)
+    sim.add_task("dynamics", 0.01)
+    sim.add_model_to_task("dynamics", scene)
+    for r in (rec, rate):
+        sim.add_model_to_task("dynamics", r, priority=-10)
+    # Hinge at 0.5 rad/s, the hub counter-moving so that the momentum M v is zero.
+    M = scene.backend.mass_matrix()  # at the file's configuration
+    v_hub = -np.linalg.solve(M[:6, :6], M[:6, 6] * 0.5)
+    hub.set_velocity(v_hub[:3])
+    hub.set_attitude_rate(v_hub[3:])
+    hinge.set_velocity(0.5)  # reaches +20 deg within ~1 s
+    sim.initialize()
+    H0, T0 = momentum_and_energy(scene, [hub, panel])
+    sim.run(2.0)
+    H1, T1 = momentum_and_energy(scene, [hub, panel])
+    upper = np.radians(20.0)
+    assert np.max(rec.state) <= upper + 1e-12  # put back on the limit at every step
+    assert abs(rec.state[-1] - upper) < 1e-9
+    assert abs(rate.state[-1]) < 1e-9  # rigid with the hub after the impact
+    # Scale: the panel's ~13 kg m^2 about the hinge at 0.5 rad/s, ~6.5 N m s. The
+    # impact is located to the end of the step that crossed the limit, and the
+    # put-back changes M(q) under the rates: |H1| ~ 2e-8 here, 3e-9 of the scale.
+    assert np.linalg.norm(H0) < 1e-12 and np.linalg.norm(H1) < 1e-8 * 6.5
+    assert T0 > 0.5 and T1 < 1e-12 * T0

@@ -210,15 +210,15 @@ def test_duplicate_actuator_name():
 
 @pytest.mark.parametrize("n", [5, 40])
 def test_frame_attitude_conversion_is_robust_near_180_degrees(n):
+    from mbsim._kernels import mrp_from_dcm_NF_rows
     from mbsim.attitude import dcm_to_mrp
-    from mbsim.scene import _mrp_from_dcm_NF
 
     rng = np.random.default_rng(n)
     quat = rng.normal(size=(n, 4))
     quat[: n // 2, 0] *= 1e-3  # rotations close to 180 deg
     dcm_BN = quat_to_dcm(quat / np.linalg.norm(quat, axis=1)[:, None])
     out = np.zeros((n, 3))
-    _mrp_from_dcm_NF(np.swapaxes(dcm_BN, 1, 2).copy(), out)
+    mrp_from_dcm_NF_rows(np.swapaxes(dcm_BN, 1, 2).copy(), out)
     np.testing.assert_allclose(out, dcm_to_mrp(dcm_BN), atol=1e-14)
 
 

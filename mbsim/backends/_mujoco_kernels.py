@@ -21,7 +21,7 @@ from numba import types
 
 from mbsim._kernels import jit
 
-__all__ = ["forward_kinematics", "forward_dynamics", "solve_m"]
+__all__ = ["forward_kinematics", "forward_dynamics", "solve_m", "system_com"]
 
 
 def _load_libmujoco() -> None:
@@ -111,3 +111,23 @@ def forward_dynamics(m: int, d: int, tau: np.ndarray, frame_wrench_N: np.ndarray
 def solve_m(m: int, d: int, rhs: np.ndarray, out: np.ndarray, n: int) -> None:
     """out[:n] = rows of M^-1 rhs[:n] (both (>= n, nv)), on mjData's factorised M."""
     _solve(m, d, out.ctypes, rhs.ctypes, n)
+
+
+@jit
+def system_com(body_mass: np.ndarray, xipos: np.ndarray, cvel: np.ndarray,
+               subtree_com: np.ndarray, root: np.ndarray, r_C: np.ndarray,
+               v_C: np.ndarray) -> None:
+    """System CoM position ``r_C`` (3,) = subtree_com[0] and velocity ``v_C`` (3,):
+    the mass-weighted velocities of the body CoMs ``xipos`` (nbody, 3), each
+    from its body's ``cvel`` about ``subtree_com[root]``; ``body_mass`` (nbody,)."""
+    total, vx, vy, vz = 0.0, 0.0, 0.0, 0.0
+    for b in range(body_mass.size):
+        m, c = body_mass[b], subtree_com[root[b]]
+        ax, ay, az = xipos[b, 0] - c[0], xipos[b, 1] - c[1], xipos[b, 2] - c[2]
+        wx, wy, wz = cvel[b, 0], cvel[b, 1], cvel[b, 2]
+        vx += m * (cvel[b, 3] + wy * az - wz * ay)
+        vy += m * (cvel[b, 4] + wz * ax - wx * az)
+        vz += m * (cvel[b, 5] + wx * ay - wy * ax)
+        total += m
+    r_C[:] = subtree_com[0]
+    v_C[0], v_C[1], v_C[2] = vx / total, vy / total, vz / total

@@ -296,4 +296,5 @@ class MultibodyBackend(abc.ABC):
 
     @abc.abstractmethod
     def system_com(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(r_CN_N (3,), v_CN_N (3,))``: position and velocity of the system CoM."""
+        """``(r_CN_N (3,), v_CN_N (3,))``: position and velocity of the system CoM
+        (arrays the backend may reuse: copy to keep)."""

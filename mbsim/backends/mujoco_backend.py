@@ -82,6 +82,8 @@ class MujocoBackend(MultibodyBackend):
         self._qacc = np.zeros(m.nv)
         self._bias = np.zeros(m.nv)
         self._solve_out = np.zeros((0, m.nv))
+        self._body_root = np.ascontiguousarray(self.vehicle.bodies.root, dtype=np.int64)
+        self._r_C, self._v_C = np.zeros(3), np.zeros(3)
 
     def _frames_changed(self) -> None:
         # cvel's linear part is the velocity of the point subtree_com[root].
@@ -130,10 +132,9 @@ class MujocoBackend(MultibodyBackend):
         return self._bias
 
     def system_com(self) -> tuple[np.ndarray, np.ndarray]:
-        d = self.data
-        arm = d.xipos - d.subtree_com[self.vehicle.bodies.root]
-        v_com = d.cvel[:, 3:] + np.cross(d.cvel[:, :3], arm)
-        return d.subtree_com[0].copy(), self.body_mass @ v_com / self.body_mass.sum()
+        _k.system_com(self.body_mass, self._xipos, self._cvel, self._subtree_com,
+                      self._body_root, self._r_C, self._v_C)
+        return self._r_C, self._v_C
 
     def _mass_properties_changed(self, body_id: int) -> None:
         m, d, b = self.model, self.data, body_id
