@@ -393,19 +393,6 @@ def manifold_step(y: np.ndarray, dy: np.ndarray, h: float, out: np.ndarray,
 
 
 @jit
-def rk_combine(y: np.ndarray, K: np.ndarray, a: np.ndarray, n: int, h: float,
-               dy: np.ndarray, out: np.ndarray, eu_y: np.ndarray, eu_t: np.ndarray,
-               rot_q: np.ndarray, rot_v: np.ndarray) -> None:
-    """dy (nt,) = sum_{j<n} a[j] K[j] (K: (s, nt)); out = y ⊕ h dy."""
-    for i in range(dy.size):
-        s = 0.0
-        for j in range(n):
-            s += a[j] * K[j, i]
-        dy[i] = s
-    manifold_step(y, dy, h, out, eu_y, eu_t, rot_q, rot_v)
-
-
-@jit
 def lie_correct(dy: np.ndarray, h: float, k: np.ndarray, rot_v: np.ndarray) -> None:
     """Munthe-Kaas stage correction, in place on the stage derivative ``k`` (nt,).
 
@@ -428,6 +415,26 @@ def lie_correct(dy: np.ndarray, h: float, k: np.ndarray, rot_v: np.ndarray) -> N
         k[j] = wx + 0.5 * (ty * wz - tz * wy) + c * (tx * dot - n2 * wx)
         k[j + 1] = wy + 0.5 * (tz * wx - tx * wz) + c * (ty * dot - n2 * wy)
         k[j + 2] = wz + 0.5 * (tx * wy - ty * wx) + c * (tz * dot - n2 * wz)
+
+
+@jit
+def rk_combine(y: np.ndarray, K: np.ndarray, a: np.ndarray, n: int, h: float,
+               dy: np.ndarray, out: np.ndarray, eu_y: np.ndarray, eu_t: np.ndarray,
+               rot_q: np.ndarray, rot_v: np.ndarray, correct_last: bool) -> None:
+    """dy (nt,) = sum_{j<n} a[j] K[j] (K: (s, nt)); out = y ⊕ h dy.
+
+    With ``correct_last``, first applies :func:`lie_correct` to stage K[n-1],
+    whose algebra increment is still in ``dy`` (the combination that produced
+    that stage's state): one call per stage instead of two.
+    """
+    if correct_last:
+        lie_correct(dy, h, K[n - 1], rot_v)
+    for i in range(dy.size):
+        s = 0.0
+        for j in range(n):
+            s += a[j] * K[j, i]
+        dy[i] = s
+    manifold_step(y, dy, h, out, eu_y, eu_t, rot_q, rot_v)
 
 
 @jit
@@ -488,3 +495,34 @@ def point_mass_acceleration(mu: float, r: np.ndarray, out: np.ndarray) -> None:
         r2 = x * x + y * y + z * z
         f = -mu / (r2 * math.sqrt(r2))
         out[i, 0], out[i, 1], out[i, 2] = f * x, f * y, f * z
+
+
+@jit
+def point_mass_forces(mu: float, arena: np.ndarray, r_starts: np.ndarray,
+                      m_starts: np.ndarray, f_starts: np.ndarray, f_times: np.ndarray,
+                      t: float) -> None:
+    """Point-mass gravity on n targets, message to message: force (3 floats at
+    ``f_starts``) = -mu m r / |r|^3 with r (3 at ``r_starts``) and m (at
+    ``m_starts``), all (n,) offsets in ``arena``; stamps ``f_times`` with t."""
+    for i in range(r_starts.size):
+        s = r_starts[i]
+        x, y, z = arena[s], arena[s + 1], arena[s + 2]
+        r2 = x * x + y * y + z * z
+        f = -mu * arena[m_starts[i]] / (r2 * math.sqrt(r2))
+        o = f_starts[i]
+        arena[o], arena[o + 1], arena[o + 2] = f * x, f * y, f * z
+        arena[f_times[i]] = t
+
+
+@jit
+def finish_scene_derivative(v: np.ndarray, qacc: np.ndarray, ydot: np.ndarray) -> float:
+    """ydot[:nv] = v, ydot[nv:2nv] = qacc; returns sum(ydot), the evaluation's
+    non-finite checksum (a NaN or inf anywhere makes it non-finite)."""
+    nv = v.size
+    for i in range(nv):
+        ydot[i] = v[i]
+        ydot[nv + i] = qacc[i]
+    total = 0.0
+    for i in range(ydot.size):
+        total += ydot[i]
+    return total

@@ -103,8 +103,10 @@ class DynamicObject(Model):
     def _before_models(self, t: float) -> None:
         """Per evaluation, before the dynamics task: publish kinematics of ``self.y``."""
 
-    def _after_models(self, t: float) -> None:
-        """Per evaluation, after the dynamics task: fill ``self.ydot``'s configuration block."""
+    def _after_models(self, t: float) -> float:
+        """Per evaluation, after the dynamics task: fill ``self.ydot``'s configuration
+        block; return ``sum(self.ydot)`` (the non-finite checksum)."""
+        return float(self.ydot.sum())
 
     def _publish(self, t: float) -> None:
         """At a tick, after propagation: publish the outputs of the current state."""
@@ -185,11 +187,10 @@ class DynamicObject(Model):
         self._before_models(t)
         for update in self._updates:
             update(t)
-        self._after_models(t)
-        # One reduction instead of np.isfinite(...).all(): a NaN or inf anywhere
-        # makes the sum non-finite. The rare false alarm (a finite overflow) is
-        # cleared by the diagnosis, which checks element by element.
-        if not math.isfinite(self.ydot.sum()):
+        # One sum instead of np.isfinite(...).all(): a NaN or inf anywhere makes
+        # it non-finite. The rare false alarm (a finite overflow) is cleared by
+        # the diagnosis, which checks element by element.
+        if not math.isfinite(self._after_models(t)):
             self._diagnose_non_finite(t, y)
         return self.ydot
 

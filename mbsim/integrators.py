@@ -257,13 +257,14 @@ class ExplicitRungeKutta(Integrator):
              ) -> float | None:
         C, K, dy, ys = self.C, self._K, self._dy, self._y_stage
         eu_y, eu_t, rot_q, rot_v = self._manifold
+        correct, s = self._correct, self._stages
         K[0] = self._f(system, t, y)
-        for i in range(1, self._stages):
-            _k.rk_combine(y, K, self._rows[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v)
+        # Each combination first Lie-corrects the stage before it (stage 0 needs none).
+        for i in range(1, s):
+            _k.rk_combine(y, K, self._rows[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v,
+                          correct and i >= 2)
             K[i] = self._f(system, t + C[i] * h, ys)
-            if self._correct:
-                _k.lie_correct(dy, h, K[i], rot_v)
-        _k.rk_combine(y, K, self.B, self._stages, h, dy, y_out, eu_y, eu_t, rot_q, rot_v)
+        _k.rk_combine(y, K, self.B, s, h, dy, y_out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
         if self.E is None:
             return None
         _k.error_scale(y, y_out, self._atol, self._rtol, eu_y, eu_t, self._scale)

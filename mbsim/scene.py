@@ -991,7 +991,7 @@ class Scene(DynamicObject):
                              slots.starts["constraint_force"], slots.times["constraint_force"], t)
         slots.push()
 
-    def _after_models(self, t: float) -> None:
+    def _after_models(self, t: float) -> float:
         nq, nv = self.nq, self.nv
         q, v = self.y[:nq], self.y[nq : nq + nv]
         slots = self._load_slots
@@ -1010,9 +1010,7 @@ class Scene(DynamicObject):
             self._apply_constraints(q, v, qacc, t)
         if self._mass_states:
             self._mass_rates()
-        ydot = self.ydot
-        ydot[:nv] = v
-        ydot[nv : 2 * nv] = qacc
+        return _k.finish_scene_derivative(v, qacc, self.ydot)
 
     # -- system outputs ---------------------------------------------------------
     def total_mass(self) -> float:

@@ -28,8 +28,11 @@ from typing import Callable
 
 import numpy as np
 
+from mbsim._kernels import point_mass_forces
 from mbsim.errors import ConfigurationError
-from mbsim.messages import FrameStateMsg, InertialForceAtSiteMsg, InMsg, MassPropertiesMsg, MessageGroup
+from mbsim.effects.gravity_models import PointMassGravityModel
+from mbsim.messages import (FrameStateMsg, InertialForceAtSiteMsg, InMsg, KernelSlots,
+                            MassPropertiesMsg, MessageGroup)
 from mbsim.model import Model
 
 __all__ = ["NBodyGravity"]
@@ -102,7 +105,11 @@ class NBodyGravity(Model):
         self._mass = MessageGroup("mass", self.target_mass_in_msgs)
         self._force = MessageGroup("force_N", self.force_out_msgs)
         self._F_N = np.zeros((len(self.force_out_msgs), 3))
-        self._a_S = np.zeros((len(self.force_out_msgs), 3))
+        # Listing 5's case, one point-mass central body, is one compiled call
+        # from the target messages to the force messages.
+        only = self._sources[0].model if len(self._sources) == 1 else None
+        self._point_mass = only if type(only) is PointMassGravityModel else None
+        self._slots = KernelSlots({"r": self._r, "mass": self._mass}, {"force": self._force})
 
     def acceleration(self, t: float, r_PN_N: np.ndarray) -> np.ndarray:
         """Gravitational acceleration (m/s^2) in N at points r_PN_N (n, 3)."""
@@ -120,6 +127,14 @@ class NBodyGravity(Model):
 
     def update(self, t: float) -> None:
         if not self.force_out_msgs:
+            return
+        if self._point_mass is not None:
+            slots = self._slots
+            slots.pull()
+            point_mass_forces(self._point_mass.mu, slots.array, slots.starts["r"],
+                              slots.starts["mass"], slots.starts["force"],
+                              slots.times["force"], t)
+            slots.push()
             return
         F_N, r = self._F_N, self._r.gather()
         if len(self._sources) == 1:  # the common case: one central body, no temporaries
