@@ -38,13 +38,37 @@ linear acceleration back, ``a_N = R (a_B + omega x v_B)``.
 
 from __future__ import annotations
 
-import mujoco
+import ctypes
+
 import numpy as np
 import pinocchio as pin
 
-from mbsim.backends.base import MultibodyBackend, quat_to_dcm, skew
+from mbsim.backends import _pinocchio_kernels as _k
+from mbsim.backends.base import MultibodyBackend, quat_to_dcm
 
 __all__ = ["PinocchioBackend"]
+
+
+def _vector_view(items: list[np.ndarray], width: int, what: str) -> np.ndarray:
+    """One (n, width) array over the pin ``std::vector`` whose elements' first
+    members are ``items`` (views into pin's memory, one per element).
+
+    Pinocchio keeps oMi, v and fext as contiguous vectors of fixed-size
+    elements; reading them through one view replaces n Python-level accesses
+    per evaluation. The layout is checked here, once: a Pinocchio that stored
+    them otherwise fails loudly at backend construction, never silently.
+    """
+    addr = [int(x.ctypes.data) for x in items]
+    stride = 8 * width
+    if any(a != addr[0] + i * stride for i, a in enumerate(addr)):
+        raise RuntimeError(f"Pinocchio {pin.__version__}: {what} is not a contiguous vector of "
+                           f"{width} doubles per element; this backend cannot read it")
+    buf = (ctypes.c_double * (len(addr) * width)).from_address(addr[0])
+    view = np.ctypeslib.as_array(buf).reshape(len(addr), width)
+    first = np.asarray(items[0]).reshape(-1, order="F")
+    if not np.array_equal(view[0, : first.size], first):
+        raise RuntimeError(f"Pinocchio {pin.__version__}: {what} element layout not understood")
+    return view
 
 _UNIT_AXES = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
 
@@ -111,18 +135,15 @@ class PinocchioBackend(MultibodyBackend):
             [joints.qpos_adr[k] + (3 if types[k] == "free" else 0) + np.arange(4) for k in quat_joints],
             dtype=int,
         ).reshape(-1, 4)
-        self._quat_dst = self._quat_idx[:, [3, 0, 1, 2]]  # w, x, y, z -> x, y, z, w
-        self._scalar_q = joints.qpos_adr[scalar].astype(int)
-        self._scalar_q0 = self.vehicle.qpos0[self._scalar_q]
-        # per free joint: index, row in the quaternion table, linear and angular dofs, armature
-        self._free = [
-            (i, quat_joints.index(k), slice(joints.dof_adr[k], joints.dof_adr[k] + 3),
-             slice(joints.dof_adr[k] + 3, joints.dof_adr[k] + 6), float(joints.armature[k]))
-            for i, k in enumerate(k for k, t in enumerate(types) if t == "free")
-        ]
-        self._omega_x_v = np.zeros((len(self._free), 3))  # omega x v_B per free joint
-        self._quat = np.zeros((len(quat_joints), 4))
-        self._quat_conj = np.zeros((len(quat_joints), 4))
+        self._scalar_q = np.ascontiguousarray(joints.qpos_adr[scalar], dtype=np.int64)
+        self._scalar_q0 = np.ascontiguousarray(self.vehicle.qpos0[self._scalar_q], dtype=float)
+        # Free joints: row in the quaternion table, first translation dof, its armature.
+        free = [k for k, t in enumerate(types) if t == "free"]
+        self._free_quat = np.array([quat_joints.index(k) for k in free], dtype=np.int64)
+        self._free_lin = np.array([joints.dof_adr[k] for k in free], dtype=np.int64)
+        self._free_arm = np.array([float(joints.armature[k]) for k in free])
+        self._omega_x_v = np.zeros((len(free), 3))  # omega x v_B per free joint
+        self._quat = np.zeros((len(quat_joints), 4))  # normalised, w x y z
         self._q_pin = pin.neutral(model)
         self._v_pin = np.zeros(self.nv)
         self._tau_pin = np.zeros(self.nv)
@@ -131,6 +152,10 @@ class PinocchioBackend(MultibodyBackend):
         self._fext = pin.StdVec_Force()
         for _ in range(model.njoints):
             self._fext.append(pin.Force.Zero())
+        n = model.njoints
+        self._oMi = _vector_view([self.data.oMi[j].rotation for j in range(n)], 12, "data.oMi")
+        self._vJ = _vector_view([self.data.v[j].vector for j in range(n)], 6, "data.v")
+        self._fext_all = _vector_view([self._fext[j].vector for j in range(n)], 6, "fext")
 
     def _update_joint_inertia(self, j: int) -> None:
         """Sum the inertias of the bodies carried by pin joint j, in its frame."""
@@ -150,120 +175,53 @@ class PinocchioBackend(MultibodyBackend):
         self._update_joint_inertia(int(self._body_joint[body_id]))
 
     def _frames_changed(self) -> None:
-        b, nf = self.frame_body, self.nframes
-        joint = self._body_joint[b]
+        b = self.frame_body
+        self._frame_joint = np.ascontiguousarray(self._body_joint[b], dtype=np.int64)
         R_JB = self._body_R_JB[b]
         self._frame_p_JF = self._body_p_JB[b] + np.einsum("fij,fj->fi", R_JB, self.frame_pos_F_B)
-        self._frame_R_JF = R_JB @ self.frame_dcm_BF
-        # joint twist [v_J, w_J] -> [velocity of the frame origin in J axes, w_F]
-        skew_p = skew(self._frame_p_JF)
-        self._twist_map = np.zeros((nf, 6, 6))
-        self._twist_map[:, :3, :3] = np.eye(3)
-        self._twist_map[:, :3, 3:] = -skew_p
-        self._twist_map[:, 3:, 3:] = self._frame_R_JF.transpose(0, 2, 1)
-        # wrench at the frame origin, J axes -> the same wrench about the joint origin
-        self._wrench_map = np.zeros((nf, 6, 6))
-        self._wrench_map[:, :3, :3] = np.eye(3)
-        self._wrench_map[:, 3:, :3] = skew_p
-        self._wrench_map[:, 3:, 3:] = np.eye(3)
-        # Views into pin's Data, one per frame: they follow every forwardKinematics.
-        data = self.data
-        self._rot_views = [data.oMi[int(j)].rotation for j in joint]
-        self._pos_views = [data.oMi[int(j)].translation for j in joint]
-        self._twist_views = [data.v[int(j)].vector for j in joint]
-        used, slot = np.unique(joint, return_inverse=True)
-        self._fext_views = [self._fext[int(j)].vector for j in used]
-        for f in self._fext:
-            f.setZero()
-        self._frame_to_joint = np.zeros((len(used), nf))
-        self._frame_to_joint[slot, np.arange(nf)] = 1.0
-        self._joint_wrench = np.zeros((len(used), 6))
-        self._R_NJ = np.zeros((nf, 3, 3))
-        self._p_NJ = np.zeros((nf, 3))
-        self._joint_twist = np.zeros((nf, 6))
-        self._frame_twist = np.zeros((nf, 6))
-        self._frame_wrench_J = np.zeros((nf, 2, 3))
-        self._joint_wrench_f = np.zeros((nf, 6))
+        self._frame_R_JF = np.ascontiguousarray(R_JB @ self.frame_dcm_BF)
 
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
-        qp, vp = self._q_pin, self._v_pin
-        qp[:] = q
-        qp[self._scalar_q] -= self._scalar_q0
-        vp[:] = v
-        if not len(self._quat):
-            return
-        qp[self._quat_dst] = q[self._quat_idx]
-        qp[:] = pin.normalize(self.model, qp)
-        np.take(qp, self._quat_dst, out=self._quat)  # normalised, w x y z
-        # MuJoCo's C quaternion helpers: cheaper than numpy calls on single 3-vectors
-        for i, row, lin, ang, _ in self._free:
-            mujoco.mju_negQuat(self._quat_conj[row], self._quat[row])
-            mujoco.mju_rotVecQuat(vp[lin], v[lin], self._quat_conj[row])
-            mujoco.mju_cross(self._omega_x_v[i], vp[ang], vp[lin])
+        _k.set_state(q, v, self._q_pin, self._v_pin, self._scalar_q, self._scalar_q0,
+                     self._quat_idx, self._quat, self._free_quat, self._free_lin, self._omega_x_v)
 
     def forward_kinematics(self) -> None:
         if not self.nframes:
             return  # aba computes its own kinematics
         pin.forwardKinematics(self.model, self.data, self._q_pin, self._v_pin)
-        R = self._R_NJ
-        R[:] = self._rot_views
-        self._p_NJ[:] = self._pos_views
-        self._joint_twist[:] = self._twist_views
-        twist = self._frame_twist
-        np.matmul(R, self._frame_p_JF[:, :, None], out=self.frame_r_N[:, :, None])
-        self.frame_r_N += self._p_NJ
-        np.matmul(R, self._frame_R_JF, out=self.frame_dcm_NF)
-        np.matmul(self._twist_map, self._joint_twist[:, :, None], out=twist[:, :, None])
-        np.matmul(R, twist[:, :3, None], out=self.frame_v_N[:, :, None])
-        self.frame_omega_F[:] = twist[:, 3:]
+        _k.frames(self._oMi, self._vJ, self._frame_joint, self._frame_p_JF, self._frame_R_JF,
+                  self.frame_r_N, self.frame_dcm_NF, self.frame_v_N, self.frame_omega_F)
 
     def forward_dynamics(self, tau: np.ndarray, frame_wrench_N: np.ndarray) -> np.ndarray:
-        # rows [f; t] @ R_NJ = [f_J; t_J], moved to the joint origin, summed per joint
-        w = self._frame_wrench_J
-        np.matmul(frame_wrench_N.reshape(-1, 2, 3), self._R_NJ, out=w)
-        np.matmul(self._wrench_map, w.reshape(-1, 6, 1), out=self._joint_wrench_f[:, :, None])
-        np.matmul(self._frame_to_joint, self._joint_wrench_f, out=self._joint_wrench)
-        for view, row in zip(self._fext_views, self._joint_wrench):
-            view[:] = row
-        tp = self._tau_pin
-        tp[:] = tau
-        for i, row, lin, _, armature in self._free:
-            mujoco.mju_rotVecQuat(tp[lin], tau[lin], self._quat_conj[row])
-            if armature:
-                # MuJoCo's armature resists the world-frame acceleration
-                # R (a_B + omega x v_B), pin's resists a_B: remove the difference.
-                tp[lin] -= armature * self._omega_x_v[i]
-        ddq = pin.aba(self.model, self.data, self._q_pin, self._v_pin, tp, self._fext)
-        qacc = self._qacc
-        qacc[:] = ddq
-        for i, row, lin, _, _ in self._free:
-            mujoco.mju_rotVecQuat(qacc[lin], ddq[lin] + self._omega_x_v[i], self._quat[row])
-        return qacc
-
-    def _to_mbsim_rows(self, x: np.ndarray) -> None:
-        """Rotate the free joints' linear rows of x (nv,) or (nv, n) into world axes, in place."""
-        for _, row, lin, _, _ in self._free:
-            x[lin] = quat_to_dcm(self._quat[row]) @ x[lin]
+        # oMi holds the poses of forward_kinematics, at the same state aba uses.
+        _k.loads(frame_wrench_N, self._frame_joint, self._frame_p_JF, self._oMi, self._fext_all,
+                 tau, self._tau_pin, self._quat, self._free_quat, self._free_lin,
+                 self._free_arm, self._omega_x_v)
+        ddq = pin.aba(self.model, self.data, self._q_pin, self._v_pin, self._tau_pin, self._fext)
+        _k.accelerations(ddq, self._qacc, self._quat, self._free_quat, self._free_lin,
+                         self._omega_x_v)
+        return self._qacc
 
     def mass_matrix(self, out: np.ndarray | None = None) -> np.ndarray:
         if out is None:
             out = np.empty((self.nv, self.nv))
-        out[:] = pin.crba(self.model, self.data, self._q_pin)
-        lower = np.tril_indices(self.nv, -1)
-        out[lower] = out.T[lower]  # pin 3 fills only the upper triangle
-        self._to_mbsim_rows(out)
-        self._to_mbsim_rows(out.T)
+        out[:] = pin.crba(self.model, self.data, self._q_pin)  # upper triangle (pin 3)
+        _k.mass_matrix_to_world(out, self._quat, self._free_quat, self._free_lin)
         return out
+
+    def _to_mbsim_rows(self, x: np.ndarray) -> None:
+        """Rotate the free joints' linear rows of x (nv,) into world axes, in place."""
+        _k.free_rows_to_world(x.reshape(self.nv, 1), self._quat, self._free_quat, self._free_lin)
 
     def bias_forces(self) -> np.ndarray:
         # qacc = 0 is the pin acceleration a_B = -(omega x v_B); MuJoCo's armature
         # sees no acceleration there, pin's does (see forward_dynamics).
         a = np.zeros(self.nv)
-        for i, _, lin, _, _ in self._free:
-            a[lin] = -self._omega_x_v[i]
+        for i, d in enumerate(self._free_lin):
+            a[d : d + 3] = -self._omega_x_v[i]
         self._bias[:] = pin.rnea(self.model, self.data, self._q_pin, self._v_pin, a)
-        for i, _, lin, _, armature in self._free:
-            self._bias[lin] += armature * self._omega_x_v[i]
+        for i, d in enumerate(self._free_lin):
+            self._bias[d : d + 3] += self._free_arm[i] * self._omega_x_v[i]
         self._to_mbsim_rows(self._bias)
         return self._bias
 

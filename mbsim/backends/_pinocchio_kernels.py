@@ -1,0 +1,172 @@
+"""Compiled kernels of the Pinocchio backend: the arithmetic around pin's calls.
+
+Pinocchio's Python API hands out one small object per joint (``data.oMi[j]``,
+``data.v[j]``, ``fext[j]``); reading or writing them one by one costs ~1 us
+each. The backend instead views each of these ``std::vector`` s as one numpy
+array (see ``PinocchioBackend._vector_view``) and these kernels do the frame
+and state conversions over all joints in one call.
+
+Layouts (pin's, in its own memory): ``oMi`` (njoints, 12) = [rotation
+column-major (9), translation (3)] per joint, the joint's pose in the world;
+``vJ`` (njoints, 6) = [linear, angular] spatial velocity of the joint in its
+own axes; ``fext`` (njoints, 6) = [force, torque] in joint axes about its
+origin. Free joints (k,): ``free_quat`` row of their quaternion in ``quat``
+(nquat, 4, w x y z, normalised), ``free_lin`` first dof of the translation,
+``free_arm`` the translation's armature.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mbsim._kernels import jit
+
+__all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
+           "mass_matrix_to_world"]
+
+
+@jit
+def _rotate(q: np.ndarray, x: float, y: float, z: float, sign: float, out: np.ndarray) -> None:
+    """out (3,) = R(q) [x, y, z] (sign +1) or R(q)^T [x, y, z] (sign -1), q = w x y z."""
+    w, a, b, c = q[0], sign * q[1], sign * q[2], sign * q[3]
+    # v' = v + 2 w (u x v) + 2 u x (u x v), u = (a, b, c)
+    tx, ty, tz = 2.0 * (b * z - c * y), 2.0 * (c * x - a * z), 2.0 * (a * y - b * x)
+    out[0] = x + w * tx + (b * tz - c * ty)
+    out[1] = y + w * ty + (c * tx - a * tz)
+    out[2] = z + w * tz + (a * ty - b * tx)
+
+
+@jit
+def set_state(q: np.ndarray, v: np.ndarray, q_pin: np.ndarray, v_pin: np.ndarray,
+              scalar_q: np.ndarray, scalar_q0: np.ndarray, quat_idx: np.ndarray,
+              quat: np.ndarray, free_quat: np.ndarray, free_lin: np.ndarray,
+              omega_x_v: np.ndarray) -> None:
+    """mbsim's (MuJoCo's) q (nq,), v (nv,) -> pin's q_pin, v_pin.
+
+    Hinges and slides ``scalar_q`` (s,) are shifted by their reference
+    ``scalar_q0``; each quaternion at ``quat_idx`` (nquat, 4, w x y z in q) is
+    normalised into ``quat`` and stored x y z w in q_pin; a free joint's linear
+    velocity goes to body axes, v_B = R^T v_N, and ``omega_x_v`` (k, 3) gets
+    omega x v_B for the acceleration conversion.
+    """
+    q_pin[:] = q
+    for i in range(scalar_q.size):
+        q_pin[scalar_q[i]] -= scalar_q0[i]
+    for r in range(quat_idx.shape[0]):
+        w, x, y, z = q[quat_idx[r, 0]], q[quat_idx[r, 1]], q[quat_idx[r, 2]], q[quat_idx[r, 3]]
+        n = math.sqrt(w * w + x * x + y * y + z * z)
+        quat[r, 0], quat[r, 1], quat[r, 2], quat[r, 3] = w / n, x / n, y / n, z / n
+        q_pin[quat_idx[r, 0]] = x / n
+        q_pin[quat_idx[r, 1]] = y / n
+        q_pin[quat_idx[r, 2]] = z / n
+        q_pin[quat_idx[r, 3]] = w / n
+    v_pin[:] = v
+    for i in range(free_lin.size):
+        d = free_lin[i]
+        _rotate(quat[free_quat[i]], v[d], v[d + 1], v[d + 2], -1.0, v_pin[d : d + 3])
+        wx, wy, wz = v_pin[d + 3], v_pin[d + 4], v_pin[d + 5]
+        vx, vy, vz = v_pin[d], v_pin[d + 1], v_pin[d + 2]
+        omega_x_v[i, 0] = wy * vz - wz * vy
+        omega_x_v[i, 1] = wz * vx - wx * vz
+        omega_x_v[i, 2] = wx * vy - wy * vx
+
+
+@jit
+def frames(oMi: np.ndarray, vJ: np.ndarray, frame_joint: np.ndarray, frame_p_JF: np.ndarray,
+           frame_R_JF: np.ndarray, r_N: np.ndarray, dcm_NF: np.ndarray, v_N: np.ndarray,
+           omega_F: np.ndarray) -> None:
+    """Frames (nf,) fixed to joints ``frame_joint`` at ``frame_p_JF`` (nf, 3) with
+    axes ``frame_R_JF`` (nf, 3, 3): world position, axes, origin velocity
+    (world axes) and angular velocity (frame axes), from pin's oMi and vJ."""
+    for i in range(frame_joint.size):
+        j = frame_joint[i]
+        X, t = oMi[j], vJ[j]
+        p, RJF = frame_p_JF[i], frame_R_JF[i]
+        # R_NJ[a, b] = X[3 b + a] (column-major)
+        vx = t[0] + t[4] * p[2] - t[5] * p[1]  # v_J + w_J x p_JF
+        vy = t[1] + t[5] * p[0] - t[3] * p[2]
+        vz = t[2] + t[3] * p[1] - t[4] * p[0]
+        for a in range(3):
+            r_N[i, a] = X[9 + a] + X[a] * p[0] + X[3 + a] * p[1] + X[6 + a] * p[2]
+            v_N[i, a] = X[a] * vx + X[3 + a] * vy + X[6 + a] * vz
+            for b in range(3):
+                dcm_NF[i, a, b] = X[a] * RJF[0, b] + X[3 + a] * RJF[1, b] + X[6 + a] * RJF[2, b]
+            omega_F[i, a] = RJF[0, a] * t[3] + RJF[1, a] * t[4] + RJF[2, a] * t[5]
+
+
+@jit
+def loads(frame_wrench_N: np.ndarray, frame_joint: np.ndarray, frame_p_JF: np.ndarray,
+          oMi: np.ndarray, fext: np.ndarray, tau: np.ndarray, tau_pin: np.ndarray,
+          quat: np.ndarray, free_quat: np.ndarray, free_lin: np.ndarray,
+          free_arm: np.ndarray, omega_x_v: np.ndarray) -> None:
+    """Frame wrenches (nf, 6) [force, torque] in world axes at the frame origins
+    -> ``fext`` about the joint origins in joint axes; ``tau`` (nv,) -> ``tau_pin``
+    with free joints' forces in body axes, less MuJoCo's armature difference."""
+    fext[:] = 0.0
+    for i in range(frame_joint.size):
+        j = frame_joint[i]
+        X, p, w = oMi[j], frame_p_JF[i], frame_wrench_N[i]
+        fx = X[0] * w[0] + X[1] * w[1] + X[2] * w[2]  # R^T f: row b of R^T = column b of R
+        fy = X[3] * w[0] + X[4] * w[1] + X[5] * w[2]
+        fz = X[6] * w[0] + X[7] * w[1] + X[8] * w[2]
+        nx = X[0] * w[3] + X[1] * w[4] + X[2] * w[5]
+        ny = X[3] * w[3] + X[4] * w[4] + X[5] * w[5]
+        nz = X[6] * w[3] + X[7] * w[4] + X[8] * w[5]
+        fext[j, 0] += fx
+        fext[j, 1] += fy
+        fext[j, 2] += fz
+        fext[j, 3] += nx + p[1] * fz - p[2] * fy
+        fext[j, 4] += ny + p[2] * fx - p[0] * fz
+        fext[j, 5] += nz + p[0] * fy - p[1] * fx
+    tau_pin[:] = tau
+    for i in range(free_lin.size):
+        d = free_lin[i]
+        # MuJoCo's armature resists the world-frame acceleration R (a_B + omega x v_B),
+        # pin's resists a_B: remove the difference.
+        _rotate(quat[free_quat[i]], tau[d], tau[d + 1], tau[d + 2], -1.0, tau_pin[d : d + 3])
+        for k in range(3):
+            tau_pin[d + k] -= free_arm[i] * omega_x_v[i, k]
+
+
+@jit
+def accelerations(ddq: np.ndarray, qacc: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
+                  free_lin: np.ndarray, omega_x_v: np.ndarray) -> None:
+    """pin's ddq (nv,) -> mbsim's qacc: a free joint's a_N = R (a_B + omega x v_B)."""
+    qacc[:] = ddq
+    for i in range(free_lin.size):
+        d = free_lin[i]
+        _rotate(quat[free_quat[i]], ddq[d] + omega_x_v[i, 0], ddq[d + 1] + omega_x_v[i, 1],
+                ddq[d + 2] + omega_x_v[i, 2], 1.0, qacc[d : d + 3])
+
+
+@jit
+def free_rows_to_world(x: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
+                       free_lin: np.ndarray) -> None:
+    """Rotate the free joints' linear rows of x (nv, m) into world axes, in place."""
+    tmp = np.empty(3)
+    for i in range(free_lin.size):
+        d = free_lin[i]
+        for c in range(x.shape[1]):
+            _rotate(quat[free_quat[i]], x[d, c], x[d + 1, c], x[d + 2, c], 1.0, tmp)
+            x[d, c], x[d + 1, c], x[d + 2, c] = tmp[0], tmp[1], tmp[2]
+
+
+@jit
+def mass_matrix_to_world(M: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
+                         free_lin: np.ndarray) -> None:
+    """pin's mass matrix (nv, nv), upper triangle filled -> mbsim's, in place:
+    symmetric, with the free joints' translation rows and columns in world
+    axes (T M T^T, T = R on those blocks)."""
+    nv = M.shape[0]
+    for i in range(nv):
+        for j in range(i + 1, nv):
+            M[j, i] = M[i, j]
+    free_rows_to_world(M, quat, free_quat, free_lin)
+    tmp = np.empty(3)
+    for i in range(free_lin.size):
+        d = free_lin[i]
+        for r in range(nv):
+            _rotate(quat[free_quat[i]], M[r, d], M[r, d + 1], M[r, d + 2], 1.0, tmp)
+            M[r, d], M[r, d + 1], M[r, d + 2] = tmp[0], tmp[1], tmp[2]
