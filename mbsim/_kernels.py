@@ -201,26 +201,24 @@ def assemble_loads(arena: np.ndarray, q: np.ndarray, v: np.ndarray,
 # -- scene: joint locks and stops ------------------------------------------------------
 
 @jit
-def constraint_rows(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.ndarray,
-                    lock_v: np.ndarray, lock_starts: np.ndarray, lim_q: np.ndarray,
+def constraint_rows(q: np.ndarray, v: np.ndarray, lock_v: np.ndarray, lim_q: np.ndarray,
                     lim_v: np.ndarray, lim_lo: np.ndarray, lim_hi: np.ndarray,
-                    lim_free: np.ndarray, w: float, dofs: np.ndarray, target: np.ndarray,
+                    lim_free: np.ndarray, dofs: np.ndarray, target: np.ndarray,
                     sign: np.ndarray, unit: np.ndarray) -> int:
-    """Select the active constraint rows; returns their number n.
+    """Select the constraint rows active in a derivative evaluation; returns n.
 
-    Locks (``lock_*``, (l,)): joint q at ``lock_q`` held at the message value at
-    ``lock_starts``. Stops (``lim_*``, (s,)): active while the joint is at or
-    beyond [lo, hi] and not locked (``lim_free``, bool). Row i gets its dof
-    ``dofs[i]``, Baumgarte target acceleration ``target[i]`` = -w^2 e - 2 w de/dt,
-    ``sign[i]`` (0: bilateral, +1: lower stop pushes up, -1: upper pushes down),
-    and ``unit[i]`` (nv,) = e_dof, the right-hand side for M^-1 rows.
+    Every lock (dofs ``lock_v`` (l,)) and every stop (``lim_*`` (s,): position
+    index, dof, range, and ``lim_free``, False where a lock overrides it) whose
+    joint is at or beyond its range. Each row holds its joint's rate: ``dofs[i]``,
+    ``target[i]`` = 0 (acceleration), ``sign[i]`` (0: bilateral, +1: a lower
+    stop that may only push up, -1: an upper one) and ``unit[i]`` (nv,) = e_dof,
+    the right-hand side of the M^-1 rows. Position and rate errors are
+    corrected between steps (:func:`step_projection`), not here, so the
+    constraints add no stiffness to the ODE.
     """
-    kp, kd = w * w, 2.0 * w
     n = 0
-    for i in range(lock_q.size):
-        dofs[n] = lock_v[i]
-        target[n] = -kp * (q[lock_q[i]] - arena[lock_starts[i]]) - kd * v[lock_v[i]]
-        sign[n] = 0.0
+    for i in range(lock_v.size):
+        dofs[n], sign[n] = lock_v[i], 0.0
         n += 1
     for i in range(lim_q.size):
         if not lim_free[i]:
@@ -228,36 +226,38 @@ def constraint_rows(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.
         x = q[lim_q[i]]
         if x >= lim_hi[i]:
             dofs[n], sign[n] = lim_v[i], -1.0
-            target[n] = -kp * (x - lim_hi[i]) - kd * v[lim_v[i]]
             n += 1
         elif x <= lim_lo[i]:
             dofs[n], sign[n] = lim_v[i], 1.0
-            target[n] = -kp * (x - lim_lo[i]) - kd * v[lim_v[i]]
             n += 1
     for i in range(n):
+        target[i] = 0.0
         unit[i, :] = 0.0
         unit[i, dofs[i]] = 1.0
     return n
 
 
 @jit
-def clamp_stops(q: np.ndarray, v: np.ndarray, lock_v: np.ndarray, lim_q: np.ndarray,
-                lim_v: np.ndarray, lim_lo: np.ndarray, lim_hi: np.ndarray,
-                lim_free: np.ndarray, dofs: np.ndarray, target: np.ndarray,
-                sign: np.ndarray, unit: np.ndarray) -> int:
-    """Project an accepted state onto the joint stops; returns the impact rows n.
+def step_projection(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.ndarray,
+                    lock_v: np.ndarray, lock_starts: np.ndarray, decay: float,
+                    lim_q: np.ndarray, lim_v: np.ndarray, lim_lo: np.ndarray,
+                    lim_hi: np.ndarray, lim_free: np.ndarray, dofs: np.ndarray,
+                    target: np.ndarray, sign: np.ndarray, unit: np.ndarray) -> int:
+    """Rows of the velocity correction at the end of an accepted step; returns n.
 
-    Every free stop (``lim_*`` as in :func:`constraint_rows`) whose joint is
-    past its range is put back on the limit (``q`` (nq,) in place). If a joint
-    on a limit moves into it, the impact rows are, as in
-    :func:`constraint_rows` but on velocities: every lock (dofs ``lock_v``,
-    bilateral, target: its present rate, so the impulse leaves it alone), and
-    every stop on its limit not moving away (target rate 0, unilateral);
-    otherwise n = 0 (no impact).
+    Locks (``lock_*`` (l,)): joint q at ``lock_q`` held at the message value at
+    ``lock_starts``; its position error is multiplied by ``decay`` (in place,
+    exp(-w h): unconditionally stable whatever the next step), and its row's
+    target rate is 0. Stops: a joint past its range is put back on the limit
+    (``q`` in place); stops on their limit and not moving away get a row with
+    target rate 0 (unilateral). If there is no lock and no stop moving into
+    its limit, n = 0: nothing to correct.
     """
     n, moving_in = 0, False
-    for i in range(lock_v.size):
-        dofs[n], sign[n], target[n] = lock_v[i], 0.0, v[lock_v[i]]
+    for i in range(lock_q.size):
+        j, held = lock_q[i], arena[lock_starts[i]]
+        q[j] = held + (q[j] - held) * decay
+        dofs[n], sign[n], target[n] = lock_v[i], 0.0, 0.0
         n += 1
     for i in range(lim_q.size):
         if not lim_free[i]:
@@ -275,12 +275,38 @@ def clamp_stops(q: np.ndarray, v: np.ndarray, lock_v: np.ndarray, lim_q: np.ndar
             dofs[n], sign[n], target[n] = d, 1.0, 0.0
             moving_in = moving_in or v[d] < 0.0
             n += 1
-    if not moving_in:
+    if lock_q.size == 0 and not moving_in:
         return 0
     for i in range(n):
         unit[i, :] = 0.0
         unit[i, dofs[i]] = 1.0
     return n
+
+
+@jit
+def stop_crossing_error(q0: np.ndarray, q1: np.ndarray, lim_q: np.ndarray, lim_v: np.ndarray,
+                        lim_lo: np.ndarray, lim_hi: np.ndarray, lim_free: np.ndarray,
+                        scale: np.ndarray) -> float:
+    """How far a step overshot the stops it reached, in units of the tolerance.
+
+    For each free stop whose joint was strictly inside its range at the step's
+    start (``q0``) and is beyond it at its end (``q1``): the penetration divided
+    by ``scale`` of its tangent component (the dof ``lim_v``); returns the max
+    (0 if no stop was reached). An adaptive integrator rejects the step when
+    this exceeds 1, which locates the arrival at the stop to its tolerance.
+    """
+    worst = 0.0
+    for i in range(lim_q.size):
+        if not lim_free[i]:
+            continue
+        a, b = q0[lim_q[i]], q1[lim_q[i]]
+        if not lim_lo[i] < a < lim_hi[i]:
+            continue
+        depth = b - lim_hi[i] if b > lim_hi[i] else (lim_lo[i] - b if b < lim_lo[i] else 0.0)
+        e = depth / scale[lim_v[i]]
+        if e > worst:
+            worst = e
+    return worst
 
 
 @jit
@@ -297,8 +323,9 @@ def solve_constraints(minv_rows: np.ndarray, n: int, dofs: np.ndarray, target: n
     ``force`` (nv,) gets lam on the constrained dofs, 0 elsewhere. Constraint
     forces of the joints (dofs ``joint_v``) go to their messages.
 
-    The same equations on velocities (``qacc`` -> v, target 0) give the
-    impulse of an inelastic impact that stops the rows' joints.
+    The same equations on velocities (``qacc`` -> v, ``target`` -> rates) give
+    the impulse that corrects the rows' joint rates: an inelastic impact at a
+    stop, a lock taking out its drift.
     """
     force[:] = 0.0
     keep = np.ones(n, dtype=np.bool_)

@@ -178,8 +178,15 @@ class DynamicObject(Model):
         """Hook run once per interval before integration (rewiring checks)."""
 
     # -- the OdeSystem protocol used by integrators ---------------------------------
-    def accept_step(self, t: float, y: np.ndarray) -> None:
-        """An accepted step ended at ``(t, y)``; subclasses may project ``y`` in place."""
+    def event_error(self, y0: np.ndarray, y1: np.ndarray, scale: np.ndarray) -> float:
+        """Events inside a step from ``y0`` to ``y1`` (e.g. a joint reaching its
+        stop), in units of the integrator's tolerance ``scale`` (n_t,); > 1
+        makes an adaptive integrator retry with a shorter step. 0: none."""
+        return 0.0
+
+    def accept_step(self, t: float, y: np.ndarray, h: float) -> None:
+        """An accepted step of size ``h`` ended at ``(t, y)``; subclasses may
+        project ``y`` in place onto their constraints."""
 
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt at ``(t, y)``; returns the reused buffer ``self.ydot`` (n_t,)."""

@@ -12,8 +12,12 @@ The system protocol (implemented by :class:`mbsim.dynamics.DynamicObject`):
 * ``n_y``, ``n_t``: sizes.
 * ``manifold``: a :class:`Manifold` of those sizes.
 * ``derivative(t, y) -> (n_t,)`` array (may be a reused buffer: copy it).
-* ``accept_step(t, y)``: called with the end state of every accepted step;
-  may project it in place onto the system's constraints (joint stops).
+* ``event_error(y0, y1, scale) -> float``: events inside a step (a joint
+  reaching its stop) in units of the tolerance ``scale`` (n_t,); adaptive
+  methods reject steps where it exceeds 1, which locates the events.
+* ``accept_step(t, y, h)``: called with the end state of every accepted step
+  (of size h); may project it in place onto the system's constraints (joint
+  locks and stops).
 * ``tangent_names()``: a name for every tangent component (error messages).
 """
 
@@ -97,7 +101,8 @@ class OdeSystem(Protocol):
     manifold: Manifold
 
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray: ...
-    def accept_step(self, t: float, y: np.ndarray) -> None: ...
+    def event_error(self, y0: np.ndarray, y1: np.ndarray, scale: np.ndarray) -> float: ...
+    def accept_step(self, t: float, y: np.ndarray, h: float) -> None: ...
     def tangent_names(self) -> list[str]: ...
 
 
@@ -166,7 +171,7 @@ class Integrator(ABC):
             t = t0 + i * h
             self.step(system, t, y, h, out)
             y[:] = out
-            system.accept_step(t + h, y)
+            system.accept_step(t + h, y, h)
             self.n_steps += 1
 
     @abstractmethod
@@ -237,6 +242,8 @@ class ExplicitRungeKutta(Integrator):
         self.lie_correction = lie_correction
         self.h_next: float | None = None
         self._stages = len(self.B)
+        self._event_only = False  # the last step's error was an event's, not the dynamics'
+
 
     def prepare(self, system: OdeSystem) -> None:
         super().prepare(system)
@@ -268,7 +275,10 @@ class ExplicitRungeKutta(Integrator):
         if self.E is None:
             return None
         _k.error_scale(y, y_out, self._atol, self._rtol, eu_y, eu_t, self._scale)
-        return self._error_norm(h)
+        err = self._error_norm(h)
+        event = system.event_error(y, y_out, self._scale)
+        self._event_only = event > 1.0 >= err
+        return event if event > err else err
 
     def _error_norm(self, h: float) -> float:
         """Max-norm of the scaled error estimate; ``self._err`` keeps the components."""
@@ -291,9 +301,13 @@ class ExplicitRungeKutta(Integrator):
             last = h >= remaining * (1.0 - 1e-12)
             h_step = remaining if last else h
             err = self.step(system, t, y, h_step, out)
+            floor = max(self.min_step, 8 * math.ulp(max(abs(t), 1.0)))
+            if err > 1.0 and self._event_only and h_step * max(
+                    self.min_factor, self.safety * err ** exponent) < floor:
+                err = 1.0  # an event located as closely as min_step allows: take the step
             if err <= 1.0:
                 y[:] = out
-                system.accept_step(t + h_step, y)
+                system.accept_step(t + h_step, y, h_step)
                 self.n_steps += 1
                 factor = self.max_factor if err == 0.0 else min(
                     self.max_factor, self.safety * err ** exponent)
@@ -308,7 +322,7 @@ class ExplicitRungeKutta(Integrator):
                 factor = self.min_factor if not math.isfinite(err) else max(
                     self.min_factor, self.safety * err ** exponent)
                 h = h_step * factor
-                if h < max(self.min_step, 8 * math.ulp(max(abs(t), 1.0))):
+                if h < floor:
                     self._fail(system, t, h, y, out)
 
     def _fail(self, system: OdeSystem, t: float, h: float, y: np.ndarray, out: np.ndarray) -> None:

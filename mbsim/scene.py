@@ -404,13 +404,12 @@ class Scene(DynamicObject):
         self._joints: dict[int, ScalarJoint] = {}
         self._actuators: dict[str, _Actuator] = {}
         self._plan_version = -1
+        self._args: tuple | None = None  # see _kernel_args
         self._dirty = True
-        #: Natural frequency (rad/s) of the critically damped Baumgarte correction
-        #: of joint locks and stops: a violation e decays as e'' + 2 w e' + w^2 e = 0.
-        #: The constraint forces are exact, so this only removes the integrator's
-        #: drift and pulls a lock to a new target (in ~5/w s); stops take their
-        #: arrivals as impacts. Its eigenvalues -w bound an explicit step to ~3/w,
-        #: so a stiffer correction costs evaluations without adding accuracy.
+        #: Rate w (1/s) at which a locked joint's position error is taken out
+        #: between integration steps: the integrator's drift, or the gap to a new
+        #: lock value, decays as exp(-w t). It does not enter the ODE, so it
+        #: never limits the step.
         self.constraint_frequency = 1.0
         self._mass_states: dict[int, Any] = {}
         self._equalities: dict[int, Equality] = {}
@@ -786,6 +785,7 @@ class Scene(DynamicObject):
                     "derivative_mass_properties_in_msg, not both")
         self._plan_version = wiring_version()
         self._dirty = False
+        self._args = None
 
     @staticmethod
     def _ctrl_bounds(acts: list[SingleActuator]) -> tuple[np.ndarray, np.ndarray]:
@@ -798,6 +798,10 @@ class Scene(DynamicObject):
             self._rebuild()
 
     # -- DynamicObject hooks ---------------------------------------------------------
+    def _bind_states(self) -> None:
+        super()._bind_states()
+        self._args = None  # new state vector
+
     def reset(self, t: float) -> None:
         eqs = self.vehicle.equalities
         for i, kind in enumerate(eqs.type):
@@ -848,19 +852,43 @@ class Scene(DynamicObject):
     def _config_names_y(self) -> list[str]:
         return list(self._names_q) + [f"{n} (rate)" for n in self._names_v]
 
-    def _kinematics(self, t: float) -> None:
+    def _kernel_args(self) -> tuple:
+        """Argument tuples of the per-evaluation kernels, built once per plan and
+        state binding: the attribute, slice and dict lookups they replace would
+        cost more than the kernels' arithmetic. Rebuilt when the plan, the frame
+        set or the state vector changes (``self._args = None``)."""
         nq, nv = self.nq, self.nv
         q, v = self.y[:nq], self.y[nq : nq + nv]
+        be, ks, ls = self.backend, self._kin_slots, self._load_slots
+        shift = (q, v, self._free_pos, self._free_vel, self._q_shifted, self._v_shifted,
+                 self._origin, self._origin_v) if self._galilean else None
+        state = (self._q_shifted, self._v_shifted) if self._galilean else (q, v)
+        publish = (be.frame_r_N, be.frame_v_N, be.frame_dcm_NF, be.frame_omega_F,
+                   self._frame_rows, self._origin, self._origin_v, q, v, self._joint_q,
+                   self._joint_v, ks.array, ks.starts["frames"], ks.times["frames"],
+                   ks.starts["pos"], ks.times["pos"], ks.starts["vel"], ks.times["vel"])
+        loads = (ls.array, q, v, ls.starts["joint"], self._ja_dof, self._ja_gear, self._ja_lo,
+                 self._ja_hi, self._damping, self._stiff_q, self._stiff_v, self._stiff_k,
+                 self._stiff_ref, self._load_kind, self._load_frame, self._load_starts,
+                 self._load_gear, self._load_lo, self._load_hi, be.frame_dcm_NF, self._tau,
+                 self._frame_wrench)
+        rows = (q, v, self._lock_v, self._lim_q, self._lim_v, self._lim_lo, self._lim_hi,
+                self._lim_free)
+        buffers = (self._c_dofs, self._c_target, self._c_sign, self._c_unit)
+        solve_tail = (self._constraint_force, ls.array, self._joint_v,
+                      ls.starts["constraint_force"], ls.times["constraint_force"])
+        self._args = (q, v, shift, state, publish, loads, rows, buffers, solve_tail)
+        return self._args
+
+    def _kinematics(self, t: float) -> None:
+        q, v, shift, state, publish, *_ = self._args or self._kernel_args()
+        if shift is not None:
+            _k.shift_to_origin(*shift)  # see _set_backend_state
         be = self.backend
-        self._set_backend_state(q, v)
+        be.set_state(*state)
         be.forward_kinematics()
-        slots = self._kin_slots
-        _k.publish_kinematics(
-            be.frame_r_N, be.frame_v_N, be.frame_dcm_NF, be.frame_omega_F, self._frame_rows,
-            self._origin, self._origin_v, q, v, self._joint_q, self._joint_v, slots.array,
-            slots.starts["frames"], slots.times["frames"], slots.starts["pos"],
-            slots.times["pos"], slots.starts["vel"], slots.times["vel"], t)
-        slots.push()
+        _k.publish_kinematics(*publish, t)
+        self._kin_slots.push()
 
     def _set_backend_state(self, q: np.ndarray, v: np.ndarray) -> None:
         if self._galilean:
@@ -878,27 +906,46 @@ class Scene(DynamicObject):
         else:
             self.backend.set_state(q, v)
 
-    def accept_step(self, t: float, y: np.ndarray) -> None:
-        """Joint stops at an accepted step: a joint past its range is put back
-        on the limit, and a joint moving into its stop is stopped by an
-        inelastic impact, the impulse that zeroes its rate (and changes the
-        others' by M^-1 E^T lambda, so momentum goes where the tree sends it;
-        locked joints and joints resting on their stops take their share).
-        Between impacts the stop holds by its exact constraint force."""
+    def event_error(self, y0: np.ndarray, y1: np.ndarray, scale: np.ndarray) -> float:
+        """Arrivals at joint stops within a step, scaled by the tolerance (see
+        :func:`mbsim._kernels.stop_crossing_error`): an adaptive integrator
+        shortens the step until the arrival is located to its tolerance, so the
+        impact at the step's end finds the joint (almost) on its limit."""
         if not len(self._lim_q):
+            return 0.0
+        return _k.stop_crossing_error(y0[: self.nq], y1[: self.nq], self._lim_q, self._lim_v,
+                                      self._lim_lo, self._lim_hi, self._lim_free, scale)
+
+    def accept_step(self, t: float, y: np.ndarray, h: float) -> None:
+        """Correct an accepted step's end state onto the joint constraints.
+
+        Within a step, locks and active stops hold their joints' rates exactly
+        (see :meth:`_apply_constraints`); here, between steps, what the
+        integration left over is removed: a joint past its stop is put back on
+        the limit, and one impulse sets the rates of the constrained joints,
+        0 for a stop (an inelastic impact if the joint was moving into it) and
+        -k e for a lock with position error e, k = min(constraint_frequency,
+        1/h). The impulse changes the other joints' rates by M^-1 E^T lambda,
+        so momentum goes where the tree sends it, as in a real latch or stop.
+        """
+        if not self._has_constraints:
             return
         nq, nv = self.nq, self.nv
         q, v = y[:nq], y[nq : nq + nv]
-        n = _k.clamp_stops(q, v, self._lock_v, self._lim_q, self._lim_v, self._lim_lo,
-                           self._lim_hi, self._lim_free, self._c_dofs, self._c_target,
-                           self._c_sign, self._c_unit)
+        decay = math.exp(-float(self.constraint_frequency) * h)
+        slots = self._load_slots
+        slots.pull()
+        dofs, target, sign, unit = buffers = (self._args or self._kernel_args())[7]
+        n = _k.step_projection(q, v, slots.array, self._lock_q, self._lock_v,
+                               slots.starts["lock"], decay, self._lim_q, self._lim_v,
+                               self._lim_lo, self._lim_hi, self._lim_free, *buffers)
         if not n:
             return
         self._set_backend_state(q, v)
-        self.backend.forward_kinematics()  # the mass matrix at the impact
-        minv = self.backend.solve_mass_matrix(self._c_unit[:n])
-        _k.solve_constraints(minv, n, self._c_dofs, self._c_target, self._c_sign, v,
-                             self._impulse, self._c_target, _NO_INDEX, _NO_INDEX, _NO_INDEX, t)
+        self.backend.forward_kinematics()  # the mass matrix at the end of the step
+        minv = self.backend.solve_mass_matrix(unit[:n])
+        _k.solve_constraints(minv, n, dofs, target, sign, v, self._impulse, self._impulse,
+                             _NO_INDEX, _NO_INDEX, _NO_INDEX, t)
 
     def _before_models(self, t: float) -> None:
         if self._mass_states or self._mass_abs:
@@ -945,6 +992,7 @@ class Scene(DynamicObject):
         body.mass_properties_out_msg.write(time=t, mass=mass, c_B=com_B, I_B=inertia)
 
     def _refresh_frames(self) -> None:
+        self._args = None  # the backend reallocates its frame outputs
         frames = self._frame_list
         self.backend.set_frames(np.array([f.body_id for f in frames], dtype=int),
                                 np.array([f._pos for f in frames]).reshape(-1, 3),
@@ -963,51 +1011,38 @@ class Scene(DynamicObject):
                 d[4:] = state.value[4:] * (float(rate.mass) / state.value[0])
 
     # -- joint locks and stops -------------------------------------------------------
-    def _apply_constraints(self, q: np.ndarray, v: np.ndarray, qacc: np.ndarray, t: float
-                           ) -> None:
+    def _apply_constraints(self, qacc: np.ndarray, t: float) -> None:
         """Exact joint locks and one-sided stops on the scene's forward dynamics.
 
-        Each active constraint fixes one joint acceleration to a critically
-        damped Baumgarte target, a_j = -w^2 e_j - 2 w de_j/dt (e: the lock or
-        stop violation; w = ``constraint_frequency``), and the generalized
-        forces lambda on the constrained joints follow from the mass matrix:
-        qacc = qacc_free + M^-1 E^T lambda with (E M^-1 E^T) lambda =
-        a_target - E qacc_free. Locks are bilateral. A stop is active while the
-        joint is at or beyond its range and the stop pushes (lambda >= 0 at the
-        lower, <= 0 at the upper end); rows that would pull are released and
-        the rest solved again. In steady contact the joint sits on the limit
-        to round-off, unlike a penalty (soft) contact. ``qacc`` is updated in place.
+        Each active constraint holds one joint's rate (zero joint
+        acceleration), and the generalized forces lambda on the constrained
+        joints follow from the mass matrix: qacc = qacc_free + M^-1 E^T lambda
+        with (E M^-1 E^T) lambda = -E qacc_free. Locks are bilateral. A stop
+        is active while the joint is at or beyond its range and the stop
+        pushes (lambda >= 0 at the lower, <= 0 at the upper end); rows that
+        would pull are released and the rest solved again. Position and rate
+        errors are removed between steps (:meth:`accept_step`), so the
+        constraints add no stiffness to the ODE and do not limit the step, and
+        in steady contact the joint sits on the limit to round-off, unlike a
+        penalty (soft) contact. ``qacc`` is updated in place.
         """
-        slots = self._load_slots
-        arena = slots.array
-        n = _k.constraint_rows(
-            q, v, arena, self._lock_q, self._lock_v, slots.starts["lock"], self._lim_q,
-            self._lim_v, self._lim_lo, self._lim_hi, self._lim_free,
-            float(self.constraint_frequency), self._c_dofs, self._c_target, self._c_sign,
-            self._c_unit)
-        minv = self.backend.solve_mass_matrix(self._c_unit[:n]) if n else self._c_unit
-        _k.solve_constraints(minv, n, self._c_dofs, self._c_target, self._c_sign, qacc,
-                             self._constraint_force, arena, self._joint_v,
-                             slots.starts["constraint_force"], slots.times["constraint_force"], t)
-        slots.push()
+        *_, rows, buffers, solve_tail = self._args or self._kernel_args()
+        n = _k.constraint_rows(*rows, *buffers)
+        dofs, target, sign, unit = buffers
+        minv = self.backend.solve_mass_matrix(unit[:n]) if n else unit
+        _k.solve_constraints(minv, n, dofs, target, sign, qacc, *solve_tail, t)
+        self._load_slots.push()
 
     def _after_models(self, t: float) -> float:
-        nq, nv = self.nq, self.nv
-        q, v = self.y[:nq], self.y[nq : nq + nv]
+        _, v, _, _, _, loads, *_ = self._args or self._kernel_args()
         slots = self._load_slots
         slots.pull()
-        be = self.backend
-        _k.assemble_loads(
-            slots.array, q, v, slots.starts["joint"], self._ja_dof, self._ja_gear, self._ja_lo,
-            self._ja_hi, self._damping, self._stiff_q, self._stiff_v, self._stiff_k,
-            self._stiff_ref, self._load_kind, self._load_frame, self._load_starts,
-            self._load_gear, self._load_lo, self._load_hi, be.frame_dcm_NF, self._tau,
-            self._frame_wrench)
+        _k.assemble_loads(*loads)
         if self._mass_abs:
             self._apply_mass_inputs(t)  # values the dynamics task just wrote (fuel tanks)
-        qacc = be.forward_dynamics(self._tau, self._frame_wrench)
+        qacc = self.backend.forward_dynamics(self._tau, self._frame_wrench)
         if self._has_constraints:
-            self._apply_constraints(q, v, qacc, t)
+            self._apply_constraints(qacc, t)
         if self._mass_states:
             self._mass_rates()
         return _k.finish_scene_derivative(v, qacc, self.ydot)

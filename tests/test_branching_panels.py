@@ -28,11 +28,11 @@ def test_staging_locks_and_stops(results, backend):
             # gains are soft for panels of this inertia and it is still settling).
             end = np.argmin(np.abs(t - (leg + 1) * LEG))
             assert abs(s[pid][end]) < np.radians(6.0)
-    # The stops hold every panel inside its range (0..90 or 0..180 deg), up to the
-    # Baumgarte transient at contact.
+    # The stops hold every panel inside its range (0..90 or 0..180 deg): an
+    # arrival is an impact that leaves the joint on its limit.
     for pid in scenario.PANELS:
-        assert np.min(s[pid]) > -np.radians(0.5)
-        assert np.max(s[pid]) < scenario.STOWED[pid] + 1e-6
+        assert np.min(s[pid]) >= 0.0
+        assert np.max(s[pid]) <= scenario.STOWED[pid]
 
 
 def test_backends_agree(results):

@@ -87,12 +87,11 @@ def test_joint_driven_into_its_stop_stays_at_the_limit(backend):
     force = hinge.constraint_force_out_msg.recorder()
     run(scene, 10.0, 0.1, [rec, force])
     upper = np.radians(45.0)
-    # The arrival is not an impact: the stop is a Baumgarte-stabilised exact
-    # constraint, so the joint overshoots by about v / (e w) and returns within a
-    # few 1/w = 0.1 s. In steady contact it sits on the limit to round-off
-    # (MuJoCo's soft stop settles 5e-4 rad past the range, NOTES.md).
+    # The arrival is an inelastic impact located to the step tolerance; in steady
+    # contact the joint sits on the limit to round-off (MuJoCo's soft stop
+    # settles 5e-4 rad past the range, NOTES.md).
     settled = rec.times > 3.0
-    assert np.max(rec.state) < upper + 0.2
+    assert np.max(rec.state) <= upper
     assert np.max(np.abs(rec.state[settled] - upper)) < 1e-8
     assert abs(force.force[-1] + 5.0) < 1e-6  # the stop carries the whole torque
 
@@ -186,3 +185,38 @@ def test_arrival_at_a_stop_is_an_inelastic_impact(backend):
     # put-back changes M(q) under the rates: |H1| ~ 2e-8 here, 3e-9 of the scale.
     assert np.linalg.norm(H0) < 1e-12 and np.linalg.norm(H1) < 1e-8 * 6.5
     assert T0 > 0.5 and T1 < 1e-12 * T0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_new_lock_value_is_approached_as_exp_of_minus_w_t(backend):
+    """The lock holds the rate exactly and takes its position error out between
+    steps by exp(-w h): after T seconds the gap is e0 exp(-w T), whatever the steps."""
+    scene = Scene.from_xml_string(ARM.replace('range="-30 45"', ""), backend=backend,
+                                  integrator=RKF45(rtol=1e-8, atol=1e-10))
+    scene.constraint_frequency = 0.5
+    hinge = scene.get_body("link").get_scalar_joint("hinge")
+    hinge.set_position(0.2)
+    lock = constant(ScalarJointStateMsg, state=0.2)
+    hinge.constrained_state_in_msg.subscribe_to(lock)
+    sim = run(scene, 1.0, 0.5)
+    lock.write(time=1.0, state=0.3)
+    sim.run(5.0)
+    expected = 0.3 - 0.1 * np.exp(-0.5 * 4.0)
+    assert abs(scene.q[0] - expected) < 1e-12
+    assert abs(scene.v[0]) < 1e-12
+
+
+def test_locks_do_not_limit_the_step():
+    """Locked panels on a coasting hub: the motion is exact for any step, so the
+    adaptive integrator takes one 100 s step per interval. A lock correction in
+    the ODE (a Baumgarte term, eigenvalues -w) would make such steps unstable:
+    round-off would grow by ~|R(-100 w)| per step and force steps of ~3/w."""
+    scene = Scene.from_file(MODELS / "branching_panels.xml", integrator=RKF45(rtol=1e-8, atol=1e-10))
+    scene.get_body("hub").set_velocity([1.0, -2.0, 0.5])
+    for pid in ("10", "1p", "1n", "20", "2p", "2n"):
+        joint = scene.get_body(f"panel_{pid}").get_scalar_joint(f"panel_{pid}_deploy")
+        joint.set_position(1.0)
+        joint.constrained_state_in_msg.subscribe_to(constant(ScalarJointStateMsg, state=1.0))
+    run(scene, 2000.0, 100.0)
+    assert scene.integrator.n_evaluations == 6 * 20
+    assert np.max(np.abs(scene.q[7:] - 1.0)) < 1e-12
