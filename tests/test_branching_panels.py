@@ -29,10 +29,11 @@ def test_staging_locks_and_stops(results, backend):
             end = np.argmin(np.abs(t - (leg + 1) * LEG))
             assert abs(s[pid][end]) < np.radians(6.0)
     # The stops hold every panel inside its range (0..90 or 0..180 deg): an
-    # arrival is an impact that leaves the joint on its limit.
+    # arrival is an impact that leaves the joint on its limit (to round-off: a
+    # panel latched at its stop holds the latched value, ~1e-20 rad from it).
     for pid in scenario.PANELS:
-        assert np.min(s[pid]) >= 0.0
-        assert np.max(s[pid]) <= scenario.STOWED[pid]
+        assert np.min(s[pid]) >= -1e-12
+        assert np.max(s[pid]) <= scenario.STOWED[pid] + 1e-12
 
 
 def test_backends_agree(results):
