@@ -142,6 +142,10 @@ def _clamped(u: float, lo: float, hi: float) -> float:
     return u  # NaN passes through
 
 
+#: A joint within this distance (rad or m) of its limit at the end of a step is
+#: put on it. Far below any integration tolerance.
+STOP_BAND = 1e-12
+
 #: Kinds of frame-load rows in :func:`assemble_loads`.
 LOAD_SITE, LOAD_FORCE, LOAD_TORQUE, LOAD_INERTIAL_FORCE = 0, 1, 2, 3
 
@@ -201,34 +205,28 @@ def assemble_loads(arena: np.ndarray, q: np.ndarray, v: np.ndarray,
 # -- scene: joint locks and stops ------------------------------------------------------
 
 @jit
-def constraint_rows(q: np.ndarray, v: np.ndarray, lock_v: np.ndarray, lim_q: np.ndarray,
-                    lim_v: np.ndarray, lim_lo: np.ndarray, lim_hi: np.ndarray,
-                    lim_free: np.ndarray, dofs: np.ndarray, target: np.ndarray,
-                    sign: np.ndarray, unit: np.ndarray) -> int:
-    """Select the constraint rows active in a derivative evaluation; returns n.
+def constraint_rows(lock_v: np.ndarray, lim_v: np.ndarray, contact: np.ndarray,
+                    dofs: np.ndarray, target: np.ndarray, sign: np.ndarray,
+                    unit: np.ndarray) -> int:
+    """The constraint rows of a derivative evaluation; returns their number n.
 
-    Every lock (dofs ``lock_v`` (l,)) and every stop (``lim_*`` (s,): position
-    index, dof, range, and ``lim_free``, False where a lock overrides it) whose
-    joint is at or beyond its range. Each row holds its joint's rate: ``dofs[i]``,
-    ``target[i]`` = 0 (acceleration), ``sign[i]`` (0: bilateral, +1: a lower
-    stop that may only push up, -1: an upper one) and ``unit[i]`` (nv,) = e_dof,
-    the right-hand side of the M^-1 rows. Position and rate errors are
-    corrected between steps (:func:`step_projection`), not here, so the
+    Every lock (dofs ``lock_v`` (l,)) and every stop in contact (``contact``
+    (s,): +1 on its lower limit, -1 on its upper one, 0 off; decided at the
+    start of the step, see :func:`step_projection`, so that round-off in the
+    stage states cannot switch a stop off and on within a step). Each row
+    holds its joint's rate: ``dofs[i]``, ``target[i]`` = 0 (acceleration),
+    ``sign[i]`` (0: bilateral, +1: a lower stop that may only push up, -1: an
+    upper one) and ``unit[i]`` (nv,) = e_dof, the right-hand side of the M^-1
+    rows. Position and rate errors are corrected between steps, so the
     constraints add no stiffness to the ODE.
     """
     n = 0
     for i in range(lock_v.size):
         dofs[n], sign[n] = lock_v[i], 0.0
         n += 1
-    for i in range(lim_q.size):
-        if not lim_free[i]:
-            continue
-        x = q[lim_q[i]]
-        if x >= lim_hi[i]:
-            dofs[n], sign[n] = lim_v[i], -1.0
-            n += 1
-        elif x <= lim_lo[i]:
-            dofs[n], sign[n] = lim_v[i], 1.0
+    for i in range(lim_v.size):
+        if contact[i] != 0:
+            dofs[n], sign[n] = lim_v[i], float(contact[i])
             n += 1
     for i in range(n):
         target[i] = 0.0
@@ -241,17 +239,20 @@ def constraint_rows(q: np.ndarray, v: np.ndarray, lock_v: np.ndarray, lim_q: np.
 def step_projection(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.ndarray,
                     lock_v: np.ndarray, lock_starts: np.ndarray, decay: float,
                     lim_q: np.ndarray, lim_v: np.ndarray, lim_lo: np.ndarray,
-                    lim_hi: np.ndarray, lim_free: np.ndarray, dofs: np.ndarray,
-                    target: np.ndarray, sign: np.ndarray, unit: np.ndarray) -> int:
+                    lim_hi: np.ndarray, lim_free: np.ndarray, contact: np.ndarray,
+                    dofs: np.ndarray, target: np.ndarray, sign: np.ndarray,
+                    unit: np.ndarray) -> int:
     """Rows of the velocity correction at the end of an accepted step; returns n.
 
     Locks (``lock_*`` (l,)): joint q at ``lock_q`` held at the message value at
     ``lock_starts``; its position error is multiplied by ``decay`` (in place,
     exp(-w h): unconditionally stable whatever the next step), and its row's
-    target rate is 0. Stops: a joint past its range is put back on the limit
-    (``q`` in place); stops on their limit and not moving away get a row with
-    target rate 0 (unilateral). If there is no lock and no stop moving into
-    its limit, n = 0: nothing to correct.
+    target rate is 0. Stops: a joint past its range, or within ``STOP_BAND`` of
+    it, is put on the limit (``q`` in place), marked in ``contact`` (s,) (+1
+    lower, -1 upper, 0 off: the stops the next step holds) and gets a row
+    with target rate 0, unilateral: the solve drops the rows of joints moving
+    away from their stop (stopping them would need a pull). If there is no
+    lock and no stop moving into its limit, n = 0: nothing to correct.
     """
     n, moving_in = 0, False
     for i in range(lock_q.size):
@@ -260,18 +261,19 @@ def step_projection(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.
         dofs[n], sign[n], target[n] = lock_v[i], 0.0, 0.0
         n += 1
     for i in range(lim_q.size):
+        contact[i] = 0
         if not lim_free[i]:
             continue
         j, d = lim_q[i], lim_v[i]
-        if q[j] > lim_hi[i]:
+        if q[j] >= lim_hi[i] - STOP_BAND:
             q[j] = lim_hi[i]
-        elif q[j] < lim_lo[i]:
-            q[j] = lim_lo[i]
-        if q[j] >= lim_hi[i] and v[d] >= 0.0:
+            contact[i] = -1
             dofs[n], sign[n], target[n] = d, -1.0, 0.0
             moving_in = moving_in or v[d] > 0.0
             n += 1
-        elif q[j] <= lim_lo[i] and v[d] <= 0.0:
+        elif q[j] <= lim_lo[i] + STOP_BAND:
+            q[j] = lim_lo[i]
+            contact[i] = 1
             dofs[n], sign[n], target[n] = d, 1.0, 0.0
             moving_in = moving_in or v[d] < 0.0
             n += 1
@@ -284,24 +286,23 @@ def step_projection(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.
 
 
 @jit
-def stop_crossing_error(q0: np.ndarray, q1: np.ndarray, lim_q: np.ndarray, lim_v: np.ndarray,
+def stop_crossing_error(q1: np.ndarray, lim_q: np.ndarray, lim_v: np.ndarray,
                         lim_lo: np.ndarray, lim_hi: np.ndarray, lim_free: np.ndarray,
-                        scale: np.ndarray) -> float:
+                        contact: np.ndarray, scale: np.ndarray) -> float:
     """How far a step overshot the stops it reached, in units of the tolerance.
 
-    For each free stop whose joint was strictly inside its range at the step's
-    start (``q0``) and is beyond it at its end (``q1``): the penetration divided
-    by ``scale`` of its tangent component (the dof ``lim_v``); returns the max
-    (0 if no stop was reached). An adaptive integrator rejects the step when
-    this exceeds 1, which locates the arrival at the stop to its tolerance.
+    For each free stop not in contact at the step's start (``contact``) whose
+    joint is beyond its range at the step's end (``q1``): the penetration
+    divided by ``scale`` of its tangent component (the dof ``lim_v``); returns
+    the max (0 if no stop was reached). An adaptive integrator rejects the
+    step when this exceeds 1, which locates the arrival at the stop to its
+    tolerance.
     """
     worst = 0.0
     for i in range(lim_q.size):
-        if not lim_free[i]:
+        if not lim_free[i] or contact[i] != 0:
             continue
-        a, b = q0[lim_q[i]], q1[lim_q[i]]
-        if not lim_lo[i] < a < lim_hi[i]:
-            continue
+        b = q1[lim_q[i]]
         depth = b - lim_hi[i] if b > lim_hi[i] else (lim_lo[i] - b if b < lim_lo[i] else 0.0)
         e = depth / scale[lim_v[i]]
         if e > worst:

@@ -761,6 +761,7 @@ class Scene(DynamicObject):
         self._lock_q = np.array([j.qpos_adr for j in locked], dtype=np.int64)
         self._lock_v = np.array([j.dof_adr for j in locked], dtype=np.int64)
         self._lim_free = ~np.isin(self._lim_v, self._lock_v)  # a lock overrides the stops
+        self._contact = np.zeros(len(self._lim_v), dtype=np.int64)  # see _kernels.constraint_rows
         self._has_constraints = bool(len(locked) or len(self._lim_v))
         rows = len(locked) + len(self._lim_v)
         self._c_dofs = np.zeros(rows, dtype=np.int64)
@@ -813,6 +814,14 @@ class Scene(DynamicObject):
 
     def _begin_interval(self) -> None:
         self._ensure_plan()
+        # Stops in contact at the interval's start (the state may have been set
+        # or restored since the last step); each accepted step updates them.
+        q = self.y[self._lim_q]
+        contact = self._contact
+        contact[:] = 0
+        contact[q >= self._lim_hi - _k.STOP_BAND] = -1
+        contact[q <= self._lim_lo + _k.STOP_BAND] = 1
+        contact[~self._lim_free] = 0
         for eq in self._equalities.values():
             if eq.active_in_msg.is_linked():
                 active = bool(eq.active_in_msg.read().active)
@@ -872,8 +881,7 @@ class Scene(DynamicObject):
                  self._stiff_ref, self._load_kind, self._load_frame, self._load_starts,
                  self._load_gear, self._load_lo, self._load_hi, be.frame_dcm_NF, self._tau,
                  self._frame_wrench)
-        rows = (q, v, self._lock_v, self._lim_q, self._lim_v, self._lim_lo, self._lim_hi,
-                self._lim_free)
+        rows = (self._lock_v, self._lim_v, self._contact)
         buffers = (self._c_dofs, self._c_target, self._c_sign, self._c_unit)
         solve_tail = (self._constraint_force, ls.array, self._joint_v,
                       ls.starts["constraint_force"], ls.times["constraint_force"])
@@ -913,8 +921,8 @@ class Scene(DynamicObject):
         impact at the step's end finds the joint (almost) on its limit."""
         if not len(self._lim_q):
             return 0.0
-        return _k.stop_crossing_error(y0[: self.nq], y1[: self.nq], self._lim_q, self._lim_v,
-                                      self._lim_lo, self._lim_hi, self._lim_free, scale)
+        return _k.stop_crossing_error(y1[: self.nq], self._lim_q, self._lim_v, self._lim_lo,
+                                      self._lim_hi, self._lim_free, self._contact, scale)
 
     def accept_step(self, t: float, y: np.ndarray, h: float) -> None:
         """Correct an accepted step's end state onto the joint constraints.
@@ -938,7 +946,8 @@ class Scene(DynamicObject):
         dofs, target, sign, unit = buffers = (self._args or self._kernel_args())[7]
         n = _k.step_projection(q, v, slots.array, self._lock_q, self._lock_v,
                                slots.starts["lock"], decay, self._lim_q, self._lim_v,
-                               self._lim_lo, self._lim_hi, self._lim_free, *buffers)
+                               self._lim_lo, self._lim_hi, self._lim_free, self._contact,
+                               *buffers)
         if not n:
             return
         self._set_backend_state(q, v)

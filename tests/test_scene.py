@@ -236,3 +236,27 @@ def test_accelerations_do_not_depend_on_orbital_position_and_velocity(backend):
     near = accelerations([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
     far = accelerations([1e7, -2e6, 3e6], [-1e3, 7e3, 2e3])
     np.testing.assert_allclose(far, near, rtol=0, atol=1e-13 * np.abs(near).max())
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_messages_spread_over_many_arena_blocks_give_the_same_run(backend, monkeypatch):
+    """The compiled kernels address messages in one arena block; when a scene's
+    messages span several blocks they go through a staging array instead
+    (messages.KernelSlots). Both paths must give the same run, bit for bit."""
+    from mbsim.cli import load_scenario
+    from mbsim.messages import _ARENA
+
+    scenario = load_scenario("rw_attitude_control")
+
+    def final_state():
+        setup = scenario.build(backend)
+        setup["sim"].run(5.0)
+        return setup["scene"].y.copy()
+
+    reference = final_state()
+    monkeypatch.setattr(_ARENA, "BLOCK_SIZE", 40)  # ~3 frame-state messages per block
+    monkeypatch.setattr(_ARENA, "_current", -1)  # all restored afterwards
+    monkeypatch.setattr(_ARENA, "_used", 0)
+    monkeypatch.setattr(_ARENA, "_free", {})
+    staged = final_state()
+    np.testing.assert_array_equal(staged, reference)

@@ -37,22 +37,7 @@ from mbsim.errors import UnsupportedFeatureError
 
 from mbsim.vehicle import VehicleDescription
 
-__all__ = ["MultibodyBackend", "quat_to_dcm", "skew", "check_mass_properties"]
-
-# a @ _SKEW, reshaped to (3, 3), is the cross-product matrix of the row a
-_SKEW = np.zeros((3, 9))
-_SKEW[2, 1], _SKEW[1, 2], _SKEW[2, 3] = -1.0, 1.0, 1.0
-_SKEW[0, 5], _SKEW[1, 6], _SKEW[0, 7] = -1.0, -1.0, 1.0
-
-
-def skew(a: np.ndarray) -> np.ndarray:
-    """Cross-product matrices (n, 3, 3) of the rows of ``a`` (n, 3): ``skew(a)[i] @ b = a[i] x b``.
-
-    One matrix product; hot paths use it (or fold it into constant maps)
-    because ``np.cross`` costs ~15 us on short arrays.
-    """
-    return (a @ _SKEW).reshape(-1, 3, 3)
-
+__all__ = ["MultibodyBackend", "quat_to_dcm", "check_mass_properties"]
 
 def quat_to_dcm(quat: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) ``w, x, y, z``."""
@@ -148,6 +133,12 @@ class MultibodyBackend(abc.ABC):
        ``_mass_properties_changed(body_id)``, which must keep the current state
        and leave every result consistent with it.
     9. No method may print, and every error names the body, joint or frame.
+    10. The per-evaluation methods (``set_state``, ``forward_kinematics``,
+        ``forward_dynamics``, ``solve_mass_matrix``) run thousands of times a
+        second: keep their arithmetic in compiled kernels (``mbsim._kernels``
+        conventions; the MuJoCo and Pinocchio backends each have a kernel
+        module), since a numpy call on a 3-vector costs more than a small
+        vehicle's whole forward dynamics.
     """
 
     name: ClassVar[str]
@@ -283,7 +274,8 @@ class MultibodyBackend(abc.ABC):
 
     def solve_mass_matrix(self, rhs: np.ndarray) -> np.ndarray:
         """``M^-1 rhs^T`` as rows: for ``rhs`` (k, nv) returns (k, nv) with row i =
-        ``M^-1 rhs[i]``, at the state last set (after ``forward_kinematics``).
+        ``M^-1 rhs[i]``, at the state last set (after ``forward_kinematics``);
+        the result may be a reused array, overwritten by the next call.
 
         Used by mbsim's exact constraint solver (joint locks and limits).
         Backends with a factorised mass matrix at hand override this.
