@@ -158,7 +158,8 @@ def mass_matrix_to_world(M: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
                          free_lin: np.ndarray) -> None:
     """pin's mass matrix (nv, nv), upper triangle filled -> mbsim's, in place:
     symmetric, with the free joints' translation rows and columns in world
-    axes (T M T^T, T = R on those blocks)."""
+    axes (T M T^T, T = R on those blocks). The same map takes pin's M^-1 to
+    mbsim's, T being orthogonal."""
     nv = M.shape[0]
     for i in range(nv):
         for j in range(i + 1, nv):

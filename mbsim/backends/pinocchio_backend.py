@@ -149,6 +149,7 @@ class PinocchioBackend(MultibodyBackend):
         self._tau_pin = np.zeros(self.nv)
         self._qacc = np.zeros(self.nv)
         self._bias = np.zeros(self.nv)
+        self._minv = np.zeros((self.nv, self.nv))
         self._fext = pin.StdVec_Force()
         for _ in range(model.njoints):
             self._fext.append(pin.Force.Zero())
@@ -208,6 +209,15 @@ class PinocchioBackend(MultibodyBackend):
         out[:] = pin.crba(self.model, self.data, self._q_pin)  # upper triangle (pin 3)
         _k.mass_matrix_to_world(out, self._quat, self._free_quat, self._free_lin)
         return out
+
+    def solve_mass_matrix(self, rhs: np.ndarray) -> np.ndarray:
+        # pin's O(n) M^-1 (ABA-based, armature included), in mbsim's axes as the
+        # mass matrix is: (T M T^T)^-1 = T M^-1 T^T for the orthogonal T.
+        minv = self._minv
+        minv[:] = pin.computeMinverse(self.model, self.data, self._q_pin)
+        _k.mass_matrix_to_world(minv, self._quat, self._free_quat, self._free_lin)
+        rhs = np.asarray(rhs, dtype=float).reshape(-1, self.nv)
+        return rhs @ minv  # minv is symmetric: row i = M^-1 rhs[i]
 
     def _to_mbsim_rows(self, x: np.ndarray) -> None:
         """Rotate the free joints' linear rows of x (nv,) into world axes, in place."""
