@@ -814,14 +814,15 @@ class Scene(DynamicObject):
 
     def _begin_interval(self) -> None:
         self._ensure_plan()
-        # Stops in contact at the interval's start (the state may have been set
-        # or restored since the last step); each accepted step updates them.
-        q = self.y[self._lim_q]
-        contact = self._contact
-        contact[:] = 0
-        contact[q >= self._lim_hi - _k.STOP_BAND] = -1
-        contact[q <= self._lim_lo + _k.STOP_BAND] = 1
-        contact[~self._lim_free] = 0
+        if len(self._lim_q):
+            # Stops in contact at the interval's start (the state may have been set
+            # or restored since the last step); each accepted step updates them.
+            q = self.y[self._lim_q]
+            contact = self._contact
+            contact[:] = 0
+            contact[q >= self._lim_hi - _k.STOP_BAND] = -1
+            contact[q <= self._lim_lo + _k.STOP_BAND] = 1
+            contact[~self._lim_free] = 0
         for eq in self._equalities.values():
             if eq.active_in_msg.is_linked():
                 active = bool(eq.active_in_msg.read().active)
