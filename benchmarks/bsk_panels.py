@@ -17,6 +17,12 @@ softened lock settings (solref (5, 1), solimp (0.8, 0.95, 0.001, 0.5, 2)),
 without which the run takes ten times the evaluations; Basilisk's
 JointPIDController takes K_i (see NOTES.md on whether it integrates).
 No visualization, one recorder. Imports nothing from mbsim.
+
+``python_pid=True`` replaces the six compiled PIDs by a Python model,
+``PythonJointPID`` (a ``sysModel.SysModel``), wired and scheduled exactly as
+the C++ ones (same messages, same dynamics task, same priority): the peer's
+"deploy panels with a Python PID model" case, on this scenario. Everything
+else is identical.
 """
 
 from __future__ import annotations
@@ -45,6 +51,68 @@ def import_basilisk() -> None:
     from Basilisk.utilities import SimulationBaseClass, macros  # noqa: F401
 
 
+_PYTHON_PID: Any = None
+
+
+def python_pid_class() -> Any:
+    """``PythonJointPID``: Basilisk's JointPIDController written as a Python SysModel.
+
+    The law is the compiled controller's, term by term and in its order of
+    operations (Basilisk's ``PIDController.h``)::
+
+        u = Kp (q_des - q) + Kd (qd_des - qd) + Ki integral
+
+    and so is the integral: the C++ controller registers an ``integralError``
+    state (set to 0) but never sets its derivative, so the integral stays 0
+    and the Ki term contributes nothing (NOTES.md; checked on bsk 2.12.1:
+    ``getIntegralError()`` is 0.0 after a run, and K_i = 0 gives the same run
+    bit for bit). This model keeps that behaviour without the state:
+    ``integral`` is a plain attribute, 0 from ``Reset`` on, never integrated
+    (a true integral would need a ``StatefulSysModel`` and ``setDerivative`` at
+    every evaluation, which would cost the Python model more, and would no
+    longer be the C++ law). With the same arithmetic the run is the C++ run's,
+    bit for bit.
+
+    Inputs are read the way Basilisk's own Python PID example
+    (``examples/mujoco/scenarioDeployPanels.py``) reads them, by calling the
+    readers at each update; the output payload is allocated once. ``calls``
+    counts updates: in the dynamics task, one per derivative evaluation.
+    """
+    global _PYTHON_PID
+    if _PYTHON_PID is not None:
+        return _PYTHON_PID
+    from Basilisk.architecture import messaging, sysModel
+
+    class PythonJointPID(sysModel.SysModel):
+        def __init__(self, kp: float, kd: float, ki: float) -> None:
+            super().__init__()
+            self.Kp, self.Kd, self.Ki = kp, kd, ki
+            self.integral = 0.0
+            self.calls = 0
+            self.desiredPosInMsg = messaging.ScalarJointStateMsgReader()
+            self.desiredVelInMsg = messaging.ScalarJointStateMsgReader()
+            self.measuredPosInMsg = messaging.ScalarJointStateMsgReader()
+            self.measuredVelInMsg = messaging.ScalarJointStateMsgReader()
+            self.outputOutMsg = messaging.SingleActuatorMsg()
+            self._payload = messaging.SingleActuatorMsgPayload()
+
+        def Reset(self, current_nanos: int) -> None:
+            self.integral = 0.0
+            self.calls = 0
+
+        def UpdateState(self, current_nanos: int) -> None:
+            self.calls += 1
+            position_error = self.desiredPosInMsg().state - self.measuredPosInMsg().state
+            velocity_error = self.desiredVelInMsg().state - self.measuredVelInMsg().state
+            payload = self._payload
+            payload.input = (self.Kp * position_error + self.Kd * velocity_error
+                             + self.Ki * self.integral)
+            self.outputOutMsg.write(payload, current_nanos, self.moduleID)
+
+    _PYTHON_PID = PythonJointPID
+    return PythonJointPID
+
+
 def trapezoid(start: float, stop: float, v_max: float, a_max: float, n: int
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Times (from the profile's start), positions and rates of a rest-to-rest move."""
@@ -65,7 +133,9 @@ def trapezoid(start: float, stop: float, v_max: float, a_max: float, n: int
     return t, start + sign * s, sign * rate
 
 
-def build(name: str, leg: float, counter: Any = None) -> dict:
+def build(name: str, leg: float, counter: Any = None, python_pid: bool = False) -> dict:
+    """The initialized scenario; ``python_pid`` selects ``PythonJointPID`` for the
+    compiled JointPIDController (nothing else changes)."""
     from Basilisk.architecture import messaging
     from Basilisk.simulation import MJJointPIDController, mujoco, svIntegrators
     from Basilisk.utilities import SimulationBaseClass, macros
@@ -82,8 +152,10 @@ def build(name: str, leg: float, counter: Any = None) -> dict:
     if counter is not None:
         scene.AddModelToDynamicsTask(counter)
 
+    pid_class = python_pid_class() if python_pid else None
     joints = {p: scene.getBody(f"panel_{p}").getScalarJoint(f"panel_{p}_deploy") for p in PANELS}
     keep: list[Any] = [integrator, counter]
+    pids: list[Any] = []
     for k, panels in enumerate(LEGS):
         for p in panels:
             act = scene.addJointSingleActuator(f"panel_{p}_deploy", joints[p])
@@ -94,11 +166,14 @@ def build(name: str, leg: float, counter: Any = None) -> dict:
                 interp = mujoco.ScalarJointStateInterpolator()
                 interp.setDataPoints(np.column_stack([t_ns, values]), 1)
                 interps.append(interp)
-            pid = MJJointPIDController.JointPIDController()
+            if pid_class is not None:
+                pid = pid_class(KP, KD, KI)
+            else:
+                pid = MJJointPIDController.JointPIDController()
+                pid.setProportionalGain(KP)
+                pid.setDerivativeGain(KD)
+                pid.setIntegralGain(KI)
             pid.ModelTag = f"pid_{p}"
-            pid.setProportionalGain(KP)
-            pid.setDerivativeGain(KD)
-            pid.setIntegralGain(KI)
             pid.desiredPosInMsg.subscribeTo(interps[0].interpolatedOutMsg)
             pid.desiredVelInMsg.subscribeTo(interps[1].interpolatedOutMsg)
             pid.measuredPosInMsg.subscribeTo(joints[p].stateOutMsg)
@@ -107,10 +182,15 @@ def build(name: str, leg: float, counter: Any = None) -> dict:
             scene.AddModelToDynamicsTask(interps[0], 50)
             scene.AddModelToDynamicsTask(interps[1], 49)
             scene.AddModelToDynamicsTask(pid, 25)
-            keep += [act, pid, *interps]
+            keep += [act, pid, *interps]  # a model without a Python reference segfaults
+            pids.append(pid)
     setup = {"sim": sim, "scene": scene, "joints": joints, "keep": keep, "locks": {},
              "leg": leg, "simulated_s": 3 * leg,
              "integrator": "RKF45 rtol 1e-05 atol 1e-06, task 10 s"}
+    if pid_class is not None:
+        # Every PID runs at every evaluation of the dynamics task: the count of its
+        # updates is the run's derivative evaluations (no separate counting run).
+        setup["evaluations"] = lambda: pids[0].calls
     for p in PANELS:
         _lock(setup, p, STOWED[p], messaging)
     recorder = joints["10"].stateOutMsg.recorder()

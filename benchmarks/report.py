@@ -6,11 +6,24 @@ import math
 
 import numpy as np
 
-CONFIG_ORDER = ("mbsim-mujoco", "mbsim-pinocchio", "basilisk", "bare-mujoco", "bare-pinocchio",
-                "reference")
+CONFIG_ORDER = ("mbsim-mujoco", "mbsim-pinocchio", "basilisk", "basilisk-python-pid",
+                "bare-mujoco", "bare-pinocchio", "reference")
 LABELS = {"mbsim-mujoco": "mbsim, MuJoCo backend", "mbsim-pinocchio": "mbsim, Pinocchio backend",
-          "basilisk": "Basilisk (MJScene)", "bare-mujoco": "bare loop: `mj_forward`",
+          "basilisk": "Basilisk (MJScene)", "basilisk-python-pid": "Basilisk (MJScene), PID in Python",
+          "bare-mujoco": "bare loop: `mj_forward`",
           "bare-pinocchio": "bare loop: `pin.aba`", "reference": "reference (mbsim, MuJoCo)"}
+# The issue's target for the scenario with its joint PIDs in Python on both sides:
+# mbsim's wall at most this fraction of Basilisk's with its Python PID model.
+PYTHON_PID_TARGET = 0.2
+
+
+def _label(key: str, res: dict) -> str:
+    """The row label; Basilisk's rows carry its version: "Basilisk (MJScene) 2.12.1, ..."."""
+    label = LABELS[key]
+    if key.startswith("basilisk") and "version" in res:
+        head, _, tail = label.partition(",")
+        label = f"{head} {res['version']}" + (f",{tail}" if tail else "")
+    return label
 
 
 def _f(x, digits: int = 3) -> str:
@@ -86,7 +99,7 @@ def scenario_section(name: str, sc: dict, mode: dict) -> list[str]:
         if res is None:
             continue
         status = _status(res)
-        label = LABELS[key] + (f" {res['version']}" if key == "basilisk" and "version" in res else "")
+        label = _label(key, res)
         if key == "reference" and not status:
             label += f", {res['label']}"
         if status:
@@ -105,6 +118,18 @@ def scenario_section(name: str, sc: dict, mode: dict) -> list[str]:
         out += [f"Of the Basilisk run, the Python flight software (the example's mbsim models, "
                 f"through `benchmarks/bsk_bridge.py`) took {_f(fsw)} s of {_f(b['walls'][-1])} s "
                 "in the last timed run.", ""]
+    py = cfg.get("basilisk-python-pid")
+    if _ok(py) and _ok(cfg.get("basilisk")):
+        b = cfg["basilisk"]
+        e = state_errors(info["layout"], b["state_end"], py["state_end"])
+        extra_us = 1e6 * (py["wall_s"] / py["derivative_evaluations"]
+                          - b["wall_s"] / b["derivative_evaluations"])
+        out += [f"PID in Python (`PythonJointPID` in `benchmarks/bsk_panels.py`, the compiled "
+                f"controller's law): {_f(py['wall_s'] / b['wall_s'])}x the wall of Basilisk's "
+                f"compiled PIDs, {_f(extra_us)} us more per evaluation; "
+                f"{_f(py['derivative_evaluations'])} evaluations against "
+                f"{_f(b['derivative_evaluations'])}, and an end state {_f(e['dq'])} rad (joints, "
+                f"max) and {_f(e['dtheta'])} rad (hub attitude) from the compiled PIDs' one.", ""]
     out += _ratios(cfg) + _accuracy(sc)
     return out
 
@@ -115,7 +140,8 @@ def _ok(res: dict | None) -> bool:
 
 def _ratios(cfg: dict) -> list[str]:
     rows = []
-    bsk = cfg.get("basilisk")
+    bsk, bsk_py = cfg.get("basilisk"), cfg.get("basilisk-python-pid")
+    with_py = bsk_py is not None  # the column exists for the scenarios that run it
     for backend in ("mujoco", "pinocchio"):
         m, bare = cfg.get(f"mbsim-{backend}"), cfg.get(f"bare-{backend}")
         if not _ok(m):
@@ -124,6 +150,12 @@ def _ratios(cfg: dict) -> list[str]:
         r = [f"mbsim, {backend}"]
         r.append(_f(m["wall_s"] / bsk["wall_s"]) if _ok(bsk) else "–")
         r.append(_f(m["whole_process_s"] / bsk["whole_process_s"]) if _ok(bsk) else "–")
+        if with_py:
+            if _ok(bsk_py):
+                ratio = m["wall_s"] / bsk_py["wall_s"]
+                r.append(f"{_f(ratio)} ({'met' if ratio <= PYTHON_PID_TARGET else 'not met'})")
+            else:
+                r.append("–")
         if _ok(bare):
             r += [_f(per_eval / bare["us_per_evaluation"]), _f(per_eval - bare["us_per_evaluation"]),
                   _f(bare["call_us"])]
@@ -132,9 +164,18 @@ def _ratios(cfg: dict) -> list[str]:
         rows.append(r)
     if not rows:
         return []
-    return ["Ratios, all measured in this run:", ""] + _table(
-        ["", "wall / Basilisk wall", "whole process / Basilisk's", "us per eval / bare loop's",
-         "us per eval above the bare loop", "backend call alone (us)"], rows)
+    head = ["", "wall / Basilisk wall", "whole process / Basilisk's"]
+    if with_py:
+        head.append(f"wall / Basilisk-with-Python-PID wall (target ≤ {_f(PYTHON_PID_TARGET)})")
+    head += ["us per eval / bare loop's", "us per eval above the bare loop",
+             "backend call alone (us)"]
+    note = []
+    if with_py:
+        note = [f"Target (the issue): with the joint PIDs in Python on both sides (mbsim's "
+                f"`JointPID` in its scene's dynamics task; Basilisk's `PythonJointPID` in MJScene's "
+                f"dynamics task), mbsim's wall is at most {_f(PYTHON_PID_TARGET)} of Basilisk's, "
+                f"i.e. mbsim at least {_f(1 / PYTHON_PID_TARGET)}x faster.", ""]
+    return ["Ratios, all measured in this run:", ""] + _table(head, rows) + note
 
 
 def _accuracy(sc: dict) -> list[str]:
@@ -143,7 +184,7 @@ def _accuracy(sc: dict) -> list[str]:
     if not _ok(ref):
         return []
     rows = []
-    for key in ("mbsim-mujoco", "mbsim-pinocchio", "basilisk"):
+    for key in ("mbsim-mujoco", "mbsim-pinocchio", "basilisk", "basilisk-python-pid"):
         res = cfg.get(key)
         if not _ok(res):
             continue
@@ -164,6 +205,8 @@ def _accuracy(sc: dict) -> list[str]:
 
 
 def scaling_section(results: dict) -> list[str]:
+    if not results.get("scaling"):  # not run (run.py --sections)
+        return []
     rows = []
     for part in results.get("scaling", []):
         status = _status(part)
@@ -243,11 +286,19 @@ METHOD = """## Method
   Runge-Kutta loop with the scenario's tableau, step and tolerances; no messages, no
   effects, no control. **backend call alone**: one state copy-in, the call, qacc out.
 - **Basilisk**: `benchmarks/bsk_rw.py` writes the reaction-wheel scenario with Basilisk's
-  C modules; scenarios without a Basilisk control module run the example's own mbsim
-  flight software in one Python `SysModel` on Basilisk's MJScene
-  (`benchmarks/bsk_bridge.py`). Same vehicle file, integrator, tolerances, gains and
-  initial state; no visualization, one recorder. Basilisk's MJScene uses its own bundled
-  MuJoCo build.
+  C modules, `benchmarks/bsk_panels.py` the branching-panel one with its compiled
+  `MJJointPIDController`; scenarios without a Basilisk control module run the example's
+  own mbsim flight software in one Python `SysModel` on Basilisk's MJScene
+  (`benchmarks/bsk_bridge.py`). **PID in Python**: the branching-panel port once more with
+  the six compiled PIDs replaced by `PythonJointPID`, a Python `sysModel.SysModel` in
+  MJScene's dynamics task (priority 25, as the C++ ones), reading its four joint-state
+  inputs through their readers at every evaluation as Basilisk's own Python PID example
+  does; the compiled controller's law and gains, with its integral, which stays 0 (the
+  C++ controller registers the state but never sets its derivative, so K_i does nothing
+  in either; mbsim's `JointPID` integrates it, as a continuous state). Its PIDs count
+  their updates, which gives the evaluations of the timed run. Same vehicle file,
+  integrator, tolerances, gains and initial state; no visualization, one recorder.
+  Basilisk's MJScene uses its own bundled MuJoCo build.
 - **accuracy**: the end state (qpos/qvel) of the run, and of a short run
   `run(backend, x / 10)` (for a plain duration, the same trajectory at a tenth of the
   time), against the same runs of mbsim's MuJoCo backend with a tight integrator: RK4 at

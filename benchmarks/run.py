@@ -2,10 +2,13 @@
 
     python benchmarks/run.py            # full: ~10 min on 2 cores
     python benchmarks/run.py --quick    # scenarios at a tenth, 3 runs each: under 2 min
+    python benchmarks/run.py --quick --sections scenarios --scenarios branching_panels \
+        --out /tmp/benchmarks.md        # a part only (not for docs/benchmarks.md)
 
 For each paper scenario in examples/ (skipped, with the reason, while its file
 or its build/run is missing): mbsim on both backends, Basilisk 2.12.1 running
-the same scenario, the bare backend loops, and a tight reference for the
+the same scenario (branching_panels a second time with its joint PIDs as a
+Python model), the bare backend loops, and a tight reference for the
 accuracy columns; then scaling with the number of bodies, the framework's own
 floor and a profile of each scenario. Each configuration runs in its own
 process (worker.py), one at a time.
@@ -40,6 +43,9 @@ QUICK = {"quick": True, "quick_factor": 0.1, "reps": 3, "min_reps": 2, "budget_s
          "scaling_chunk_s": 0.06, "kernel_steps": 1500, "reference_max_run_s": 2.0,
          "timeout_s": 300}
 SIZES = [4, 16, 64, 256]
+# Scenarios whose Basilisk port also runs with its joint PIDs as a Python model in the
+# dynamics task (bsk_panels.py, python_pid=True): the row "Basilisk ..., PID in Python".
+PYTHON_PID_SCENARIOS = ("branching_panels",)
 
 
 def spawn(spec: dict, timeout: float) -> dict:
@@ -112,11 +118,13 @@ def scenario(name: str, info: dict, mode: dict) -> dict:
         res = configs[key] = spawn(spec, mode["timeout_s"])
         note = res.get("unavailable") or res.get("error") or (
             f"{res.get('wall_s', 0):.3f} s, {res.get('derivative_evaluations', '?')} evals")
-        log(f"  {name:20s} {key:16s} {note}  [{time.perf_counter() - start:.1f} s]")
+        log(f"  {name:20s} {key:19s} {note}  [{time.perf_counter() - start:.1f} s]")
 
     do("mbsim-mujoco", {**base, "job": "mbsim", "backend": "mujoco"})
     do("mbsim-pinocchio", {**base, "job": "mbsim", "backend": "pinocchio"})
     do("basilisk", {**base, "job": "basilisk"})
+    if name in PYTHON_PID_SCENARIOS:
+        do("basilisk-python-pid", {**base, "job": "basilisk", "python_pid": True})
     first = configs["mbsim-mujoco"]
     simulated = first.get("simulated_s", x)
     if info["method"] in ("RK4", "RKF45") and info["max_step"] is None:
@@ -144,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, help="also write the raw results here")
     parser.add_argument("--sections", default="scenarios,scaling,kernel,profile",
                         help="comma-separated subset of scenarios,scaling,kernel,profile")
+    parser.add_argument("--scenarios", help="comma-separated scenario names (default: all); "
+                        "the others are left out of the report")
     args = parser.parse_args(argv)
     mode = QUICK if args.quick else FULL
     sections = set(args.sections.split(","))
@@ -155,6 +165,13 @@ def main(argv: list[str] | None = None) -> int:
     if "scenarios" not in probe:
         log(f"probe failed: {probe}")
         return 1
+    if args.scenarios:
+        wanted = args.scenarios.split(",")
+        unknown = sorted(set(wanted) - set(probe["scenarios"]))
+        if unknown:
+            log(f"unknown scenarios {unknown}; known: {sorted(probe['scenarios'])}")
+            return 1
+        probe["scenarios"] = {n: i for n, i in probe["scenarios"].items() if n in wanted}
     available = {n: i for n, i in probe["scenarios"].items() if "unavailable" not in i}
     for name, info in probe["scenarios"].items():
         if "unavailable" in info:

@@ -129,27 +129,36 @@ def job_basilisk(spec: dict) -> dict:
         raise Unavailable(f"Basilisk is not importable ({exc}); install the [bench] extra "
                           "(bsk 2.12.1)") from None
 
+    options = {"python_pid": True} if spec.get("python_pid") else {}  # bsk_panels only
+
+    def build(x: float, counter: object = None) -> dict:
+        return port.build(name, x, counter, **options)
+
     out: dict = {"import_s": now() - t0, "walls": []}
     while _more_runs(out["walls"], spec):
-        setup = port.build(name, x)
+        setup = build(x)
         out["walls"].append(port.run(setup, x))
         if len(out["walls"]) == 1:
             emit("COLD", {})
             out["state_end"] = bsk_common.end_state(setup)
             out["integrator"] = setup["integrator"]
+            if "evaluations" in setup:  # a Python model of the dynamics task counted them
+                out["derivative_evaluations"] = int(setup["evaluations"]())
         if "fsw" in setup:  # the bridge's Python flight software: its share of the run
             out["fsw_s"] = setup["fsw"].seconds
     out["wall_s"] = statistics.median(out["walls"])
     out["simulated_s"] = setup.get("simulated_s", x)
-    short = port.build(name, spec["x_short"])
+    short = build(spec["x_short"])
     port.run(short, spec["x_short"])
     out["state_mid"] = bsk_common.end_state(short)
-    counter = bsk_common.make_counter()  # untimed: a Python counter in the dynamics task
-    port.run(port.build(name, x, counter), x)
-    out.update(derivative_evaluations=counter.count, version=getattr(Basilisk, "__version__", "?"))
+    if "derivative_evaluations" not in out:
+        counter = bsk_common.make_counter()  # untimed: a Python counter in the dynamics task
+        port.run(build(x, counter), x)
+        out["derivative_evaluations"] = counter.count
+    out["version"] = getattr(Basilisk, "__version__", "?")
     if spec["heap"] and out["wall_s"] / 10 < HEAP_MAX_SHORT_RUN_S:
         short = spec["x_short"]
-        out["heap_mib"] = heap_peak_mib(lambda: port.run(port.build(name, short), short))
+        out["heap_mib"] = heap_peak_mib(lambda: port.run(build(short), short))
     return out
 
 

@@ -11,9 +11,10 @@ that are not deploying are locked at their stowed angle through
 ``constrained_state_in_msg`` (Listing 2); deployed panels are latched at the end
 of their leg where they stand (within a small fraction of a degree of 0): like
 a mechanical latch, and unlike a lock at exactly 0, this does not kick a panel
-that is still settling, which would jolt its freshly unlocked children. The joint ranges of the XML act as stops. The scene is
-integrated with RKF45 (rtol 1e-5, atol 1e-6) over 10 s task intervals, as in
-the peer's run.
+that is still settling, which would jolt its freshly unlocked children. The
+joint ranges of the XML act as stops; a panel arriving at one takes an
+inelastic impact. The scene is integrated with RKF45 (rtol 1e-5, atol 1e-6)
+over 10 s task intervals, as in the peer's run.
 
 Run:  mbsim run branching_panels [--backend pinocchio] [--out DIR] [--quick]
 Writes DIR/branching_panels.png (Fig. 6) and DIR/branching_panels.json.
