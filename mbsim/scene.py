@@ -871,8 +871,7 @@ class Scene(DynamicObject):
         q, v = self.y[:nq], self.y[nq : nq + nv]
         be, ks, ls = self.backend, self._kin_slots, self._load_slots
         shift = (q, v, self._free_pos, self._free_vel, self._q_shifted, self._v_shifted,
-                 self._origin, self._origin_v) if self._galilean else None
-        state = (self._q_shifted, self._v_shifted) if self._galilean else (q, v)
+                 self._origin, self._origin_v)
         publish = (be.frame_r_N, be.frame_v_N, be.frame_dcm_NF, be.frame_omega_F,
                    self._frame_rows, self._origin, self._origin_v, q, v, self._joint_q,
                    self._joint_v, ks.array, ks.starts["frames"], ks.times["frames"],
@@ -886,17 +885,14 @@ class Scene(DynamicObject):
         buffers = (self._c_dofs, self._c_target, self._c_sign, self._c_unit)
         solve_tail = (self._constraint_force, ls.array, self._joint_v,
                       ls.starts["constraint_force"], ls.times["constraint_force"])
-        self._args = (q, v, shift, state, publish, loads, rows, buffers, solve_tail)
+        self._args = (q, v, shift, publish, loads, rows, buffers, solve_tail)
         return self._args
 
     def _kinematics(self, t: float) -> None:
-        q, v, shift, state, publish, *_ = self._args or self._kernel_args()
-        if shift is not None:
-            _k.shift_to_origin(*shift)  # see _set_backend_state
-        be = self.backend
-        be.set_state(*state)
-        be.forward_kinematics()
-        _k.publish_kinematics(*publish, t)
+        _, _, shift, publish, *_ = self._args or self._kernel_args()
+        # The co-moving origin's shift (see _set_backend_state), the backend's
+        # kinematics and the frame and joint messages: one compiled call on MuJoCo.
+        self.backend.scene_kinematics(self._galilean, shift, publish, t)
         self._kin_slots.push()
 
     def _set_backend_state(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -944,7 +940,7 @@ class Scene(DynamicObject):
         decay = math.exp(-float(self.constraint_frequency) * h)
         slots = self._load_slots
         slots.pull()
-        dofs, target, sign, unit = buffers = (self._args or self._kernel_args())[7]
+        dofs, target, sign, unit = buffers = (self._args or self._kernel_args())[6]
         n = _k.step_projection(q, v, slots.array, self._lock_q, self._lock_v,
                                slots.starts["lock"], decay, self._lim_q, self._lim_v,
                                self._lim_lo, self._lim_hi, self._lim_free, self._contact,
@@ -1044,13 +1040,12 @@ class Scene(DynamicObject):
         self._load_slots.push()
 
     def _after_models(self, t: float) -> float:
-        _, v, _, _, _, loads, *_ = self._args or self._kernel_args()
-        slots = self._load_slots
-        slots.pull()
-        _k.assemble_loads(*loads)
+        self._load_slots.pull()
         if self._mass_abs:
             self._apply_mass_inputs(t)  # values the dynamics task just wrote (fuel tanks)
-        qacc = self.backend.forward_dynamics(self._tau, self._frame_wrench)
+        # After the mass inputs: a moved CoM reallocates the frames (and the arguments).
+        _, v, _, _, loads, *_ = self._args or self._kernel_args()
+        qacc = self.backend.scene_dynamics(loads)
         if self._has_constraints:
             self._apply_constraints(qacc, t)
         if self._mass_states:

@@ -33,6 +33,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from mbsim import _kernels as _k
 from mbsim.errors import UnsupportedFeatureError
 
 from mbsim.vehicle import VehicleDescription
@@ -281,6 +282,34 @@ class MultibodyBackend(abc.ABC):
         Backends with a factorised mass matrix at hand override this.
         """
         return np.linalg.solve(self.mass_matrix(), np.asarray(rhs, dtype=float).T).T
+
+    # -- the scene's per-evaluation kinematics --------------------------------------
+
+    def scene_kinematics(self, galilean: bool, shift: tuple, publish: tuple, t: float) -> None:
+        """One evaluation's kinematics for :class:`mbsim.scene.Scene`, given its
+        kernel arguments: with ``galilean``, ``mbsim._kernels.shift_to_origin(*shift)``
+        and ``set_state`` of the shifted state (``shift[4:6]``), else of
+        ``shift[0:2]``; ``forward_kinematics()``; then
+        ``mbsim._kernels.publish_kinematics(*publish, t)``. A backend whose
+        kinematics is a compiled kernel overrides this to do all of it in one
+        call: from Python each call costs about a microsecond.
+        """
+        if galilean:
+            _k.shift_to_origin(*shift)
+            self.set_state(shift[4], shift[5])
+        else:
+            self.set_state(shift[0], shift[1])
+        self.forward_kinematics()
+        _k.publish_kinematics(*publish, t)
+
+    def scene_dynamics(self, loads: tuple) -> np.ndarray:
+        """One evaluation's forward dynamics for the scene:
+        ``mbsim._kernels.assemble_loads(*loads)`` (which fills ``tau`` =
+        ``loads[-2]`` and the frame wrenches ``loads[-1]``), then
+        ``forward_dynamics`` under them; returns qacc. Fused like
+        :meth:`scene_kinematics` where the backend can."""
+        _k.assemble_loads(*loads)
+        return self.forward_dynamics(loads[-2], loads[-1])
 
     @abc.abstractmethod
     def bias_forces(self) -> np.ndarray:
