@@ -415,6 +415,9 @@ class Scene(DynamicObject):
         self._equalities: dict[int, Equality] = {}
         self.com_state_out_msg = CenterOfMassStateMsg(f"{name}.com_state_out_msg")
         self.mass_matrix_out_msg = mass_matrix_msg_type(self.nv)(f"{name}.mass_matrix_out_msg")
+        com = self.com_state_out_msg.payload
+        # Views into the two messages written at every tick (see _publish).
+        self._tick_outputs = (com.mass, com.r_CN_N, com.v_CN_N, self.mass_matrix_out_msg.payload.M)
         self._setup_joint_tables()
         self._load_xml_actuators()
         eqs = vehicle.equalities
@@ -965,12 +968,12 @@ class Scene(DynamicObject):
         self._kinematics(t)
         be = self.backend
         r_C, v_C = be.system_com()
-        com = self.com_state_out_msg.payload
-        com.mass[...] = be.total_mass()
-        np.add(r_C, self._origin, out=com.r_CN_N)
-        np.add(v_C, self._origin_v, out=com.v_CN_N)
+        mass, r_out, v_out, M = self._tick_outputs
+        mass[...] = be.total_mass()
+        np.add(r_C, self._origin, out=r_out)
+        np.add(v_C, self._origin_v, out=v_out)
         self.com_state_out_msg.stamp(t)
-        be.mass_matrix(self.mass_matrix_out_msg.payload.M)
+        be.mass_matrix(M)
         self.mass_matrix_out_msg.stamp(t)
 
     # -- time-varying mass properties ---------------------------------------------
