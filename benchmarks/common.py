@@ -164,3 +164,28 @@ def joint_layout(scene: Any) -> list[dict]:
 
 def now() -> float:
     return time.perf_counter()
+
+
+def evaluation_cost_us(scene: Any, repeats: int = 5, steps: int = 400) -> dict[str, float]:
+    """What one derivative evaluation costs at the scene's present state, without
+    flight software or task ticks: ``evaluation_us``, one Runge-Kutta step of the
+    scenario's integrator per evaluation (stage glue included; 1 ms steps, so
+    that no event or step control enters), and ``models_us``, the part spent in
+    the dynamics-task models' own ``update`` (user and effect code, not the
+    framework). Medians of ``repeats``."""
+    integ, y, t = scene.integrator, scene.y.copy(), scene.time
+    out = y.copy()
+    stages = len(integ.B)
+    models = scene.dynamics_models
+    evals, model_us = [], []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(steps):
+            integ.step(scene, t, y, 1e-3, out)
+        evals.append(1e6 * (time.perf_counter() - start) / (steps * stages))
+        start = time.perf_counter()
+        for _ in range(steps):
+            for m in models:
+                m.update(t)
+        model_us.append(1e6 * (time.perf_counter() - start) / steps)
+    return {"evaluation_us": float(np.median(evals)), "models_us": float(np.median(model_us))}

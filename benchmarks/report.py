@@ -15,6 +15,7 @@ LABELS = {"mbsim-mujoco": "mbsim, MuJoCo backend", "mbsim-pinocchio": "mbsim, Pi
 # The issue's target for the scenario with its joint PIDs in Python on both sides:
 # mbsim's wall at most this fraction of Basilisk's with its Python PID model.
 PYTHON_PID_TARGET = 0.2
+OVERHEAD_TARGET_US = 10.0  # framework cost per evaluation above the backend call (the issue)
 
 
 def _label(key: str, res: dict) -> str:
@@ -161,6 +162,12 @@ def _ratios(cfg: dict) -> list[str]:
                   _f(bare["call_us"])]
         else:
             r += ["–", "–", "–"]
+        if "evaluation_us" in m and _ok(bare):
+            framework = m["evaluation_us"] - m["models_us"] - bare["call_us"]
+            r += [_f(m["evaluation_us"]), _f(m["models_us"]),
+                  f"{_f(framework)} ({'met' if framework <= OVERHEAD_TARGET_US else 'not met'})"]
+        else:
+            r += ["–", "–", "–"]
         rows.append(r)
     if not rows:
         return []
@@ -168,13 +175,18 @@ def _ratios(cfg: dict) -> list[str]:
     if with_py:
         head.append(f"wall / Basilisk-with-Python-PID wall (target ≤ {_f(PYTHON_PID_TARGET)})")
     head += ["us per eval / bare loop's", "us per eval above the bare loop",
-             "backend call alone (us)"]
+             "backend call alone (us)", "one evaluation alone (us)", "of it in dynamics-task models (us)",
+             f"framework per evaluation (us, target ≤ {_f(OVERHEAD_TARGET_US)})"]
     note = []
     if with_py:
         note = [f"Target (the issue): with the joint PIDs in Python on both sides (mbsim's "
                 f"`JointPID` in its scene's dynamics task; Basilisk's `PythonJointPID` in MJScene's "
                 f"dynamics task), mbsim's wall is at most {_f(PYTHON_PID_TARGET)} of Basilisk's, "
                 f"i.e. mbsim at least {_f(1 / PYTHON_PID_TARGET)}x faster.", ""]
+    note += ["One evaluation alone: a Runge-Kutta step of the scenario's integrator at the end of "
+             "the short run, per evaluation (derivative and stage arithmetic, no flight software, "
+             "no task ticks); the framework's part is that less the dynamics-task models' own "
+             "`update` time and less the backend call alone (the issue's overhead target).", ""]
     return ["Ratios, all measured in this run:", ""] + _table(head, rows) + note
 
 

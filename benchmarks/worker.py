@@ -14,9 +14,9 @@ import statistics
 import sys
 import traceback
 
-from common import (Unavailable, build_setup, emit, end_state, heap_peak_mib, integrator_label,
-                    joint_layout, load_example, now, peak_rss_mib, reference_integrator,
-                    run_example, run_parameter, task_periods)
+from common import (Unavailable, build_setup, emit, end_state, evaluation_cost_us, heap_peak_mib,
+                    integrator_label, joint_layout, load_example, now, peak_rss_mib,
+                    reference_integrator, run_example, run_parameter, task_periods)
 
 # The heap is measured on the short run (x / 10) under tracemalloc, which slows Python
 # code several-fold: only where that run is short (the suite has a time budget).
@@ -73,7 +73,9 @@ def job_mbsim(spec: dict) -> dict:
             out["simulated_s"] = float(metrics.get("simulated_s", spec["x"]))
         out["walls"].append(float(metrics["wall_s"]))
     out["wall_s"] = statistics.median(out["walls"])
-    out["state_mid"] = end_state(run_example(module, spec["backend"], spec["x_short"])[1]["scene"])
+    short = run_example(module, spec["backend"], spec["x_short"])[1]["scene"]
+    out["state_mid"] = end_state(short)
+    out.update(evaluation_cost_us(short))
     if spec["heap"] and out["wall_s"] / 10 < HEAP_MAX_SHORT_RUN_S:
         out["heap_mib"] = heap_peak_mib(lambda: run_example(module, spec["backend"], spec["x_short"]))
     return out
