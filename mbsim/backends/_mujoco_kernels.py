@@ -81,35 +81,28 @@ def forward_kinematics(m: int, d: int, xpos: np.ndarray, xmat: np.ndarray,
 
 
 @jit
-def scene_kinematics(galilean: bool, q: np.ndarray, v: np.ndarray, free_pos: np.ndarray,
-                     free_vel: np.ndarray, q_s: np.ndarray, v_s: np.ndarray,
-                     origin: np.ndarray, origin_v: np.ndarray, m: int, d: int,
-                     qpos: np.ndarray, qvel: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
-                     cvel: np.ndarray, subtree_com: np.ndarray, frame_body: np.ndarray,
-                     frame_root: np.ndarray, frame_pos_F_B: np.ndarray,
-                     frame_dcm_BF: np.ndarray, r_N: np.ndarray, v_N: np.ndarray,
-                     dcm_NF: np.ndarray, omega_F: np.ndarray, rows: np.ndarray,
-                     origin_p: np.ndarray, origin_vp: np.ndarray, q_p: np.ndarray,
-                     v_p: np.ndarray, joint_q: np.ndarray, joint_v: np.ndarray,
-                     arena: np.ndarray, frame_starts: np.ndarray, frame_times: np.ndarray,
-                     pos_starts: np.ndarray, pos_times: np.ndarray, vel_starts: np.ndarray,
-                     vel_times: np.ndarray, t: float) -> None:
-    """``MultibodyBackend.scene_kinematics`` in one call: the shift to the
-    co-moving origin (``mbsim._kernels.shift_to_origin``), the state into
-    mjData's ``qpos``/``qvel``, :func:`forward_kinematics`, and
-    ``mbsim._kernels.publish_kinematics`` (its arguments from ``r_N`` on)."""
+def scene_kinematics(galilean: bool, shift: tuple, m: int, d: int, qpos: np.ndarray,
+                     qvel: np.ndarray, xpos: np.ndarray, xmat: np.ndarray, cvel: np.ndarray,
+                     subtree_com: np.ndarray, frame_body: np.ndarray, frame_root: np.ndarray,
+                     frame_pos_F_B: np.ndarray, frame_dcm_BF: np.ndarray, publish: tuple,
+                     t: float) -> None:
+    """``MultibodyBackend.scene_kinematics`` in one call: with ``galilean`` the
+    shift to the co-moving origin (``mbsim._kernels.shift_to_origin(*shift)``),
+    the state (``shift[4:6]`` if shifted, else ``shift[0:2]``) into mjData's
+    ``qpos``/``qvel``, :func:`forward_kinematics` into the frame outputs
+    ``publish[0:4]`` (r_N, v_N, dcm_NF, omega_F), then
+    ``mbsim._kernels.publish_kinematics(*publish, t)``."""
     if galilean:
-        shift_to_origin(q, v, free_pos, free_vel, q_s, v_s, origin, origin_v)
-        qpos[:] = q_s
-        qvel[:] = v_s
+        shift_to_origin(*shift)
+        qpos[:] = shift[4]
+        qvel[:] = shift[5]
     else:
-        qpos[:] = q
-        qvel[:] = v
+        qpos[:] = shift[0]
+        qvel[:] = shift[1]
     forward_kinematics(m, d, xpos, xmat, cvel, subtree_com, frame_body, frame_root,
-                       frame_pos_F_B, frame_dcm_BF, r_N, dcm_NF, v_N, omega_F)
-    publish_kinematics(r_N, v_N, dcm_NF, omega_F, rows, origin_p, origin_vp, q_p, v_p,
-                       joint_q, joint_v, arena, frame_starts, frame_times, pos_starts,
-                       pos_times, vel_starts, vel_times, t)
+                       frame_pos_F_B, frame_dcm_BF, publish[0], publish[2], publish[1],
+                       publish[3])
+    publish_kinematics(*publish, t)
 
 
 @jit
@@ -141,22 +134,15 @@ def forward_dynamics(m: int, d: int, tau: np.ndarray, frame_wrench_N: np.ndarray
 
 
 @jit
-def scene_dynamics(arena: np.ndarray, q: np.ndarray, v: np.ndarray, ja_starts: np.ndarray,
-                   ja_dof: np.ndarray, ja_gear: np.ndarray, ja_lo: np.ndarray,
-                   ja_hi: np.ndarray, damping: np.ndarray, stiff_q: np.ndarray,
-                   stiff_v: np.ndarray, stiff_k: np.ndarray, stiff_ref: np.ndarray,
-                   load_kind: np.ndarray, load_frame: np.ndarray, load_starts: np.ndarray,
-                   load_gear: np.ndarray, load_lo: np.ndarray, load_hi: np.ndarray,
-                   dcm_NF: np.ndarray, tau: np.ndarray, wrench: np.ndarray, m: int, d: int,
-                   frame_body: np.ndarray, r_N: np.ndarray, xipos: np.ndarray,
-                   xfrc: np.ndarray, qfrc: np.ndarray, qacc_d: np.ndarray,
+def scene_dynamics(loads: tuple, m: int, d: int, frame_body: np.ndarray, r_N: np.ndarray,
+                   xipos: np.ndarray, xfrc: np.ndarray, qfrc: np.ndarray, qacc_d: np.ndarray,
                    qacc: np.ndarray) -> None:
-    """``MultibodyBackend.scene_dynamics`` in one call: ``mbsim._kernels.assemble_loads``
-    (its arguments up to ``wrench``), then :func:`forward_dynamics` under them."""
-    assemble_loads(arena, q, v, ja_starts, ja_dof, ja_gear, ja_lo, ja_hi, damping, stiff_q,
-                   stiff_v, stiff_k, stiff_ref, load_kind, load_frame, load_starts, load_gear,
-                   load_lo, load_hi, dcm_NF, tau, wrench)
-    forward_dynamics(m, d, tau, wrench, frame_body, r_N, xipos, xfrc, qfrc, qacc_d, qacc)
+    """``MultibodyBackend.scene_dynamics`` in one call:
+    ``mbsim._kernels.assemble_loads(*loads)``, then :func:`forward_dynamics` under
+    the generalized forces and frame wrenches it filled (``loads[-2:]``)."""
+    assemble_loads(*loads)
+    forward_dynamics(m, d, loads[-2], loads[-1], frame_body, r_N, xipos, xfrc, qfrc, qacc_d,
+                     qacc)
 
 
 @jit

@@ -103,13 +103,13 @@ class MujocoBackend(MultibodyBackend):
 
     def scene_kinematics(self, galilean: bool, shift: tuple, publish: tuple, t: float) -> None:
         # publish[:4] are this backend's frame outputs, as forward_kinematics fills them.
-        _k.scene_kinematics(galilean, *shift, self._m, self._d, self._qpos, self._qvel,
+        _k.scene_kinematics(galilean, shift, self._m, self._d, self._qpos, self._qvel,
                             self._xpos, self._xmat, self._cvel, self._subtree_com,
                             self.frame_body, self._frame_root, self.frame_pos_F_B,
-                            self.frame_dcm_BF, *publish, t)
+                            self.frame_dcm_BF, publish, t)
 
     def scene_dynamics(self, loads: tuple) -> np.ndarray:
-        _k.scene_dynamics(*loads, self._m, self._d, self.frame_body, self.frame_r_N,
+        _k.scene_dynamics(loads, self._m, self._d, self.frame_body, self.frame_r_N,
                           self._xipos, self._xfrc, self._qfrc, self._qacc_d, self._qacc)
         return self._qacc
 
