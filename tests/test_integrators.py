@@ -149,3 +149,36 @@ def test_max_step_substeps_do_not_grow_from_float_intervals():
     integ = RK4(max_step=0.01)
     run(Oscillator(), integ, 0.1, 66.0)
     assert integ.n_steps == 6600  # 10 substeps in each of 660 intervals
+
+
+def test_manifold_step_matches_mujoco_integrate_pos():
+    """The compiled y ⊕ h dy of a scene's state equals MuJoCo's mj_integratePos
+    (free joint, ball joint, hinge, slide) to round-off."""
+    import mujoco
+
+    from mbsim import Scene
+
+    xml = """<mujoco><worldbody><body name="a"><freejoint/><geom size="0.1"/>
+      <body name="b" pos="0.3 0 0"><joint type="ball"/><geom size="0.1"/>
+        <body name="c" pos="0.3 0 0"><joint type="hinge" axis="0 1 0"/><geom size="0.1"/>
+          <body name="d" pos="0.3 0 0"><joint type="slide" axis="1 0 0"/><geom size="0.1"/>
+    </body></body></body></body></worldbody></mujoco>"""
+    scene = Scene.from_xml_string(xml)
+    sim = Simulation(progress=False)
+    sim.add_task("t", 1.0)
+    sim.add_model_to_task("t", scene)
+    sim.initialize()
+    rng = np.random.default_rng(7)
+    m = scene.vehicle.mj_model
+    for _ in range(20):
+        q = rng.normal(size=m.nq)
+        mujoco.mj_normalizeQuat(m, q)
+        y = np.concatenate([q, rng.normal(size=m.nv)])
+        dy = rng.normal(size=2 * m.nv)
+        h = float(rng.uniform(0.01, 0.5))
+        out = np.empty_like(y)
+        scene.manifold.step(y, dy, h, out)
+        expected = q.copy()
+        mujoco.mj_integratePos(m, expected, dy[: m.nv], h)
+        np.testing.assert_allclose(out[: m.nq], expected, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(out[m.nq :], y[m.nq :] + h * dy[m.nv :], rtol=0, atol=1e-14)
