@@ -505,6 +505,10 @@ class KernelSlots:
         self.starts: dict[str, np.ndarray] = {}
         self.times: dict[str, np.ndarray] = {}
         self._staged: list[tuple[MessageGroup, slice, slice]] = []
+        #: Whether :meth:`pull` / :meth:`push` have anything to do (callers on the
+        #: per-evaluation path test these instead of calling).
+        self.needs_pull = not self.direct and bool(self._inputs)
+        self.needs_push = not self.direct or any(g._recorded for g in self._outputs)
         if self.direct:
             self.array = next(iter(blocks.values())) if blocks else np.zeros(1)
             for name, g in groups.items():

@@ -896,7 +896,8 @@ class Scene(DynamicObject):
         # The co-moving origin's shift (see _set_backend_state), the backend's
         # kinematics and the frame and joint messages: one compiled call on MuJoCo.
         self.backend.scene_kinematics(self._galilean, shift, publish, t)
-        self._kin_slots.push()
+        if self._kin_slots.needs_push:
+            self._kin_slots.push()
 
     def _set_backend_state(self, q: np.ndarray, v: np.ndarray) -> None:
         if self._galilean:
@@ -942,7 +943,8 @@ class Scene(DynamicObject):
         q, v = y[:nq], y[nq : nq + nv]
         decay = math.exp(-float(self.constraint_frequency) * h)
         slots = self._load_slots
-        slots.pull()
+        if slots.needs_pull:
+            slots.pull()
         dofs, target, sign, unit = buffers = (self._args or self._kernel_args())[6]
         n = _k.step_projection(q, v, slots.array, self._lock_q, self._lock_v,
                                slots.starts["lock"], decay, self._lim_q, self._lim_v,
@@ -1040,10 +1042,12 @@ class Scene(DynamicObject):
         dofs, target, sign, unit = buffers
         minv = self.backend.solve_mass_matrix(unit[:n]) if n else unit
         _k.solve_constraints(minv, n, dofs, target, sign, qacc, *solve_tail, t)
-        self._load_slots.push()
+        if self._load_slots.needs_push:
+            self._load_slots.push()
 
     def _after_models(self, t: float) -> float:
-        self._load_slots.pull()
+        if self._load_slots.needs_pull:
+            self._load_slots.pull()
         if self._mass_abs:
             self._apply_mass_inputs(t)  # values the dynamics task just wrote (fuel tanks)
         # After the mass inputs: a moved CoM reallocates the frames (and the arguments).

@@ -109,7 +109,8 @@ class NBodyGravity(Model):
         # from the target messages to the force messages.
         only = self._sources[0].model if len(self._sources) == 1 else None
         self._point_mass = only if type(only) is PointMassGravityModel else None
-        self._slots = KernelSlots({"r": self._r, "mass": self._mass}, {"force": self._force})
+        self._slots = s = KernelSlots({"r": self._r, "mass": self._mass}, {"force": self._force})
+        self._point_args = (s.starts["r"], s.starts["mass"], s.starts["force"], s.times["force"])
 
     def acceleration(self, t: float, r_PN_N: np.ndarray) -> np.ndarray:
         """Gravitational acceleration (m/s^2) in N at points r_PN_N (n, 3)."""
@@ -130,11 +131,11 @@ class NBodyGravity(Model):
             return
         if self._point_mass is not None:
             slots = self._slots
-            slots.pull()
-            point_mass_forces(self._point_mass.mu, slots.array, slots.starts["r"],
-                              slots.starts["mass"], slots.starts["force"],
-                              slots.times["force"], t)
-            slots.push()
+            if slots.needs_pull:
+                slots.pull()
+            point_mass_forces(self._point_mass.mu, slots.array, *self._point_args, t)
+            if slots.needs_push:
+                slots.push()
             return
         F_N, r = self._F_N, self._r.gather()
         if len(self._sources) == 1:  # the common case: one central body, no temporaries
