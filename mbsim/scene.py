@@ -928,14 +928,16 @@ class Scene(DynamicObject):
     def accept_step(self, t: float, y: np.ndarray, h: float) -> None:
         """Correct an accepted step's end state onto the joint constraints.
 
-        Within a step, locks and active stops hold their joints' rates exactly
-        (see :meth:`_apply_constraints`); here, between steps, what the
-        integration left over is removed: a joint past its stop is put back on
-        the limit, and one impulse sets the rates of the constrained joints,
-        0 for a stop (an inelastic impact if the joint was moving into it) and
-        -k e for a lock with position error e, k = min(constraint_frequency,
-        1/h). The impulse changes the other joints' rates by M^-1 E^T lambda,
-        so momentum goes where the tree sends it, as in a real latch or stop.
+        Within a step, locks and stops in contact hold their joints' rates
+        exactly (see :meth:`_apply_constraints`); here, between steps, what the
+        integration left over is removed: a joint past (or within 1e-12 of) its
+        stop is put on the limit and marked in contact for the next step, a
+        locked joint's position error e becomes e exp(-w h) (w =
+        ``constraint_frequency``), and one impulse zeroes the constrained
+        joints' rates: an inelastic impact for a joint moving into its stop, a
+        latch for a joint locked while moving; a stop that would have to pull
+        lets its joint go. The impulse changes the other joints' rates by
+        M^-1 E^T lambda, so momentum goes where the tree sends it.
         """
         if not self._has_constraints:
             return
