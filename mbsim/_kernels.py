@@ -19,8 +19,10 @@ Conventions shared by every kernel:
 * Comparisons are written so that a NaN input stays NaN (``u < lo`` is False
   for NaN): the evaluation's non-finite guard must see it, never a clamped value.
 
-The first import compiles them (~10-20 s) and caches the machine code next to
-this file (``__pycache__``); later imports load the cache in well under a second.
+Each kernel is compiled on its first call (all of them: ~5 s, once after
+install or after a change to this file) and the machine code is cached next to
+the sources (``__pycache__``); later processes load the cache in well under a
+second.
 """
 
 from __future__ import annotations
