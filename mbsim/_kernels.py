@@ -74,13 +74,6 @@ def mrp_from_dcm_NF(N: np.ndarray, out: np.ndarray) -> None:
     out[2] = z / (1.0 + w)
 
 
-@jit
-def mrp_from_dcm_NF_rows(dcm_NF: np.ndarray, out: np.ndarray) -> None:
-    """Row-wise :func:`mrp_from_dcm_NF`: ``dcm_NF`` (n, 3, 3) -> ``out`` (n, 3)."""
-    for i in range(dcm_NF.shape[0]):
-        mrp_from_dcm_NF(dcm_NF[i], out[i])
-
-
 # -- scene: kinematics out, loads in ------------------------------------------------
 
 @jit
@@ -516,16 +509,6 @@ def scaled_error_dop853(E5: np.ndarray, E3: np.ndarray, K: np.ndarray, h: float,
 
 
 # -- effects ---------------------------------------------------------------------------
-
-@jit
-def point_mass_acceleration(mu: float, r: np.ndarray, out: np.ndarray) -> None:
-    """out (n, 3) = -mu r / |r|^3 for points r (n, 3)."""
-    for i in range(r.shape[0]):
-        x, y, z = r[i, 0], r[i, 1], r[i, 2]
-        r2 = x * x + y * y + z * z
-        f = -mu / (r2 * math.sqrt(r2))
-        out[i, 0], out[i, 1], out[i, 2] = f * x, f * y, f * z
-
 
 @jit
 def point_mass_forces(mu: float, arena: np.ndarray, r_starts: np.ndarray,

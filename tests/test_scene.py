@@ -210,7 +210,7 @@ def test_duplicate_actuator_name():
 
 @pytest.mark.parametrize("n", [5, 40])
 def test_frame_attitude_conversion_is_robust_near_180_degrees(n):
-    from mbsim._kernels import mrp_from_dcm_NF_rows
+    from mbsim._kernels import mrp_from_dcm_NF
     from mbsim.attitude import dcm_to_mrp
 
     rng = np.random.default_rng(n)
@@ -218,7 +218,8 @@ def test_frame_attitude_conversion_is_robust_near_180_degrees(n):
     quat[: n // 2, 0] *= 1e-3  # rotations close to 180 deg
     dcm_BN = quat_to_dcm(quat / np.linalg.norm(quat, axis=1)[:, None])
     out = np.zeros((n, 3))
-    mrp_from_dcm_NF_rows(np.swapaxes(dcm_BN, 1, 2).copy(), out)
+    for dcm_NF, row in zip(np.swapaxes(dcm_BN, 1, 2).copy(), out):
+        mrp_from_dcm_NF(dcm_NF, row)
     np.testing.assert_allclose(out, dcm_to_mrp(dcm_BN), atol=1e-14)
 
 

@@ -137,10 +137,7 @@ class NBodyGravity(Model):
             if slots.needs_push:
                 slots.push()
             return
-        F_N, r = self._F_N, self._r.gather()
-        if len(self._sources) == 1:  # the common case: one central body, no temporaries
-            self._sources[0].model.acceleration_into(r, F_N)
-        else:
-            F_N[:] = self.acceleration(t, r)
+        F_N = self._F_N
+        F_N[:] = self.acceleration(t, self._r.gather())
         np.multiply(F_N, self._mass.gather()[:, None], out=F_N)
         self._force.scatter(F_N, t)

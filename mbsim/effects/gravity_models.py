@@ -19,7 +19,6 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mbsim._kernels import point_mass_acceleration
 from mbsim.errors import ConfigurationError
 
 __all__ = [
@@ -145,11 +144,6 @@ class GravityModel:
         """Acceleration of P due to S (m/s^2), shape (n, 3), for r_PS_N of shape (n, 3)."""
         raise NotImplementedError
 
-    def acceleration_into(self, r_PS_N: FloatArray, out: FloatArray) -> None:
-        """:meth:`acceleration` into ``out`` (n, 3); ``r_PS_N`` (n, 3) float64.
-        The per-evaluation entry point; models override it to skip the allocation."""
-        out[:] = self.acceleration(r_PS_N)
-
     def potential(self, r_PS_N: ArrayLike) -> FloatArray:
         """Gravitational potential U (m^2/s^2, with a = grad U), shape (n,)."""
         raise NotImplementedError
@@ -172,9 +166,6 @@ class PointMassGravityModel(GravityModel):
         r2 = np.einsum("ij,ij->i", r, r)
         # mu / r^3 per point, broadcast over the components.
         return r * (-self.mu / (r2 * np.sqrt(r2)))[:, None]
-
-    def acceleration_into(self, r_PS_N: FloatArray, out: FloatArray) -> None:
-        point_mass_acceleration(self.mu, r_PS_N, out)
 
     def potential(self, r_PS_N: ArrayLike) -> FloatArray:
         r = _points(r_PS_N)
