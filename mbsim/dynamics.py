@@ -18,10 +18,11 @@ model-owned states. :class:`mbsim.scene.Scene` puts the multibody state there.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
+from mbsim.compiled import ModelSequence
 from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
 from mbsim.integrators import RK4, Integrator, Manifold
 from mbsim.model import ContinuousState, Model
@@ -47,7 +48,7 @@ class DynamicObject(Model):
         super().__init__(name)
         self.integrator: Integrator = integrator or RK4()
         self._dynamics_models: list[tuple[int, int, Model]] = []
-        self._updates: list[Callable[[float], None]] = []
+        self._dynamics_sequence = ModelSequence()
         self._states: list[ContinuousState] = []
         self._initialized = False
         self.time_ns = 0
@@ -74,7 +75,7 @@ class DynamicObject(Model):
                 f"{model.name} owns continuous states; add it before initialize()")
         self._dynamics_models.append((-priority, len(self._dynamics_models), model))
         self._dynamics_models.sort(key=lambda e: (e[0], e[1]))
-        self._updates = [m.update for _, _, m in self._dynamics_models]
+        self._dynamics_sequence = ModelSequence(m for _, _, m in self._dynamics_models)
         if self._initialized:
             for inp in model.input_messages():
                 inp.check()
@@ -171,8 +172,7 @@ class DynamicObject(Model):
         # tick belong to that state and not to the integrator's last trial stage
         # (Basilisk's "extra EoM call"). Not at initialization: flight software
         # has not written its commands yet.
-        for update in self._updates:
-            update(t)
+        self._dynamics_sequence.run(t)
 
     def _begin_interval(self) -> None:
         """Hook run once per interval before integration (rewiring checks)."""
@@ -192,8 +192,7 @@ class DynamicObject(Model):
         """dy/dt at ``(t, y)``; returns the reused buffer ``self.ydot`` (n_t,)."""
         self.y[:] = y
         self._before_models(t)
-        for update in self._updates:
-            update(t)
+        self._dynamics_sequence.run(t)
         # One sum instead of np.isfinite(...).all(): a NaN or inf anywhere makes
         # it non-finite. The rare false alarm (a finite overflow) is cleared by
         # the diagnosis, which checks element by element.

@@ -19,6 +19,12 @@ The system protocol (implemented by :class:`mbsim.dynamics.DynamicObject`):
   (of size h); may project it in place onto the system's constraints (joint
   locks and stops).
 * ``tangent_names()``: a name for every tangent component (error messages).
+* optionally ``propagate_rk(t0, h, n, y, tableau, work) -> int | None``: take
+  ``n`` fixed steps of size ``h`` of the explicit Runge-Kutta method
+  ``tableau = (A, B, C, lie_correction)`` from ``(t0, y)`` in place, with the
+  work arrays ``work = (K, dy, y_stage, y_out)`` of :class:`ExplicitRungeKutta`,
+  in one compiled call when the system can (no constraints to project between
+  steps), returning the evaluations done; None: it cannot, step in Python.
 """
 
 from __future__ import annotations
@@ -161,10 +167,7 @@ class Integrator(ABC):
         interval = t1 - t0
         if interval <= 0.0:
             return
-        # Intervals are differences of float seconds: a relative slack keeps an
-        # interval of exactly k max_steps at k substeps.
-        n = 1 if self.max_step is None else max(
-            1, math.ceil(interval / self.max_step * (1.0 - 1e-9)))
+        n = self._substeps(interval)
         h = interval / n
         out = self._y_tmp
         for i in range(n):
@@ -173,6 +176,14 @@ class Integrator(ABC):
             y[:] = out
             system.accept_step(t + h, y, h)
             self.n_steps += 1
+
+    def _substeps(self, interval: float) -> int:
+        """Equal fixed steps of at most ``max_step`` in ``interval`` (s). Intervals are
+        differences of float seconds: a relative slack keeps an interval of exactly
+        k max_steps at k substeps."""
+        if self.max_step is None:
+            return 1
+        return max(1, math.ceil(interval / self.max_step * (1.0 - 1e-9)))
 
     @abstractmethod
     def step(self, system: OdeSystem, t: float, y: np.ndarray, h: float, y_out: np.ndarray
@@ -259,6 +270,10 @@ class ExplicitRungeKutta(Integrator):
         self._manifold = (mf.eu_y, mf.eu_t, mf.rot_q, mf.rot_v)
         self._correct = self.lie_correction and len(mf.rot_v) > 0
         self._rows = [np.ascontiguousarray(self.A[i]) for i in range(self._stages)]
+        self._tableau = (np.ascontiguousarray(self.A, dtype=float),
+                         np.ascontiguousarray(self.B, dtype=float),
+                         np.ascontiguousarray(self.C, dtype=float), self._correct)
+        self._work = (self._K, self._dy, self._y_stage, self._y_tmp)
 
     def step(self, system: OdeSystem, t: float, y: np.ndarray, h: float, y_out: np.ndarray
              ) -> float | None:
@@ -286,6 +301,16 @@ class ExplicitRungeKutta(Integrator):
 
     def propagate(self, system: OdeSystem, t0: float, t1: float, y: np.ndarray) -> None:
         if not self.adaptive:
+            compiled = getattr(system, "propagate_rk", None)
+            if compiled is not None and t1 > t0:
+                if self._prepared_for != (id(system.manifold), system.n_y, system.n_t):
+                    self.prepare(system)
+                n = self._substeps(t1 - t0)
+                done = compiled(t0, (t1 - t0) / n, n, y, self._tableau, self._work)
+                if done is not None:
+                    self.n_evaluations += done
+                    self.n_steps += n
+                    return
             super().propagate(system, t0, t1, y)
             return
         if self._prepared_for != (id(system.manifold), system.n_y, system.n_t):

@@ -295,6 +295,20 @@ class Message:
         return f"<{type(self).__name__} {self.name!r} t={self.time}>"
 
 
+class ArenaSlot:
+    """Floats a model owns in the message arena: state that its compiled update
+    (:mod:`mbsim.compiled`) keeps between calls, such as the last update time.
+
+    ``values`` is a (size,) view, initially ``fill``.
+    """
+
+    def __init__(self, size: int, fill: float = math.nan) -> None:
+        self._block_id, self._offset = _ARENA.allocate(size)
+        self.values = _ARENA.blocks[self._block_id][self._offset : self._offset + size]
+        self.values[:] = fill
+        weakref.finalize(self, _ARENA.release, self._block_id, self._offset, size)
+
+
 class InMsg:
     """A model's input: binds to a :class:`Message` of one type.
 
@@ -562,7 +576,8 @@ class Recorder:
         self.name = f"recorder of {msg.name}"
         self.max_samples = max_samples
         self._data = np.empty((16, msg._size))
-        self._n = 0
+        # The sample count, in the arena so that a compiled update can advance it.
+        self._count = ArenaSlot(1, fill=0.0)
         self._sampled = False
         msg._recorders.append(self)
         _wiring[0] += 1  # precomputed write plans must learn about the recorder
@@ -574,11 +589,47 @@ class Recorder:
             self.msg._recorders.remove(self)
             _wiring[0] += 1
 
+    @property
+    def _n(self) -> int:
+        return int(self._count.values[0])
+
+    @_n.setter
+    def _n(self, n: int) -> None:
+        self._count.values[0] = n
+
     def reset(self, t: float) -> None:
         pass
 
     def update(self, t: float) -> None:
         self._append(self.msg.buffer, t)
+
+    def reserve(self, n: int) -> None:
+        """Make room for ``n`` more samples (``Simulation.run`` reserves a run's ticks,
+        so that the compiled update never finds its storage full)."""
+        need = self._n + n if self.max_samples is None else min(self._n + n, self.max_samples)
+        if need > len(self._data):
+            self._resize(max(need, 2 * len(self._data)))
+
+    def _resize(self, rows: int) -> None:
+        data = np.empty((rows, self.msg._size))
+        data[: self._n] = self._data[: self._n]
+        self._data = data
+        _wiring[0] += 1  # compiled updates hold the storage's address: rebuild them
+
+    def compiled_update(self) -> Any:
+        """A sampled recorder's update (see :mod:`mbsim.compiled`); None per write."""
+        if not self._sampled:
+            return None
+        from mbsim._model_kernels import OP_RECORD
+        from mbsim.compiled import CompiledUpdate
+
+        cu = CompiledUpdate(OP_RECORD, self)
+        cu.ints.append(cu.time_offset_of_input(self.msg))
+        cu.int(self.msg._size, self._data.ctypes.data, len(self._data))
+        cu.slot(self._count)
+        cu.int(-1 if self.max_samples is None else self.max_samples)
+        cu.keep.append(self._data)
+        return cu
 
     def _on_write(self, msg: Message) -> None:
         self._append(msg.buffer, msg.buffer[0])
@@ -587,7 +638,7 @@ class Recorder:
         if self.max_samples is not None and self._n >= self.max_samples:
             return
         if self._n == len(self._data):
-            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+            self._resize(2 * len(self._data))
         row = self._data[self._n]
         row[:] = buffer
         row[0] = t
@@ -620,7 +671,8 @@ class Recorder:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         data = state["data"]
-        self._data = np.empty((max(16, 2 * len(data)), self.msg._size))
+        self._n = 0
+        self._resize(max(16, 2 * len(data)))
         self._data[: len(data)] = data
         self._n = len(data)
 

@@ -34,7 +34,7 @@ from mbsim.attitude import mrp_to_quat
 from mbsim.backends import get_backend_class
 from mbsim.backends.base import MultibodyBackend
 from mbsim.dynamics import DynamicObject
-from mbsim.errors import ConfigurationError, unknown_name
+from mbsim.errors import ConfigurationError, IntegrationError, unknown_name
 from mbsim.integrators import Integrator
 from mbsim.messages import (
     ActivationMsg,
@@ -405,6 +405,11 @@ class Scene(DynamicObject):
         self._actuators: dict[str, _Actuator] = {}
         self._plan_version = -1
         self._args: tuple | None = None  # see _kernel_args
+        self._compiled: object | None = None  # ditto
+        # The integrator arrays of the last compiled interval; placeholders of the
+        # same types before one, so that derivative() alone compiles the same bundle.
+        self._rk_arrays: tuple = ((np.zeros((1, 1)), np.zeros(1), np.zeros(1), False),
+                                  (np.zeros((1, 1)), np.zeros(1), np.zeros(1), np.zeros(1)))
         self._dirty = True
         #: Rate w (1/s) at which a locked joint's position error is taken out
         #: between integration steps: the integrator's drift, or the gap to a new
@@ -889,7 +894,71 @@ class Scene(DynamicObject):
         solve_tail = (self._constraint_force, ls.array, self._joint_v,
                       ls.starts["constraint_force"], ls.times["constraint_force"])
         self._args = (q, v, shift, publish, loads, rows, buffers, solve_tail)
+        # One compiled call per evaluation (or per fixed-step interval) where the
+        # backend offers it and nothing needs Python between its phases.
+        plain = not (self._has_constraints or self._mass_states or self._mass_abs
+                     or self._kin_slots.needs_push or self._load_slots.needs_pull
+                     or self._load_slots.needs_push or len(self.ydot) != 2 * nv)
+        com = (self._origin, self._origin_v, np.array([be.total_mass()]),
+               self.com_state_out_msg.buffer)
+        self._compiled = (be.compiled_scene(self._galilean, shift, publish, loads, com)
+                          if plain else None)
         return self._args
+
+    def _compiled_program(self) -> tuple | None:
+        """The compiled scene and dynamics-task program args, when one compiled
+        call can do a whole evaluation; else None."""
+        if self._args is None:
+            self._kernel_args()
+        if self._compiled is None:
+            return None
+        program = self._dynamics_sequence.program_args()
+        return None if program is None else (self._compiled, program)
+
+    def _bundle(self, tableau: tuple | None, work: tuple | None) -> tuple | None:
+        """(compiled scene, its argument bundle) for these integrator arrays (None:
+        the last ones, or placeholders), or None when no compiled evaluation applies."""
+        compiled = self._compiled_program()
+        if compiled is None:
+            return None
+        scene, program = compiled
+        if tableau is None:
+            tableau, work = self._rk_arrays
+        else:
+            self._rk_arrays = (tableau, work)
+        mf = self.manifold
+        return scene, scene.bundle(program, self._args[1], self.ydot,
+                                   (mf.eu_y, mf.eu_t, mf.rot_q, mf.rot_v), self.y, tableau, work)
+
+    def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
+        compiled = self._bundle(None, None)
+        if compiled is None:
+            return super().derivative(t, y)
+        scene, bundle = compiled
+        self.y[:] = y
+        if not math.isfinite(scene.derivative(bundle, t)):
+            self._diagnose_non_finite(t, y)
+        return self.ydot
+
+    def propagate_rk(self, t0: float, h: float, n: int, y: np.ndarray, tableau: tuple,
+                     work: tuple) -> int | None:
+        """The integrators' compiled fixed-step hook (``mbsim.integrators``)."""
+        compiled = self._bundle(tableau, work)
+        if compiled is None:
+            return None
+        scene, bundle = compiled
+        done = scene.propagate_rk(bundle, y, t0, h, n)
+        if done < 0:
+            return n * len(tableau[1])
+        # A non-finite evaluation: its state is in self.y; name the culprit.
+        s, C = len(tableau[1]), tableau[2]
+        step, stage = divmod(done - 1, s)
+        t = t0 + step * h + (C[stage] * h if stage else 0.0)
+        self._diagnose_non_finite(t, self.y.copy())
+        # Nothing non-finite: the checksum itself overflowed (components ~1e308).
+        raise IntegrationError(f"{self.name}: the state derivative at t = {t:.9g} s overflows "
+                               f"float64 (components beyond ~1e307); state: "
+                               f"{self._state_summary(self.y)}")
 
     def _kinematics(self, t: float) -> None:
         _, _, shift, publish, *_ = self._args or self._kernel_args()
@@ -967,6 +1036,13 @@ class Scene(DynamicObject):
 
     def _publish(self, t: float) -> None:
         self._ensure_plan()
+        compiled = None if self.com_state_out_msg._recorders else self._bundle(None, None)
+        if compiled is not None:
+            scene, bundle = compiled
+            scene.publish(bundle, t)  # kinematics and CoM; mass inputs make this None
+            self.backend.mass_matrix(self._tick_outputs[3])
+            self.mass_matrix_out_msg.stamp(t)
+            return
         if self._mass_states or self._mass_abs:
             self._apply_mass_inputs(t)
         self._kinematics(t)

@@ -8,6 +8,9 @@ Scheduling rules (documented once here):
   its current time to t and publishes its outputs; then the tasks due at t run
   in order of decreasing task priority (ties: creation order); within a task,
   models run in order of decreasing model priority (ties: insertion order).
+  Library models with a compiled update run in that same order, consecutive
+  ones in one compiled call (:mod:`mbsim.compiled`); their parameters are read
+  when ``run`` starts and when the wiring changes.
 * ``run(until=T)`` runs every tick with t <= T. It can be called repeatedly
   (staged scenarios run in legs); legs give bit-identical results to one run.
 """
@@ -23,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mbsim.compiled import ModelSequence
 from mbsim.dynamics import NS_PER_S, DynamicObject
 from mbsim.errors import CheckpointError, ConfigurationError, NonFiniteError, unknown_name
 from mbsim.messages import Message, Recorder
@@ -48,6 +52,7 @@ class Task:
     order: int = 0
     entries: list[tuple[int, int, Any]] = field(default_factory=list)
     ticks: int = 0  # ticks already run
+    sequence: ModelSequence = field(default_factory=ModelSequence)  # built by Simulation.run
 
     @property
     def period(self) -> float:
@@ -111,6 +116,7 @@ class Simulation:
             model._attach_to_task()
         task.entries.append((-priority, len(task.entries), model))
         task.entries.sort(key=lambda e: (e[0], e[1]))
+        task.sequence = ModelSequence(task.models)
         if self._initialized:
             self._check_inputs(model)
             model.reset(self.time)
@@ -161,6 +167,14 @@ class Simulation:
             raise ConfigurationError(f"until = {until} s is before the current time {self.time} s")
         dynamic = self.dynamic_objects
         tasks = self.tasks
+        for task in tasks:
+            ticks = max(0, (until_ns - task.next_ns) // task.period_ns + 1)
+            for model in task.models:
+                if isinstance(model, Recorder):
+                    model.reserve(ticks)  # the storage this run fills, allocated once
+            task.sequence = ModelSequence(task.models)  # parameters set since the last run apply
+        for obj in dynamic:
+            obj._dynamics_sequence.invalidate()
         bar = self._progress_bar(until_ns)
         while True:
             t_ns = min(task.next_ns for task in tasks)
@@ -175,8 +189,7 @@ class Simulation:
             t = t_ns / NS_PER_S
             for task in tasks:
                 if task.next_ns == t_ns:
-                    for _, _, model in task.entries:
-                        model.update(t)
+                    task.sequence.run(t)
                     task.ticks += 1
             if bar is not None:
                 bar.update((t_ns - self.time_ns) / NS_PER_S)

@@ -12,17 +12,21 @@ stays valid across processes (raw function addresses would not).
 from __future__ import annotations
 
 import glob
+import math
 import os
 
 import llvmlite.binding as llvm
 import mujoco
 import numpy as np
-from numba import types
+from numba import typeof, types
+from numba.experimental import structref
 
-from mbsim._kernels import assemble_loads, jit, publish_kinematics, shift_to_origin
+from mbsim._kernels import (assemble_loads, finish_scene_derivative, jit, publish_kinematics,
+                            rk_combine, shift_to_origin)
+from mbsim._model_kernels import run_program
 
-__all__ = ["forward_kinematics", "forward_dynamics", "scene_dynamics", "scene_kinematics",
-           "solve_m", "system_com"]
+__all__ = ["forward_kinematics", "forward_dynamics", "scene_derivative", "scene_dynamics",
+           "scene_kinematics", "propagate_rk", "solve_m", "system_com"]
 
 
 def _load_libmujoco() -> None:
@@ -169,3 +173,135 @@ def system_com(body_mass: np.ndarray, xipos: np.ndarray, cvel: np.ndarray,
         total += m
     r_C[:] = subtree_com[0]
     v_C[0], v_C[1], v_C[2] = vx / total, vy / total, vz / total
+
+
+@jit
+def scene_derivative(kin: tuple, program: tuple, loads: tuple, dyn: tuple, v: np.ndarray,
+                     ydot: np.ndarray, t: float) -> float:
+    """One whole scene evaluation at the state the ``kin`` views hold:
+    :func:`scene_kinematics` ``(*kin, t)``, the dynamics-task program
+    (``mbsim._model_kernels.run_program(*program[:6], 0, program[6], t)``),
+    :func:`scene_dynamics` ``(loads, *dyn)``, then ydot = [v, qacc]
+    (``dyn[-1]``). Returns the non-finite checksum."""
+    scene_kinematics(*kin, t)
+    run_program(program[0], program[1], program[2], program[3], program[4], program[5], 0,
+                program[6], t)
+    scene_dynamics(loads, *dyn)
+    return finish_scene_derivative(v, dyn[-1], ydot)
+
+
+@structref.register
+class SceneBundleType(types.StructRef):
+    """Numba type of :class:`SceneBundle`."""
+
+    def preprocess_fields(self, fields: tuple) -> tuple:
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class SceneBundle(structref.StructRefProxy):
+    """The ~90 arrays of a fixed-step interval, passed as one object.
+
+    Why: numba unboxes every array argument of a call (~0.08 us each, ~9 us
+    for a scene's tuples); a structref is unboxed once (~0.3 us). The fields
+    are views of the scene's, backend's and integrator's arrays, so the
+    bundle sees their values; rebuild it when any of them is reallocated.
+    Fields: kin, program, loads, dyn (as :func:`scene_derivative`), v, ydot,
+    manifold, state (as :func:`propagate_rk`), tableau = (A, B, C, correct),
+    work = (K, dy, ys, out), com (as :func:`publish_bundle`).
+    """
+
+
+structref.define_boxing(SceneBundleType, SceneBundle)
+
+
+@jit
+def _new_scene_bundle(typ: types.TypeRef, kin: tuple, program: tuple, loads: tuple,
+                      dyn: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
+                      state: np.ndarray, tableau: tuple, work: tuple, com: tuple) -> SceneBundle:
+    b = structref.new(typ)
+    b.kin, b.program, b.loads, b.dyn = kin, program, loads, dyn
+    b.v, b.ydot, b.manifold, b.state = v, ydot, manifold, state
+    b.tableau, b.work, b.com = tableau, work, com
+    return b
+
+
+_BUNDLE_FIELDS = ("kin", "program", "loads", "dyn", "v", "ydot", "manifold", "state",
+                  "tableau", "work", "com")
+
+
+def scene_bundle(*values: object) -> SceneBundle:
+    """A :class:`SceneBundle` of the values of its fields, in their order."""
+    typ = SceneBundleType(fields=[(n, typeof(v)) for n, v in zip(_BUNDLE_FIELDS, values,
+                                                                 strict=True)])
+    return _new_scene_bundle(typ, *values)
+
+
+@jit
+def propagate_bundle(b: SceneBundle, y: np.ndarray, t0: float, h: float, n_steps: int) -> int:
+    """:func:`propagate_rk` with its arguments from the bundle ``b``."""
+    A, B, C, correct = b.tableau
+    K, dy, ys, out = b.work
+    return propagate_rk(y, t0, h, n_steps, A, B, C, correct, K, dy, ys, out, b.manifold,
+                        b.state, b.kin, b.program, b.loads, b.dyn, b.v, b.ydot)
+
+
+@jit
+def publish_bundle(b: SceneBundle, t: float) -> None:
+    """A tick's outputs but the mass matrix: :func:`scene_kinematics` ``(*b.kin, t)``,
+    then the system CoM into the CenterOfMassStateMsg slot ``com[-1]`` (8,)
+    ([time, mass, r_CN_N, v_CN_N]) with ``b.com`` = (body_mass, xipos, cvel,
+    subtree_com, body_root, r_C, v_C (3,) work, origin, origin_v (3,), total
+    mass (1,), slot); see :func:`system_com`."""
+    scene_kinematics(*b.kin, t)
+    body_mass, xipos, cvel, subtree_com, root, r_C, v_C, origin, origin_v, total, slot = b.com
+    system_com(body_mass, xipos, cvel, subtree_com, root, r_C, v_C)
+    slot[1] = total[0]
+    for k in range(3):
+        slot[2 + k] = r_C[k] + origin[k]
+        slot[5 + k] = v_C[k] + origin_v[k]
+    slot[0] = t
+
+
+@jit
+def derivative_bundle(b: SceneBundle, t: float) -> float:
+    """:func:`scene_derivative` with its arguments from the bundle ``b``."""
+    return scene_derivative(b.kin, b.program, b.loads, b.dyn, b.v, b.ydot, t)
+
+
+@jit
+def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray,
+                 B: np.ndarray, C: np.ndarray, correct: bool, K: np.ndarray, dy: np.ndarray,
+                 ys: np.ndarray, out: np.ndarray, manifold: tuple, state: np.ndarray,
+                 kin: tuple, program: tuple, loads: tuple, dyn: tuple, v: np.ndarray,
+                 ydot: np.ndarray) -> int:
+    """``n_steps`` explicit Runge-Kutta steps of size ``h`` from ``(t0, y)``, in place.
+
+    The tableau ``A`` (s, s), ``B``, ``C`` (s,) and the stage arithmetic are
+    those of ``mbsim.integrators.ExplicitRungeKutta.step`` (``correct``: Lie
+    correction), each evaluation :func:`scene_derivative` at ``state`` (the
+    scene's state vector, which ``kin`` views). Work arrays: ``K`` (s, nt),
+    ``dy`` (nt,), ``ys``, ``out`` (ny,); ``manifold`` = (eu_y, eu_t, rot_q,
+    rot_v). Returns -1, or the number of evaluations done when one was
+    non-finite (its state left in ``state``): the caller diagnoses it.
+    """
+    s = B.size
+    eu_y, eu_t, rot_q, rot_v = manifold
+    n_eval = 0
+    for step in range(n_steps):
+        t = t0 + step * h
+        state[:] = y
+        n_eval += 1
+        if not math.isfinite(scene_derivative(kin, program, loads, dyn, v, ydot, t)):
+            return n_eval
+        K[0] = ydot
+        for i in range(1, s):
+            rk_combine(y, K, A[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v, correct and i >= 2)
+            state[:] = ys
+            n_eval += 1
+            if not math.isfinite(scene_derivative(kin, program, loads, dyn, v, ydot,
+                                                  t + C[i] * h)):
+                return n_eval
+            K[i] = ydot
+        rk_combine(y, K, B, s, h, dy, out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
+        y[:] = out
+    return -1

@@ -140,6 +140,17 @@ class MultibodyBackend(abc.ABC):
         conventions; the MuJoCo and Pinocchio backends each have a kernel
         module), since a numpy call on a 3-vector costs more than a small
         vehicle's whole forward dynamics.
+    11. Optionally, ``compiled_scene(galilean, shift, publish, loads, com)``:
+        a backend whose whole evaluation is compiled returns an object whose
+        ``bundle(...)`` packs the scene's kernel arguments once and whose
+        ``derivative(bundle, t) -> checksum`` (one scene evaluation, the
+        dynamics-task program included: :meth:`scene_kinematics`, the program,
+        :meth:`scene_dynamics`, ydot = [v, qacc]), ``propagate_rk(bundle, y,
+        t0, h, n)`` (fixed explicit Runge-Kutta steps of such evaluations) and
+        ``publish(bundle, t)`` (a tick's kinematics and system CoM into
+        ``com = (origin, origin_v, total mass (1,), CoM message slot)``) are
+        each one compiled call (see ``mujoco_backend``); the default returns
+        None and the scene composes the steps in Python.
     """
 
     name: ClassVar[str]
@@ -310,6 +321,11 @@ class MultibodyBackend(abc.ABC):
         :meth:`scene_kinematics` where the backend can."""
         _k.assemble_loads(*loads)
         return self.forward_dynamics(loads[-2], loads[-1])
+
+    def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
+                       com: tuple) -> object | None:
+        """See contract item 11; None: not available on this backend."""
+        return None
 
     @abc.abstractmethod
     def bias_forces(self) -> np.ndarray:

@@ -108,6 +108,10 @@ class MujocoBackend(MultibodyBackend):
                             self.frame_body, self._frame_root, self.frame_pos_F_B,
                             self.frame_dcm_BF, publish, t)
 
+    def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
+                       com: tuple) -> _CompiledScene:
+        return _CompiledScene(self, galilean, shift, publish, loads, com)
+
     def scene_dynamics(self, loads: tuple) -> np.ndarray:
         _k.scene_dynamics(loads, self._m, self._d, self.frame_body, self.frame_r_N,
                           self._xipos, self._xfrc, self._qfrc, self._qacc_d, self._qacc)
@@ -169,3 +173,44 @@ class MujocoBackend(MultibodyBackend):
         mujoco.mj_setConst(m, d)
         d.qpos[:], d.qvel[:] = qpos, qvel
         self.forward_kinematics()
+
+
+class _CompiledScene:
+    """Contract item 11 on MuJoCo: ``_mujoco_kernels.scene_derivative`` /
+    ``propagate_rk`` on one :class:`~mbsim.backends._mujoco_kernels.SceneBundle`
+    of the scene's, the program's and the integrator's arrays."""
+
+    def __init__(self, be: MujocoBackend, galilean: bool, shift: tuple, publish: tuple,
+                 loads: tuple, com: tuple) -> None:
+        self._com = (be.body_mass, be._xipos, be._cvel, be._subtree_com, be._body_root,
+                     be._r_C, be._v_C, *com)
+        self._kin = (galilean, shift, be._m, be._d, be._qpos, be._qvel, be._xpos, be._xmat,
+                     be._cvel, be._subtree_com, be.frame_body, be._frame_root,
+                     be.frame_pos_F_B, be.frame_dcm_BF, publish)
+        self._loads = loads
+        self._dyn = (be._m, be._d, be.frame_body, be.frame_r_N, be._xipos, be._xfrc, be._qfrc,
+                     be._qacc_d, be._qacc)
+        self._key: tuple = ()
+        self._bundle: _k.SceneBundle | None = None
+
+    def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
+               state: np.ndarray, tableau: tuple, work: tuple) -> _k.SceneBundle:
+        """The bundle of these arrays (cached while they are the same objects)."""
+        key = (program, tableau, work)
+        if len(self._key) != 3 or any(a is not b for a, b in zip(key, self._key)):
+            self._bundle = _k.scene_bundle(self._kin, program, self._loads, self._dyn, v, ydot,
+                                           manifold, state, tableau, work, self._com)
+            self._key = key
+        return self._bundle
+
+    @staticmethod
+    def publish(bundle: _k.SceneBundle, t: float) -> None:
+        _k.publish_bundle(bundle, t)
+
+    @staticmethod
+    def derivative(bundle: _k.SceneBundle, t: float) -> float:
+        return _k.derivative_bundle(bundle, t)
+
+    @staticmethod
+    def propagate_rk(bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float, n: int) -> int:
+        return _k.propagate_bundle(bundle, y, t0, h, n)

@@ -29,6 +29,8 @@ from typing import Callable
 import numpy as np
 
 from mbsim._kernels import point_mass_forces
+from mbsim._model_kernels import OP_POINT_MASS_GRAVITY
+from mbsim.compiled import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.effects.gravity_models import PointMassGravityModel
 from mbsim.messages import (FrameStateMsg, InertialForceAtSiteMsg, InMsg, KernelSlots,
@@ -111,6 +113,21 @@ class NBodyGravity(Model):
         self._point_mass = only if type(only) is PointMassGravityModel else None
         self._slots = s = KernelSlots({"r": self._r, "mass": self._mass}, {"force": self._force})
         self._point_args = (s.starts["r"], s.starts["mass"], s.starts["force"], s.times["force"])
+
+    def compiled_update(self) -> CompiledUpdate | None:
+        """The one-point-mass case (Listing 5); other sources run in Python."""
+        if self._point_mass is None or not self.force_out_msgs:
+            return None
+        cu = CompiledUpdate(OP_POINT_MASS_GRAVITY, self).int(len(self.force_out_msgs))
+        for inp in self.target_state_in_msgs:
+            cu.field(inp, "r_BN_N")
+        for inp in self.target_mass_in_msgs:
+            cu.field(inp, "mass")
+        for msg in self.force_out_msgs:
+            cu.field(msg, "force_N")
+        for msg in self.force_out_msgs:
+            cu.stamp(msg)
+        return cu.floats(self._point_mass.mu)
 
     def acceleration(self, t: float, r_PN_N: np.ndarray) -> np.ndarray:
         """Gravitational acceleration (m/s^2) in N at points r_PN_N (n, 3)."""

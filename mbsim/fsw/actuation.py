@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mbsim._model_kernels import OP_RW_MOTOR_TORQUE
+from mbsim.compiled import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import ArrayMotorTorqueMsg, CmdTorqueBodyMsg
@@ -98,6 +100,14 @@ class RwMotorTorque(Model):
             wheel_input[()] = value
             msg.stamp(t)
         self.rw_motor_torque_out_msg.stamp(t)
+
+    def compiled_update(self) -> CompiledUpdate:
+        out = self.rw_motor_torque_out_msg
+        cu = CompiledUpdate(OP_RW_MOTOR_TORQUE, self).int(self.n_wheels)
+        cu.field(self.veh_control_in_msg, "torque_request_B").field(out, "motor_torque").stamp(out)
+        for msg in self.actuator_out_msgs:
+            cu.field(msg, "input").stamp(msg)
+        return cu.floats(self.torque_map, self.u_max)
 
 
 def _shape(value: ArrayLike) -> tuple[int, ...]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from mbsim.compiled import CompiledUpdate, set_copy_update
 from mbsim.errors import ConfigurationError
 from mbsim.fsw.messages import RWSpeedMsg
 from mbsim.messages import InMsg, MessageGroup, ScalarJointStateMsg
@@ -34,3 +35,9 @@ class ScalarJointStatesToRWSpeed(Model):
     def update(self, t: float) -> None:
         self.rw_speed_out_msg.payload.wheel_speeds[:] = self._speeds.gather()
         self.rw_speed_out_msg.stamp(t)
+
+    def compiled_update(self) -> CompiledUpdate:
+        out = self.rw_speed_out_msg
+        return set_copy_update(self, copies=[(inp, "state", out, "wheel_speeds", i)
+                                             for i, inp in enumerate(self.joint_state_in_msgs)],
+                               stamps=[out])

@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mbsim._model_kernels import OP_MRP_FEEDBACK
+from mbsim.compiled import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import (
@@ -37,7 +39,7 @@ from mbsim.fsw.messages import (
     RWSpeedMsg,
     VehicleConfigMsg,
 )
-from mbsim.messages import InMsg, ScalarJointStateMsg, SingleActuatorMsg, wiring_version
+from mbsim.messages import ArenaSlot, InMsg, ScalarJointStateMsg, SingleActuatorMsg, wiring_version
 from mbsim.model import ContinuousState, Model
 
 __all__ = ["MrpFeedback", "JointPID"]
@@ -156,7 +158,7 @@ class MrpFeedback(Model):
         # int_sigma and its rate: the continuous state's views, or own arrays (discrete).
         self._x: np.ndarray = np.zeros(3)
         self._dx: np.ndarray = np.zeros(3)
-        self._t_prior: float | None = None
+        self._t_prior = ArenaSlot(1)  # time of the last update (s); NaN before the first
         self._n_rw = 0
 
     @property
@@ -189,7 +191,7 @@ class MrpFeedback(Model):
             self._x, self._dx = bound.value, bound.derivative
         else:
             self._x, self._dx = np.zeros(3), np.zeros(3)
-        self._t_prior = None
+        self._t_prior.values[0] = math.nan
 
     def update(self, t: float) -> None:
         guid = self.guid_in_msg.read()
@@ -199,8 +201,9 @@ class MrpFeedback(Model):
         K, P, Ki = self.K, self.P, self.Ki
         omega_BN_B = omega_BR_B + omega_RN_B
 
-        dt = 0.0 if self._t_prior is None else t - self._t_prior
-        self._t_prior = t
+        t_prior = self._t_prior.values
+        dt = 0.0 if math.isnan(t_prior[0]) else t - t_prior[0]
+        t_prior[0] = t
         if Ki > 0:
             int_sigma = self._integrate(sigma_BR, dt)
             z = int_sigma + inertia @ omega_BR_B
@@ -227,6 +230,38 @@ class MrpFeedback(Model):
         self.cmd_torque_out_msg.stamp(t)
         self.int_feedback_torque_out_msg.stamp(t)
 
+    def compiled_update(self) -> CompiledUpdate | None:
+        """Without the integral term (Ki <= 0, and no integral state in a dynamics
+        task, whose rate the Python update zeroes); otherwise None (Python)."""
+        if self.Ki > 0 or self._continuous:
+            return None
+        guid, veh = self.guid_in_msg, self.veh_config_in_msg
+        cu = CompiledUpdate(OP_MRP_FEEDBACK, self)
+        for name in ("sigma_BR", "omega_BR_B", "omega_RN_B", "domega_RN_B"):
+            cu.field(guid, name)
+        if self.I_sc_B is not None:
+            cu.int(-1)
+        else:
+            cu.field(veh, "I_sc_B")
+        cu.int(self._n_rw)
+        if self._n_rw:
+            rw = self.rw_params_in_msg
+            cu.field(rw, "Gs_B").field(rw, "Js").field(self.rw_speeds_in_msg, "wheel_speeds")
+            avail = self.rw_avail_in_msg
+            if avail.is_linked():
+                cu.field(avail, "wheel_availability")
+            else:
+                cu.int(-1)
+        else:
+            cu.int(-1, -1, -1, -1)
+        cmd, fb = self.cmd_torque_out_msg, self.int_feedback_torque_out_msg
+        cu.field(cmd, "torque_request_B").stamp(cmd)
+        cu.field(fb, "torque_request_B").stamp(fb).slot(self._t_prior)
+        cu.floats(self.K, self.P, self.Ki, self.control_law_type, self.known_torque_B)
+        if self.I_sc_B is not None:
+            cu.floats(self.I_sc_B)
+        return cu
+
     def _integrate(self, sigma_BR: np.ndarray, dt: float) -> np.ndarray:
         """Advance (discrete) or differentiate (continuous) int_sigma; return it clamped."""
         limit, x = self.integral_limit, self._x
@@ -243,12 +278,14 @@ class MrpFeedback(Model):
     def state_dict(self) -> dict[str, Any]:
         # In continuous mode int_sigma is part of the dynamic object's state instead.
         return {"int_sigma": None if self._continuous else self._x.copy(),
-                "t_prior": self._t_prior}
+                "t_prior": None if math.isnan(self._t_prior.values[0])
+                else float(self._t_prior.values[0])}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if state["int_sigma"] is not None:
             self._x[:] = state["int_sigma"]
-        self._t_prior = state["t_prior"]
+        t_prior = state["t_prior"]
+        self._t_prior.values[0] = math.nan if t_prior is None else t_prior
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mbsim._model_kernels import OP_ATTITUDE_ERROR
 from mbsim.attitude import add_mrp, mrp_shadow, mrp_to_dcm, sub_mrp
+from mbsim.compiled import CompiledUpdate, set_copy_update
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import AttGuidMsg, AttRefMsg, NavAttMsg
 from mbsim.messages import InMsg
@@ -38,6 +40,12 @@ class InertialPointing(Model):
         ref.omega_RN_N[:] = 0.0
         ref.domega_RN_N[:] = 0.0
         self.att_ref_out_msg.stamp(t)
+
+    def compiled_update(self) -> CompiledUpdate:
+        out = self.att_ref_out_msg
+        return set_copy_update(self, sets=[(out, "sigma_RN", self.sigma_RN),
+                                           (out, "omega_RN_N", 0.0), (out, "domega_RN_N", 0.0)],
+                               stamps=[out])
 
 
 class AttitudeTrackingError(Model):
@@ -87,3 +95,12 @@ class AttitudeTrackingError(Model):
             guid.domega_RN_B[:] = 0.0
         np.subtract(nav.omega_BN_B, guid.omega_RN_B, out=guid.omega_BR_B)
         self.att_guid_out_msg.stamp(t)
+
+    def compiled_update(self) -> CompiledUpdate:
+        nav, ref, out = self.att_nav_in_msg, self.att_ref_in_msg, self.att_guid_out_msg
+        cu = CompiledUpdate(OP_ATTITUDE_ERROR, self)
+        cu.field(nav, "sigma_BN").field(nav, "omega_BN_B")
+        cu.field(ref, "sigma_RN").field(ref, "omega_RN_N").field(ref, "domega_RN_N")
+        for name in ("sigma_BR", "omega_BR_B", "omega_RN_B", "domega_RN_B"):
+            cu.field(out, name)
+        return cu.stamp(out).floats(self.sigma_R0R)

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mbsim.attitude import add_mrp
+from mbsim.compiled import CompiledUpdate, set_copy_update
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import NavAttMsg, NavTransMsg
@@ -117,6 +118,16 @@ class SimpleNav(Model):
                 att.sigma_BN[:] = truth.sigma_BN
         self.att_out_msg.stamp(t)
         self.trans_out_msg.stamp(t)
+
+    def compiled_update(self) -> CompiledUpdate | None:
+        """The unperturbed case (truth copied through); noise and biases run in Python."""
+        if self._perturbed:
+            return None
+        truth, att, trans = self.sc_state_in_msg, self.att_out_msg, self.trans_out_msg
+        return set_copy_update(self, copies=[
+            (truth, "sigma_BN", att, "sigma_BN"), (truth, "omega_BN_B", att, "omega_BN_B"),
+            (truth, "r_BN_N", trans, "r_BN_N"), (truth, "v_BN_N", trans, "v_BN_N")],
+            stamps=[att, trans])
 
     def state_dict(self) -> dict[str, Any]:
         return {"rng": self._rng.bit_generator.state}

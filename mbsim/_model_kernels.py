@@ -1,0 +1,270 @@
+"""Compiled updates of the library's models, and the interpreter that runs them.
+
+A model that can describe its ``update`` as arithmetic on message slots returns
+a :class:`mbsim.compiled.CompiledUpdate` (an opcode below, integer arena
+offsets, float parameters); :class:`mbsim.compiled.ModelSequence` strings the
+updates of consecutive such models into one program that :func:`run_program`
+executes in one compiled call, instead of one Python call (and ~10 numpy calls)
+per model. The kernels compute what the models' Python ``update`` computes, by
+the same formulas in the same order (tested against them to round-off).
+
+Layout of one model's data, by opcode (``I``: its int64 offsets into the
+arena, ``F``: its float64 parameters; a message field is addressed by the
+arena offset of its first element, a message's write time by its slot start):
+
+* ``OP_SET_COPY``: ``I = [n_set, (dst, size, f0) * n_set, n_copy, (src, dst,
+  size) * n_copy, n_stamp, time slot * n_stamp]``: ``arena[dst:dst+size] =
+  F[f0:f0+size]``, then the copies, then every listed message stamped.
+* ``OP_POINT_MASS_GRAVITY``: ``I = [n, r * n, m * n, force * n, time * n]``,
+  ``F = [mu]`` (:func:`mbsim._kernels.point_mass_forces`).
+* ``OP_ATTITUDE_ERROR``: ``I`` = sigma_BN, omega_BN_B, sigma_R0N, omega_RN_N,
+  domega_RN_N, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, guid time;
+  ``F = sigma_R0R`` (3).
+* ``OP_MRP_FEEDBACK`` (no integral term): ``I`` = sigma_BR, omega_BR_B,
+  omega_RN_B, domega_RN_B, inertia (9, row-major; -1: ``F[7:16]``), n_rw,
+  Gs_B (3 x n_rw, row-major), Js, wheel speeds, availability (-1: none),
+  torque out, its time, integral-feedback out, its time, last-update-time slot;
+  ``F = [K, P, Ki, law type, known torque (3), I_sc_B (9, if given)]``.
+* ``OP_RW_MOTOR_TORQUE``: ``I = [n, L_r, u (n), u time, (input, time) * n]``,
+  ``F = [torque_map (n x 3, row-major), u_max (n)]``.
+* ``OP_RECORD``: ``I = [slot, size, address, capacity, count, max_samples]``:
+  the message slot (size floats) copied into row ``arena[count]`` of the
+  recorder's (capacity, size) float64 storage at ``address``, its time
+  replaced by t, unless the count reached capacity or max_samples (>= 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import carray, types
+from numba.extending import intrinsic
+
+from mbsim._kernels import jit, point_mass_forces
+
+__all__ = ["OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR", "OP_MRP_FEEDBACK",
+           "OP_RW_MOTOR_TORQUE", "OP_RECORD", "run_program"]
+
+OP_SET_COPY = 1
+OP_POINT_MASS_GRAVITY = 2
+OP_ATTITUDE_ERROR = 3
+OP_MRP_FEEDBACK = 4
+OP_RW_MOTOR_TORQUE = 5
+OP_RECORD = 6
+
+_MRP_DEN_TOL = 0.1  # as mbsim.attitude: below it add_mrp composes quaternions
+
+
+@jit
+def _set_copy(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    k = 1
+    for _ in range(I[0]):
+        dst, size, f0 = I[k], I[k + 1], I[k + 2]
+        for j in range(size):
+            arena[dst + j] = F[f0 + j]
+        k += 3
+    n_copy = I[k]
+    k += 1
+    for _ in range(n_copy):
+        src, dst, size = I[k], I[k + 1], I[k + 2]
+        for j in range(size):
+            arena[dst + j] = arena[src + j]
+        k += 3
+    n_stamp = I[k]
+    for j in range(n_stamp):
+        arena[I[k + 1 + j]] = t
+
+
+@jit
+def _point_mass_gravity(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    n = I[0]
+    point_mass_forces(F[0], arena, I[1 : 1 + n], I[1 + n : 1 + 2 * n],
+                      I[1 + 2 * n : 1 + 3 * n], I[1 + 3 * n : 1 + 4 * n], t)
+
+
+@jit
+def _mrp_to_quat(x: float, y: float, z: float) -> tuple:
+    s2 = x * x + y * y + z * z
+    d = 1.0 + s2
+    w, a, b, c = (1.0 - s2) / d, 2.0 * x / d, 2.0 * y / d, 2.0 * z / d
+    if w < 0.0:
+        return -w, -a, -b, -c
+    return w, a, b, c
+
+
+@jit
+def _add_mrp(a1: float, a2: float, a3: float, b1: float, b2: float, b3: float) -> tuple:
+    """mbsim.attitude.add_mrp(a, b) (sigma_FN of [FB][BN], a = sigma_BN, b = sigma_FB)."""
+    n1 = a1 * a1 + a2 * a2 + a3 * a3
+    n2 = b1 * b1 + b2 * b2 + b3 * b3
+    den = 1.0 + n1 * n2 - 2.0 * (a1 * b1 + a2 * b2 + a3 * b3)
+    if abs(den) < _MRP_DEN_TOL:
+        # Near 360 deg: the Euler-parameter product beta_a (x) beta_b, as attitude does.
+        p0, p1, p2, p3 = _mrp_to_quat(b1, b2, b3)  # beta_FB
+        q0, q1, q2, q3 = _mrp_to_quat(a1, a2, a3)  # beta_BN
+        w = p0 * q0 - (p1 * q1 + p2 * q2 + p3 * q3)
+        x = p0 * q1 + q0 * p1 + (q2 * p3 - q3 * p2)
+        y = p0 * q2 + q0 * p2 + (q3 * p1 - q1 * p3)
+        z = p0 * q3 + q0 * p3 + (q1 * p2 - q2 * p1)
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
+        w, x, y, z = w / norm, x / norm, y / norm, z / norm
+        if w < 0.0:
+            w, x, y, z = -w, -x, -y, -z
+        x, y, z = x / (1.0 + w), y / (1.0 + w), z / (1.0 + w)
+    else:
+        c1, c2, c3 = b2 * a3 - b3 * a2, b3 * a1 - b1 * a3, b1 * a2 - b2 * a1  # b x a
+        x = ((1.0 - n1) * b1 + (1.0 - n2) * a1 - 2.0 * c1) / den
+        y = ((1.0 - n1) * b2 + (1.0 - n2) * a2 - 2.0 * c2) / den
+        z = ((1.0 - n1) * b3 + (1.0 - n2) * a3 - 2.0 * c3) / den
+    n = x * x + y * y + z * z
+    if n > 1.0:
+        x, y, z = -x / n, -y / n, -z / n
+    return x, y, z
+
+
+@jit
+def _attitude_error(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    sBN, wBN, sR0N, wRN, dwRN = I[0], I[1], I[2], I[3], I[4]
+    sBR, wBR, wRN_B, dwRN_B, time = I[5], I[6], I[7], I[8], I[9]
+    r1, r2, r3 = arena[sR0N], arena[sR0N + 1], arena[sR0N + 2]
+    if F[0] != 0.0 or F[1] != 0.0 or F[2] != 0.0:
+        r1, r2, r3 = _add_mrp(r1, r2, r3, -F[0], -F[1], -F[2])
+    s1, s2, s3 = arena[sBN], arena[sBN + 1], arena[sBN + 2]
+    x, y, z = _add_mrp(-r1, -r2, -r3, s1, s2, s3)  # sub_mrp(sigma_BN, sigma_RN)
+    arena[sBR], arena[sBR + 1], arena[sBR + 2] = x, y, z
+    moving = False
+    for j in range(3):
+        if arena[wRN + j] != 0.0 or arena[dwRN + j] != 0.0:
+            moving = True
+    if moving:
+        q2 = s1 * s1 + s2 * s2 + s3 * s3
+        k = 1.0 / (1.0 + q2) ** 2
+        a, b = 8.0 * k, 4.0 * (1.0 - q2) * k
+        # [BN] rows (mbsim.attitude.mrp_to_dcm), applied to both reference rates.
+        rows = ((1.0 + a * (s1 * s1 - q2), a * s1 * s2 + b * s3, a * s1 * s3 - b * s2),
+                (a * s1 * s2 - b * s3, 1.0 + a * (s2 * s2 - q2), a * s2 * s3 + b * s1),
+                (a * s1 * s3 + b * s2, a * s2 * s3 - b * s1, 1.0 + a * (s3 * s3 - q2)))
+        for i in range(3):
+            c0, c1, c2 = rows[i]
+            arena[wRN_B + i] = c0 * arena[wRN] + c1 * arena[wRN + 1] + c2 * arena[wRN + 2]
+            arena[dwRN_B + i] = c0 * arena[dwRN] + c1 * arena[dwRN + 1] + c2 * arena[dwRN + 2]
+    else:
+        for i in range(3):
+            arena[wRN_B + i] = 0.0
+            arena[dwRN_B + i] = 0.0
+    for i in range(3):
+        arena[wBR + i] = arena[wBN + i] - arena[wRN_B + i]
+    arena[time] = t
+
+
+@jit
+def _mrp_feedback(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    sBR, wBR, wRN, dwRN, inertia, n_rw = I[0], I[1], I[2], I[3], I[4], I[5]
+    Gs, Js, speeds, avail = I[6], I[7], I[8], I[9]
+    out, out_t, fb, fb_t = I[10], I[11], I[12], I[13]
+    K, P, Ki, law = F[0], F[1], F[2], F[3]
+    J = F[7:16] if inertia < 0 else arena[inertia : inertia + 9]
+    Ki_z = Ki * 0.0  # no integral term: z = 0 (Ki_z keeps the sign Python gives it)
+    w0, w1, w2 = arena[wBR] + arena[wRN], arena[wBR + 1] + arena[wRN + 1], arena[wBR + 2] + arena[wRN + 2]
+    L0 = K * arena[sBR] + P * arena[wBR] + P * Ki_z
+    L1 = K * arena[sBR + 1] + P * arena[wBR + 1] + P * Ki_z
+    L2 = K * arena[sBR + 2] + P * arena[wBR + 2] + P * Ki_z
+    h0 = J[0] * w0 + J[1] * w1 + J[2] * w2  # the bus's momentum, then the wheels'
+    h1 = J[3] * w0 + J[4] * w1 + J[5] * w2
+    h2 = J[6] * w0 + J[7] * w1 + J[8] * w2
+    g0, g1, g2 = 0.0, 0.0, 0.0
+    for r in range(n_rw):
+        a0, a1, a2 = arena[Gs + r], arena[Gs + n_rw + r], arena[Gs + 2 * n_rw + r]
+        h_s = arena[Js + r] * ((w0 * a0 + w1 * a1 + w2 * a2) + arena[speeds + r])
+        if avail >= 0 and arena[avail + r] != 0.0:
+            h_s = 0.0
+        g0 += a0 * h_s
+        g1 += a1 * h_s
+        g2 += a2 * h_s
+    if n_rw:
+        h0, h1, h2 = h0 + g0, h1 + g1, h2 + g2
+    r0, r1, r2 = arena[wRN], arena[wRN + 1], arena[wRN + 2]
+    if law == 0.0:
+        u0, u1, u2 = r0 + Ki_z, r1 + Ki_z, r2 + Ki_z
+    else:
+        u0, u1, u2 = w0, w1, w2
+    L0 -= u1 * h2 - u2 * h1
+    L1 -= u2 * h0 - u0 * h2
+    L2 -= u0 * h1 - u1 * h0
+    c0 = (w1 * r2 - w2 * r1) - arena[dwRN]
+    c1 = (w2 * r0 - w0 * r2) - arena[dwRN + 1]
+    c2 = (w0 * r1 - w1 * r0) - arena[dwRN + 2]
+    L0 = (L0 + (J[0] * c0 + J[1] * c1 + J[2] * c2)) + F[4]
+    L1 = (L1 + (J[3] * c0 + J[4] * c1 + J[5] * c2)) + F[5]
+    L2 = (L2 + (J[6] * c0 + J[7] * c1 + J[8] * c2)) + F[6]
+    arena[out], arena[out + 1], arena[out + 2] = -L0, -L1, -L2
+    fb_value = Ki_z * -P
+    arena[fb], arena[fb + 1], arena[fb + 2] = fb_value, fb_value, fb_value
+    arena[out_t] = t
+    arena[fb_t] = t
+    arena[I[14]] = t  # the model's last update time
+
+
+@jit
+def _rw_motor_torque(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    n, Lr, u = I[0], I[1], I[2]
+    for r in range(n):
+        v = F[3 * r] * arena[Lr] + F[3 * r + 1] * arena[Lr + 1] + F[3 * r + 2] * arena[Lr + 2]
+        hi = F[3 * n + r]
+        if v > hi:  # NaN passes unclamped, as np.clip leaves it
+            v = hi
+        elif v < -hi:
+            v = -hi
+        arena[u + r] = v
+        arena[I[4 + 2 * r]] = v
+        arena[I[5 + 2 * r]] = t
+    arena[I[3]] = t
+
+
+@intrinsic
+def _float_pointer(typingctx, address):  # noqa: ANN001 (numba intrinsic signature)
+    """int64 address -> float64* (the storage of a recorder, outside the arena)."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+    return types.CPointer(types.float64)(types.int64), codegen
+
+
+@jit
+def _record(I: np.ndarray, arena: np.ndarray, t: float) -> None:
+    slot, size, capacity, count, limit = I[0], I[1], I[3], I[4], I[5]
+    n = int(arena[count])
+    if n >= capacity or (limit >= 0 and n >= limit):
+        return
+    rows = carray(_float_pointer(I[2]), (capacity, size))
+    for j in range(size):
+        rows[n, j] = arena[slot + j]
+    rows[n, 0] = t
+    arena[count] = n + 1
+
+
+@jit
+def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start: np.ndarray,
+                floats: np.ndarray, arena: np.ndarray, first: int, stop: int, t: float) -> None:
+    """Run compiled updates k = first..stop-1 in order at time ``t`` (s).
+
+    ``ops`` (n,) opcodes; model k's offsets are ``ints[i_start[k]:i_start[k+1]]``
+    and its parameters ``floats[f_start[k]:f_start[k+1]]`` (``i_start``,
+    ``f_start``: (n+1,)); ``arena`` is the arena block holding every message.
+    """
+    for k in range(first, stop):
+        I = ints[i_start[k] : i_start[k + 1]]
+        F = floats[f_start[k] : f_start[k + 1]]
+        op = ops[k]
+        if op == OP_SET_COPY:
+            _set_copy(I, F, arena, t)
+        elif op == OP_POINT_MASS_GRAVITY:
+            _point_mass_gravity(I, F, arena, t)
+        elif op == OP_ATTITUDE_ERROR:
+            _attitude_error(I, F, arena, t)
+        elif op == OP_MRP_FEEDBACK:
+            _mrp_feedback(I, F, arena, t)
+        elif op == OP_RW_MOTOR_TORQUE:
+            _rw_motor_torque(I, F, arena, t)
+        elif op == OP_RECORD:
+            _record(I, arena, t)

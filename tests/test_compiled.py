@@ -1,0 +1,238 @@
+"""Compiled model updates (mbsim.compiled): each kernel computes what its model's
+Python update computes, and a sequence runs models in the Python order."""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+import pytest
+
+import mbsim.compiled as compiled
+from mbsim.compiled import ModelSequence
+from mbsim.effects.gravity import NBodyGravity
+from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
+from mbsim.errors import NotWrittenError
+from mbsim.fsw import (AttitudeTrackingError, InertialPointing, MrpFeedback, RwMotorTorque,
+                       SimpleNav)
+from mbsim.fsw.adapters import ScalarJointStatesToRWSpeed
+from mbsim.fsw.messages import (AttGuidMsg, AttRefMsg, CmdTorqueBodyMsg, NavAttMsg,
+                                RWArrayConfigMsg, RWAvailabilityMsg, RWSpeedMsg,
+                                VehicleConfigMsg)
+from mbsim.messages import FrameStateMsg, InMsg, Message, ScalarJointStateMsg
+from mbsim.model import Model
+
+RNG = np.random.default_rng(7)
+
+
+def _outputs(model: Model) -> list[np.ndarray]:
+    return [m.buffer.copy() for m in model.output_messages()]
+
+
+def _python_and_compiled(model: Model, write_inputs: Callable[[], None]) -> tuple[list, list]:
+    """Outputs of the Python update and of the compiled one, from the same inputs."""
+    write_inputs()
+    model.update(2.5)
+    python = _outputs(model)
+    for m in model.output_messages():
+        m.buffer[1:] = np.nan  # the kernel must write every output value
+    assert model.compiled_update() is not None
+    seq = ModelSequence([model])
+    seq.run(2.5)
+    assert seq.programs and seq.calls == seq.programs, "the model ran in Python"
+    return python, _outputs(model)
+
+
+def _assert_same(python: list, kernel: list, rtol: float = 0.0) -> None:
+    # The kernels use the Python formulas in the same order; the only freedom is
+    # numpy's summation order in 3x3 products (a few ulp).
+    for a, b in zip(python, kernel, strict=True):
+        np.testing.assert_allclose(b, a, rtol=rtol, atol=1e-15 * max(1.0, np.abs(a[1:]).max()))
+
+
+def _msg(cls: type[Message], **values: Any) -> Message:
+    msg = cls()
+    msg.write(time=2.5, **values)
+    return msg
+
+
+def test_simple_nav_copies_truth():
+    nav = SimpleNav(name="nav")
+    truth = FrameStateMsg("truth")
+    nav.sc_state_in_msg.subscribe_to(truth)
+    nav.reset(0.0)
+    values = {k: RNG.normal(size=3) for k in ("r_BN_N", "v_BN_N", "omega_BN_B")}
+    python, kernel = _python_and_compiled(
+        nav, lambda: truth.write(time=2.5, sigma_BN=[0.1, -0.2, 0.3], **values))
+    _assert_same(python, kernel)
+
+
+def test_noisy_simple_nav_stays_in_python():
+    nav = SimpleNav(position_noise=1.0, seed=1, name="nav")
+    assert nav.compiled_update() is None
+
+
+def test_inertial_pointing():
+    ref = InertialPointing(sigma_RN=[0.2, 0.1, -0.4])
+    python, kernel = _python_and_compiled(ref, lambda: None)
+    _assert_same(python, kernel)
+
+
+@pytest.mark.parametrize("rates", [False, True])
+@pytest.mark.parametrize("offset", [(0.0, 0.0, 0.0), (0.05, -0.3, 0.2)])
+@pytest.mark.parametrize("sigma_BN", [(0.1, 0.2, -0.3), (0.9, 0.3, 0.2)])
+def test_attitude_tracking_error(rates, offset, sigma_BN):
+    # sigma_BN near the opposite of sigma_RN exercises add_mrp's quaternion branch.
+    err = AttitudeTrackingError(sigma_R0R=offset)
+    nav, ref = NavAttMsg("nav"), AttRefMsg("ref")
+    err.att_nav_in_msg.subscribe_to(nav)
+    err.att_ref_in_msg.subscribe_to(ref)
+
+    def write() -> None:
+        nav.write(time=2.5, sigma_BN=sigma_BN, omega_BN_B=RNG.normal(size=3))
+        w = RNG.normal(size=3) if rates else np.zeros(3)
+        ref.write(time=2.5, sigma_RN=[-0.85, -0.35, -0.2], omega_RN_N=w, domega_RN_N=0.1 * w)
+
+    python, kernel = _python_and_compiled(err, write)
+    _assert_same(python, kernel, rtol=1e-14)
+
+
+def test_wheel_speed_adapter():
+    adapter = ScalarJointStatesToRWSpeed(3)
+    joints = [ScalarJointStateMsg(f"j{i}") for i in range(3)]
+    for inp, msg in zip(adapter.joint_state_in_msgs, joints):
+        inp.subscribe_to(msg)
+        msg.write(time=0.0, state=0.0)
+    adapter.reset(0.0)
+    python, kernel = _python_and_compiled(
+        adapter, lambda: [m.write(time=2.5, state=float(RNG.normal())) for m in joints])
+    _assert_same(python, kernel)
+
+
+@pytest.mark.parametrize("law", [0, 1])
+@pytest.mark.parametrize("inertia_from_msg", [False, True])
+@pytest.mark.parametrize("wheels", [0, 3])
+def test_mrp_feedback(law, inertia_from_msg, wheels):
+    inertia = np.array([[900.0, 5.0, -3.0], [5.0, 800.0, 2.0], [-3.0, 2.0, 600.0]])
+    ctrl = MrpFeedback(K=3.5, P=30.0, control_law_type=law, known_torque_B=[0.01, 0.0, -0.02],
+                       I_sc_B=None if inertia_from_msg else inertia)
+    guid = AttGuidMsg("guid")
+    ctrl.guid_in_msg.subscribe_to(guid)
+    if inertia_from_msg:
+        ctrl.veh_config_in_msg.subscribe_to(_msg(VehicleConfigMsg, I_sc_B=inertia))
+    speeds = None
+    if wheels:
+        Gs = np.linalg.qr(RNG.normal(size=(3, 3)))[0]
+        ctrl.rw_params_in_msg.subscribe_to(_msg(RWArrayConfigMsg.of(3), Gs_B=Gs,
+                                                Js=[0.1, 0.12, 0.09], u_max=[0.2] * 3))
+        speeds = RWSpeedMsg.of(3)("speeds")
+        ctrl.rw_speeds_in_msg.subscribe_to(speeds)
+        ctrl.rw_avail_in_msg.subscribe_to(_msg(RWAvailabilityMsg.of(3),
+                                               wheel_availability=[0, 1, 0]))
+    ctrl.reset(0.0)
+
+    def write() -> None:
+        guid.write(time=2.5, sigma_BR=0.1 * RNG.normal(size=3), omega_BR_B=RNG.normal(size=3),
+                   omega_RN_B=RNG.normal(size=3), domega_RN_B=RNG.normal(size=3))
+        if speeds is not None:
+            speeds.write(time=2.5, wheel_speeds=100 * RNG.normal(size=3))
+
+    python, kernel = _python_and_compiled(ctrl, write)
+    _assert_same(python, kernel, rtol=1e-13)
+    assert ctrl.state_dict()["t_prior"] == 2.5  # the kernel keeps the update time too
+
+
+def test_mrp_feedback_with_integral_stays_in_python():
+    ctrl = MrpFeedback(K=3.5, P=30.0, Ki=0.01, I_sc_B=np.eye(3))
+    assert ctrl.compiled_update() is None
+
+
+def test_rw_motor_torque_saturates_like_python():
+    Gs = np.array([[1.0, 0.0, 0.0, 0.577], [0.0, 1.0, 0.0, 0.577], [0.0, 0.0, 1.0, 0.577]])
+    torque = RwMotorTorque(Gs, u_max=[0.2, 0.2, 0.05, 0.2])
+    cmd = CmdTorqueBodyMsg("cmd")
+    torque.veh_control_in_msg.subscribe_to(cmd)
+    python, kernel = _python_and_compiled(
+        torque, lambda: cmd.write(time=2.5, torque_request_B=[0.3, -0.05, 0.1]))
+    _assert_same(python, kernel, rtol=1e-15)
+    assert np.abs(kernel[-1][1:]).max() == 0.2  # a wheel is saturated
+
+
+def test_point_mass_gravity_in_the_dynamics_task():
+    """The compiled gravity of Listing 5 gives -mu m r / |r|^3 on every target."""
+    from pathlib import Path
+
+    from mbsim import RK4, Scene, Simulation
+
+    model = Path(compiled.__file__).parent / "models" / "reaction_wheels.xml"
+    sim = Simulation()
+    sim.add_task("t", 1.0)
+    scene = Scene.from_file(model, integrator=RK4())
+    sim.add_model_to_task("t", scene)
+    grav = NBodyGravity("g")
+    grav.add_gravity_source("earth", PointMassGravityModel(mu=MU_EARTH), is_central_body=True)
+    bodies = [scene.get_body(n) for n in ("bus", "rw1", "rw2")]
+    for body in bodies:
+        grav.add_gravity_target(body.name, body)
+    scene.add_model_to_dynamics_task(grav)
+    bodies[0].set_position([7e6, -1e6, 2e6])
+    bodies[0].set_velocity([0.0, 7.5e3, 0.0])
+    sim.run(2.0)
+    assert scene._dynamics_sequence.program_args() is not None  # it ran compiled
+    for body, inp, mass, force in zip(bodies, grav.target_state_in_msgs,
+                                      grav.target_mass_in_msgs, grav.force_out_msgs):
+        r = inp.read().r_BN_N
+        expected = -MU_EARTH * mass.read().mass * r / np.linalg.norm(r) ** 3
+        np.testing.assert_allclose(force.read().force_N, expected, rtol=1e-15)
+        assert force.time == 2.0
+
+
+class _Doubler(Model):
+    """A Python model between compiled ones: y = 2 x."""
+
+    def __init__(self) -> None:
+        super().__init__("doubler")
+        self.x_in_msg = InMsg(CmdTorqueBodyMsg, self, "x_in_msg")
+        self.y_out_msg = CmdTorqueBodyMsg("doubler.y_out_msg")
+
+    def update(self, t: float) -> None:
+        self.y_out_msg.write(time=t, torque_request_B=2 * self.x_in_msg.read().torque_request_B)
+
+
+def test_sequence_keeps_order_around_python_models_and_checks_inputs():
+    """compiled -> Python -> compiled: each sees its predecessor's output of the
+    same call; an input never written raises the Python model's NotWrittenError."""
+    Gs = np.eye(3)
+    first, last = RwMotorTorque(Gs, name="first"), RwMotorTorque(Gs, name="last")
+    doubler = _Doubler()
+    cmd = CmdTorqueBodyMsg("cmd")
+    first.veh_control_in_msg.subscribe_to(cmd)
+    doubler.x_in_msg.subscribe_to(cmd)
+    last.veh_control_in_msg.subscribe_to(doubler.y_out_msg)
+    seq = ModelSequence([first, doubler, last])
+    seq.build()
+    assert len(seq.programs) == 2 and len(seq.calls) == 3
+    with pytest.raises(NotWrittenError, match="first.veh_control_in_msg"):
+        seq.run(0.0)
+    for t in (1.0, 2.0):
+        cmd.write(time=t, torque_request_B=[0.01 * t, 0.02, -0.03])
+        seq.run(t)
+        np.testing.assert_array_equal(last.rw_motor_torque_out_msg.payload.motor_torque,
+                                      2 * first.rw_motor_torque_out_msg.payload.motor_torque)
+        assert last.rw_motor_torque_out_msg.time == t
+
+
+def test_disabled_runs_python(monkeypatch):
+    monkeypatch.setattr(compiled, "enabled", False)
+    seq = ModelSequence([InertialPointing()])
+    seq.build()
+    assert not seq.programs
+
+
+def test_per_write_recorder_keeps_model_in_python():
+    ref = InertialPointing()
+    rec = ref.att_ref_out_msg.recorder()
+    seq = ModelSequence([ref])
+    seq.run(0.0)
+    seq.run(1.0)
+    assert not seq.programs and list(rec.times) == [0.0, 1.0]
