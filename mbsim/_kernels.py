@@ -172,29 +172,25 @@ def assemble_loads(arena: np.ndarray, q: np.ndarray, v: np.ndarray,
     for k in range(stiff_q.size):
         tau[stiff_v[k]] -= stiff_k[k] * (q[stiff_q[k]] - stiff_ref[k])
     wrench[:] = 0.0
-    local = np.empty(6)
     for r in range(load_kind.size):
         f, s, kind = load_frame[r], load_starts[r], load_kind[r]
         if kind == LOAD_INERTIAL_FORCE:
             for k in range(3):
                 wrench[f, k] += arena[s + k]
             continue
+        # The load in frame axes, [force (f0 f1 f2), torque (m0 m1 m2)].
         if kind == LOAD_SITE:
             u = _clamped(arena[s], load_lo[r], load_hi[r])
-            for k in range(6):
-                local[k] = load_gear[r, k] * u
+            g = load_gear[r]
+            f0, f1, f2, m0, m1, m2 = g[0] * u, g[1] * u, g[2] * u, g[3] * u, g[4] * u, g[5] * u
         elif kind == LOAD_FORCE:
-            for k in range(3):
-                local[k] = arena[s + k]
-                local[3 + k] = 0.0
+            f0, f1, f2, m0, m1, m2 = arena[s], arena[s + 1], arena[s + 2], 0.0, 0.0, 0.0
         else:
-            for k in range(3):
-                local[k] = 0.0
-                local[3 + k] = arena[s + k]
+            f0, f1, f2, m0, m1, m2 = 0.0, 0.0, 0.0, arena[s], arena[s + 1], arena[s + 2]
         R = dcm_NF[f]
         for i in range(3):
-            wrench[f, i] += R[i, 0] * local[0] + R[i, 1] * local[1] + R[i, 2] * local[2]
-            wrench[f, 3 + i] += R[i, 0] * local[3] + R[i, 1] * local[4] + R[i, 2] * local[5]
+            wrench[f, i] += R[i, 0] * f0 + R[i, 1] * f1 + R[i, 2] * f2
+            wrench[f, 3 + i] += R[i, 0] * m0 + R[i, 1] * m1 + R[i, 2] * m2
 
 
 # -- scene: joint locks and stops ------------------------------------------------------

@@ -43,9 +43,10 @@ from numba.extending import intrinsic
 
 from mbsim._kernels import jit, point_mass_forces
 
-__all__ = ["OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR", "OP_MRP_FEEDBACK",
+__all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR", "OP_MRP_FEEDBACK",
            "OP_RW_MOTOR_TORQUE", "OP_RECORD", "run_program"]
 
+OP_NOTHING = 0  # a model whose update does nothing (a dynamic object: it propagates instead)
 OP_SET_COPY = 1
 OP_POINT_MASS_GRAVITY = 2
 OP_ATTITUDE_ERROR = 3

@@ -40,8 +40,9 @@ from mbsim.messages import _ARENA, ArenaSlot, InMsg, Message, wiring_version
 
 __all__ = ["CompiledUpdate", "ModelSequence", "set_copy_update", "enabled"]
 
-#: False runs every model's Python ``update`` (to compare, or to debug a model
-#: step by step); takes effect at the next ``Simulation.run``.
+#: False runs every model's Python ``update`` and every scene evaluation in
+#: Python (to compare, or to debug step by step); takes effect at the next
+#: ``Simulation.run``.
 enabled = True
 
 
@@ -113,9 +114,24 @@ class CompiledUpdate:
         return self
 
     def block(self) -> int | None:
-        """The arena block of every message addressed; None if they span several."""
+        """The arena block of every message addressed (``ANY_BLOCK`` if none);
+        None if they span several."""
         blocks = {m._block_id for m in self.messages}
+        if not blocks:
+            return ANY_BLOCK
         return blocks.pop() if len(blocks) == 1 else None
+
+
+ANY_BLOCK = -1  # an update that addresses no arena slot fits a program of any block
+
+
+def _join(a: int | None, b: int | None) -> int | None:
+    """The block of a program holding updates of blocks a and b; None: they cannot share one."""
+    if a is None or b is None:
+        return None
+    if a == ANY_BLOCK or b == ANY_BLOCK or a == b:
+        return b if a == ANY_BLOCK else a
+    return None
 
 
 class _Unlinked(Exception):
@@ -127,12 +143,14 @@ class _Program:
 
     def __init__(self, models: list[Any], updates: list[CompiledUpdate], block: int) -> None:
         self.models = models
+        self.updates = updates
+        self.block = block
         self.ops = np.array([u.op for u in updates], dtype=np.int64)
         self.i_start = np.cumsum([0] + [len(u.ints) for u in updates]).astype(np.int64)
         self.f_start = np.cumsum([0] + [len(u.params) for u in updates]).astype(np.int64)
         self.ints = np.array([i for u in updates for i in u.ints] or [0], dtype=np.int64)
         self.floats = np.array([f for u in updates for f in u.params] or [0.0])
-        self.arena = _ARENA.blocks[block]
+        self.arena = _ARENA.blocks[block] if block != ANY_BLOCK else np.zeros(1)
         self.keep = [a for u in updates for a in u.keep]
         self.version = wiring_version()
         self.args = (self.ops, self.i_start, self.ints, self.f_start, self.floats, self.arena)
@@ -189,17 +207,17 @@ class ModelSequence:
         self._wiring = wiring_version()
         self.calls, self.programs = [], []
         run: list[tuple[Any, CompiledUpdate]] = []
-        block: int | None = None
+        block: int | None = ANY_BLOCK
         for model in self.models:
             update = _compiled_update(model)
             ublock = update.block() if update is not None else None
-            if update is not None and ublock is not None and block in (None, ublock):
+            if ublock is not None and _join(block, ublock) is not None:
                 run.append((model, update))
-                block = ublock
+                block = _join(block, ublock)
                 continue
             self._close(run, block)
-            run, block = [], None
-            if update is not None and ublock is not None:
+            run, block = [], ANY_BLOCK
+            if ublock is not None:
                 run, block = [(model, update)], ublock
             else:
                 self.calls.append(model.update)
@@ -275,3 +293,27 @@ def set_copy_update(model: Any, sets: Sequence[tuple[Message, str, Any]] = (),
     for msg in stamps:
         cu.stamp(msg)
     return cu
+
+
+def combine(sequences: Sequence[ModelSequence]) -> tuple | None:
+    """Several sequences as one program: ``(args, firsts, stops)`` with ``args``
+    the first six arguments of :func:`mbsim._model_kernels.run_program` and
+    sequence k its models ``firsts[k]:stops[k]``; None unless every sequence is
+    one checked program (or empty) and all lie in one arena block."""
+    models: list[Any] = []
+    updates: list[CompiledUpdate] = []
+    firsts, stops, block = [], [], ANY_BLOCK
+    for seq in sequences:
+        if seq.program_args() is None:
+            return None
+        firsts.append(len(updates))
+        for program in seq.programs:
+            models.extend(program.models)
+            updates.extend(program.updates)
+            block = _join(block, program.block)
+            if block is None:
+                return None
+        stops.append(len(updates))
+    program = _Program(models, updates, block)
+    return (program.args, np.array(firsts, dtype=np.int64), np.array(stops, dtype=np.int64),
+            program)

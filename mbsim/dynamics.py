@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from mbsim.compiled import ModelSequence
+from mbsim._model_kernels import OP_NOTHING
+from mbsim.compiled import CompiledUpdate, ModelSequence
 from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
 from mbsim.integrators import RK4, Integrator, Manifold
 from mbsim.model import ContinuousState, Model
@@ -149,6 +150,10 @@ class DynamicObject(Model):
         # Propagation happens in propagate_to, called by the simulation at every
         # tick of every task; nothing is left to do at this object's own ticks.
         pass
+
+    def compiled_update(self) -> CompiledUpdate:
+        """Nothing to do at a tick (see update), compiled as such."""
+        return CompiledUpdate(OP_NOTHING, self)
 
     def propagate_to(self, t_ns: int) -> None:
         """Integrate from the current time to ``t_ns`` (integer ns) and publish."""

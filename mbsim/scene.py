@@ -30,10 +30,11 @@ import mujoco
 import numpy as np
 
 from mbsim import _kernels as _k
+from mbsim import compiled as compiled_updates
 from mbsim.attitude import mrp_to_quat
 from mbsim.backends import get_backend_class
 from mbsim.backends.base import MultibodyBackend
-from mbsim.dynamics import DynamicObject
+from mbsim.dynamics import NS_PER_S, DynamicObject
 from mbsim.errors import ConfigurationError, IntegrationError, unknown_name
 from mbsim.integrators import Integrator
 from mbsim.messages import (
@@ -910,7 +911,7 @@ class Scene(DynamicObject):
         call can do a whole evaluation; else None."""
         if self._args is None:
             self._kernel_args()
-        if self._compiled is None:
+        if self._compiled is None or not compiled_updates.enabled:
             return None
         program = self._dynamics_sequence.program_args()
         return None if program is None else (self._compiled, program)
@@ -939,6 +940,46 @@ class Scene(DynamicObject):
         if not math.isfinite(scene.derivative(bundle, t)):
             self._diagnose_non_finite(t, y)
         return self.ydot
+
+    def run_ticks(self, until_ns: int, periods: np.ndarray, ticks: np.ndarray,
+                  firsts: np.ndarray, stops: np.ndarray, tasks: tuple) -> bool:
+        """The simulation's tick loop in one compiled call, when this scene can
+        run it: a fixed-step Runge-Kutta integrator, a compiled evaluation and
+        publish, no equality switched by a message, no per-write recorder on the
+        tick outputs. The tasks (all compiled; ``ticks`` (k,) updated in place)
+        are the arguments of ``_mujoco_kernels.run_ticks``. False: not possible
+        (nothing was run); the simulation then runs its Python loop."""
+        integ = self.integrator
+        if (getattr(integ, "adaptive", True) or not hasattr(integ, "_tableau")
+                or integ._prepared_for != (id(self.manifold), self.n_y, self.n_t)
+                or self.com_state_out_msg._recorders or self.mass_matrix_out_msg._recorders
+                or any(eq.active_in_msg.is_linked() for eq in self._equalities.values())):
+            return False
+        self._ensure_plan()
+        compiled = self._bundle(integ._tableau, integ._work)
+        if compiled is None or not hasattr(compiled[0], "run_ticks"):
+            return False
+        scene, bundle = compiled
+        status, scene_ns, n_eval, n_steps = scene.run_ticks(
+            bundle, self._y_prop, integ.max_step or 0.0, self._tick_outputs[3],
+            self.mass_matrix_out_msg.buffer, self.time_ns, until_ns, periods, ticks, firsts,
+            stops, tasks)
+        integ.n_evaluations += n_eval
+        integ.n_steps += n_steps
+        self.time_ns = scene_ns
+        if status:
+            # A non-finite evaluation in the interval after scene_ns: name its culprit.
+            t_next = int(np.min(ticks * periods))
+            t0, t1 = scene_ns / NS_PER_S, t_next / NS_PER_S
+            n = integ._substeps(t1 - t0)
+            s, C = len(integ._tableau[1]), integ._tableau[2]
+            step, stage = divmod(status - 1, s)
+            h = (t1 - t0) / n
+            t = t0 + step * h + (C[stage] * h if stage else 0.0)
+            self._diagnose_non_finite(t, self.y.copy())
+            raise IntegrationError(f"{self.name}: the state derivative at t = {t:.9g} s "
+                                   f"overflows float64; state: {self._state_summary(self.y)}")
+        return True
 
     def propagate_rk(self, t0: float, h: float, n: int, y: np.ndarray, tableau: tuple,
                      work: tuple) -> int | None:

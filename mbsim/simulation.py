@@ -26,7 +26,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mbsim.compiled import ModelSequence
+import numpy as np
+
+from mbsim.compiled import ModelSequence, combine
 from mbsim.dynamics import NS_PER_S, DynamicObject
 from mbsim.errors import CheckpointError, ConfigurationError, NonFiniteError, unknown_name
 from mbsim.messages import Message, Recorder
@@ -176,7 +178,14 @@ class Simulation:
         for obj in dynamic:
             obj._dynamics_sequence.invalidate()
         bar = self._progress_bar(until_ns)
+        # The first ticks run in Python (they check every compiled program's
+        # inputs); once everything is compiled, the rest is one compiled call.
+        attempts = 3 if bar is None and len(dynamic) == 1 else 0
         while True:
+            if attempts:
+                attempts -= 1
+                if self._run_compiled(dynamic[0], until_ns):
+                    break
             t_ns = min(task.next_ns for task in tasks)
             if t_ns > until_ns:
                 break
@@ -196,6 +205,29 @@ class Simulation:
             self.time_ns = t_ns
         if bar is not None:
             bar.close()
+
+    def _run_compiled(self, obj: DynamicObject, until_ns: int) -> bool:
+        """Run to ``until_ns`` in one compiled call if every task is one compiled
+        program and ``obj`` can propagate itself in compiled code; False if not."""
+        schedule = combine([task.sequence for task in self.tasks])
+        run_ticks = getattr(obj, "run_ticks", None)
+        if schedule is None or run_ticks is None:
+            return False
+        args, firsts, stops, program = schedule
+        tasks = self.tasks
+        periods = np.array([task.period_ns for task in tasks], dtype=np.int64)
+        ticks = np.array([task.ticks for task in tasks], dtype=np.int64)
+        try:
+            ran = run_ticks(until_ns, periods, ticks, firsts, stops, args)
+        except NonFiniteError as exc:
+            self._name_writer(exc)
+            raise
+        finally:
+            for task, n in zip(tasks, ticks.tolist()):
+                task.ticks = n
+            ran_ticks = [(n - 1) * task.period_ns for task, n in zip(tasks, ticks.tolist()) if n]
+            self.time_ns = max(ran_ticks + [self.time_ns])
+        return ran
 
     def _name_writer(self, exc: NonFiniteError) -> None:
         """Add the model that writes the non-finite message (if known) to ``exc``."""

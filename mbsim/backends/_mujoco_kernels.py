@@ -26,7 +26,7 @@ from mbsim._kernels import (assemble_loads, finish_scene_derivative, jit, publis
 from mbsim._model_kernels import run_program
 
 __all__ = ["forward_kinematics", "forward_dynamics", "scene_derivative", "scene_dynamics",
-           "scene_kinematics", "propagate_rk", "solve_m", "system_com"]
+           "scene_kinematics", "propagate_rk", "run_ticks", "solve_m", "system_com"]
 
 
 def _load_libmujoco() -> None:
@@ -47,6 +47,8 @@ _skip = types.ExternalFunction(
 _solve = types.ExternalFunction(
     "mj_solveM", types.void(types.voidptr, types.voidptr, types.CPointer(types.float64),
                             types.CPointer(types.float64), types.intc))
+_full_m = types.ExternalFunction(
+    "mj_fullM", types.void(types.voidptr, types.voidptr, types.CPointer(types.float64)))
 _STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 
@@ -176,6 +178,13 @@ def system_com(body_mass: np.ndarray, xipos: np.ndarray, cvel: np.ndarray,
 
 
 @jit
+def _copy(dst: np.ndarray, src: np.ndarray) -> None:
+    # An element loop: numba's slice assignment checks for overlap (and may copy).
+    for i in range(dst.size):
+        dst[i] = src[i]
+
+
+@jit
 def scene_derivative(kin: tuple, program: tuple, loads: tuple, dyn: tuple, v: np.ndarray,
                      ydot: np.ndarray, t: float) -> float:
     """One whole scene evaluation at the state the ``kin`` views hold:
@@ -183,11 +192,31 @@ def scene_derivative(kin: tuple, program: tuple, loads: tuple, dyn: tuple, v: np
     (``mbsim._model_kernels.run_program(*program[:6], 0, program[6], t)``),
     :func:`scene_dynamics` ``(loads, *dyn)``, then ydot = [v, qacc]
     (``dyn[-1]``). Returns the non-finite checksum."""
-    scene_kinematics(*kin, t)
+    # The bodies of scene_kinematics and scene_dynamics, written out: passing
+    # their tuples on through two more calls costs ~1 us an evaluation.
+    galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
+    if galilean:
+        shift_to_origin(shift[0], shift[1], shift[2], shift[3], shift[4], shift[5], shift[6],
+                        shift[7])
+        _copy(qpos, shift[4])
+        _copy(qvel, shift[5])
+    else:
+        _copy(qpos, shift[0])
+        _copy(qvel, shift[1])
+    forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, pub[0], pub[2],
+                       pub[1], pub[3])
+    publish_kinematics(pub[0], pub[1], pub[2], pub[3], pub[4], pub[5], pub[6], pub[7], pub[8],
+                       pub[9], pub[10], pub[11], pub[12], pub[13], pub[14], pub[15], pub[16],
+                       pub[17], t)
     run_program(program[0], program[1], program[2], program[3], program[4], program[5], 0,
                 program[6], t)
-    scene_dynamics(loads, *dyn)
-    return finish_scene_derivative(v, dyn[-1], ydot)
+    assemble_loads(loads[0], loads[1], loads[2], loads[3], loads[4], loads[5], loads[6],
+                   loads[7], loads[8], loads[9], loads[10], loads[11], loads[12], loads[13],
+                   loads[14], loads[15], loads[16], loads[17], loads[18], loads[19], loads[20],
+                   loads[21])
+    forward_dynamics(dyn[0], dyn[1], loads[20], loads[21], dyn[2], dyn[3], dyn[4], dyn[5],
+                     dyn[6], dyn[7], dyn[8])
+    return finish_scene_derivative(v, dyn[8], ydot)
 
 
 @structref.register
@@ -289,19 +318,73 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
     n_eval = 0
     for step in range(n_steps):
         t = t0 + step * h
-        state[:] = y
+        _copy(state, y)
         n_eval += 1
         if not math.isfinite(scene_derivative(kin, program, loads, dyn, v, ydot, t)):
             return n_eval
-        K[0] = ydot
+        _copy(K[0], ydot)
         for i in range(1, s):
             rk_combine(y, K, A[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v, correct and i >= 2)
-            state[:] = ys
+            _copy(state, ys)
             n_eval += 1
             if not math.isfinite(scene_derivative(kin, program, loads, dyn, v, ydot,
                                                   t + C[i] * h)):
                 return n_eval
-            K[i] = ydot
+            _copy(K[i], ydot)
         rk_combine(y, K, B, s, h, dy, out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
-        y[:] = out
+        _copy(y, out)
     return -1
+
+
+@jit
+def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
+              M_slot: np.ndarray, scene_ns: int, until_ns: int, periods: np.ndarray,
+              ticks: np.ndarray, firsts: np.ndarray, stops: np.ndarray, tasks: tuple) -> tuple:
+    """``mbsim.simulation.Simulation.run`` for one scene and fully compiled tasks.
+
+    Tick by tick up to ``until_ns`` (integer ns), exactly as the Python loop
+    does: the next tick t = min(ticks * periods); the scene propagated from
+    ``scene_ns`` to t in equal fixed steps of at most ``max_step`` (s; <= 0:
+    one) (``mbsim.integrators.Integrator.propagate``, with ``y`` (ny,) its
+    work copy of the state ``b.state``), its outputs published (kinematics,
+    CoM, the mass matrix ``M`` (nv, nv) with its message slot ``M_slot``) and
+    its dynamics-task program run; then each task k due at t, in order:
+    ``run_program(*tasks, firsts[k], stops[k], t)``, ``ticks[k] += 1``.
+
+    Returns (status, scene_ns, evaluations, steps): status 0 when done; else a
+    non-finite evaluation stopped it after ``status`` evaluations of the
+    interval ending at the next tick (its state left in ``b.state``).
+    """
+    A, B, C, correct = b.tableau
+    s = B.size
+    m, d = b.kin[2], b.kin[3]
+    p = b.program
+    n_eval, n_steps = 0, 0
+    while True:
+        t_ns = ticks[0] * periods[0]
+        for k in range(1, ticks.size):
+            t_ns = min(t_ns, ticks[k] * periods[k])
+        if t_ns > until_ns:
+            return 0, scene_ns, n_eval, n_steps
+        t = t_ns / 1000000000
+        if t_ns != scene_ns:
+            t0 = scene_ns / 1000000000
+            interval = t - t0
+            n = 1 if max_step <= 0.0 else max(1, math.ceil(interval / max_step * (1.0 - 1e-9)))
+            _copy(y, b.state)
+            done = propagate_bundle(b, y, t0, interval / n, n)
+            if done >= 0:
+                return done, scene_ns, n_eval + done, n_steps
+            n_eval += n * s
+            n_steps += n
+            _copy(b.state, y)
+            scene_ns = t_ns
+            publish_bundle(b, t)
+            _full_m(m, d, M.ctypes)
+            M_slot[0] = t
+            run_program(p[0], p[1], p[2], p[3], p[4], p[5], 0, p[6], t)
+        for k in range(ticks.size):
+            if ticks[k] * periods[k] == t_ns:
+                run_program(tasks[0], tasks[1], tasks[2], tasks[3], tasks[4], tasks[5],
+                            firsts[k], stops[k], t)
+                ticks[k] += 1

@@ -208,6 +208,10 @@ class _CompiledScene:
         _k.publish_bundle(bundle, t)
 
     @staticmethod
+    def run_ticks(bundle: _k.SceneBundle, *args: object) -> tuple:
+        return _k.run_ticks(bundle, *args)
+
+    @staticmethod
     def derivative(bundle: _k.SceneBundle, t: float) -> float:
         return _k.derivative_bundle(bundle, t)
 
