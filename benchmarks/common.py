@@ -171,12 +171,14 @@ def evaluation_cost_us(scene: Any, repeats: int = 5, steps: int = 400) -> dict[s
     flight software or task ticks: ``evaluation_us``, one Runge-Kutta step of the
     scenario's integrator per evaluation (stage glue included; 1 ms steps, so
     that no event or step control enters), and ``models_us``, the part spent in
-    the dynamics-task models' own ``update`` (user and effect code, not the
-    framework). Medians of ``repeats``."""
+    the dynamics-task models (user and effect code, not the framework): one run
+    of the dynamics task as the evaluation runs it (library models compiled,
+    user models in Python; from Python, so a compiled program's call overhead
+    counts as the models'). Medians of ``repeats``."""
     integ, y, t = scene.integrator, scene.y.copy(), scene.time
     out = y.copy()
     stages = len(integ.B)
-    models = scene.dynamics_models
+    models = scene._dynamics_sequence
     evals, model_us = [], []
     for _ in range(repeats):
         start = time.perf_counter()
@@ -185,7 +187,6 @@ def evaluation_cost_us(scene: Any, repeats: int = 5, steps: int = 400) -> dict[s
         evals.append(1e6 * (time.perf_counter() - start) / (steps * stages))
         start = time.perf_counter()
         for _ in range(steps):
-            for m in models:
-                m.update(t)
+            models.run(t)
         model_us.append(1e6 * (time.perf_counter() - start) / steps)
     return {"evaluation_us": float(np.median(evals)), "models_us": float(np.median(model_us))}

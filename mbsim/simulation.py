@@ -180,12 +180,15 @@ class Simulation:
         bar = self._progress_bar(until_ns)
         # The first ticks run in Python (they check every compiled program's
         # inputs); once everything is compiled, the rest is one compiled call.
-        attempts = 3 if bar is None and len(dynamic) == 1 else 0
+        # Tried at the first three ticks, then every 16th (an input may be
+        # written late), unless a progress bar wants Python's ticks.
+        compilable = bar is None and len(dynamic) == 1
+        n_tick = 0
         while True:
-            if attempts:
-                attempts -= 1
+            if compilable and (n_tick < 3 or n_tick % 16 == 0):
                 if self._run_compiled(dynamic[0], until_ns):
                     break
+            n_tick += 1
             t_ns = min(task.next_ns for task in tasks)
             if t_ns > until_ns:
                 break

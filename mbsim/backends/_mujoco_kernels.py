@@ -186,28 +186,30 @@ def _copy(dst: np.ndarray, src: np.ndarray) -> None:
 
 @jit
 def scene_derivative(kin: tuple, program: tuple, loads: tuple, dyn: tuple, v: np.ndarray,
-                     ydot: np.ndarray, t: float) -> float:
+                     ydot: np.ndarray, t: float, kinematics: bool = True) -> float:
     """One whole scene evaluation at the state the ``kin`` views hold:
-    :func:`scene_kinematics` ``(*kin, t)``, the dynamics-task program
+    :func:`scene_kinematics` ``(*kin, t)`` (skipped with ``kinematics=False``:
+    they are current, published at this very state), the dynamics-task program
     (``mbsim._model_kernels.run_program(*program[:6], 0, program[6], t)``),
     :func:`scene_dynamics` ``(loads, *dyn)``, then ydot = [v, qacc]
     (``dyn[-1]``). Returns the non-finite checksum."""
     # The bodies of scene_kinematics and scene_dynamics, written out: passing
     # their tuples on through two more calls costs ~1 us an evaluation.
     galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
-    if galilean:
-        shift_to_origin(shift[0], shift[1], shift[2], shift[3], shift[4], shift[5], shift[6],
-                        shift[7])
-        _copy(qpos, shift[4])
-        _copy(qvel, shift[5])
-    else:
-        _copy(qpos, shift[0])
-        _copy(qvel, shift[1])
-    forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, pub[0], pub[2],
-                       pub[1], pub[3])
-    publish_kinematics(pub[0], pub[1], pub[2], pub[3], pub[4], pub[5], pub[6], pub[7], pub[8],
-                       pub[9], pub[10], pub[11], pub[12], pub[13], pub[14], pub[15], pub[16],
-                       pub[17], t)
+    if kinematics:
+        if galilean:
+            shift_to_origin(shift[0], shift[1], shift[2], shift[3], shift[4], shift[5],
+                            shift[6], shift[7])
+            _copy(qpos, shift[4])
+            _copy(qvel, shift[5])
+        else:
+            _copy(qpos, shift[0])
+            _copy(qvel, shift[1])
+        forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, pub[0], pub[2],
+                           pub[1], pub[3])
+        publish_kinematics(pub[0], pub[1], pub[2], pub[3], pub[4], pub[5], pub[6], pub[7],
+                           pub[8], pub[9], pub[10], pub[11], pub[12], pub[13], pub[14], pub[15],
+                           pub[16], pub[17], t)
     run_program(program[0], program[1], program[2], program[3], program[4], program[5], 0,
                 program[6], t)
     assemble_loads(loads[0], loads[1], loads[2], loads[3], loads[4], loads[5], loads[6],
@@ -266,12 +268,13 @@ def scene_bundle(*values: object) -> SceneBundle:
 
 
 @jit
-def propagate_bundle(b: SceneBundle, y: np.ndarray, t0: float, h: float, n_steps: int) -> int:
+def propagate_bundle(b: SceneBundle, y: np.ndarray, t0: float, h: float, n_steps: int,
+                     current: bool = False) -> int:
     """:func:`propagate_rk` with its arguments from the bundle ``b``."""
     A, B, C, correct = b.tableau
     K, dy, ys, out = b.work
     return propagate_rk(y, t0, h, n_steps, A, B, C, correct, K, dy, ys, out, b.manifold,
-                        b.state, b.kin, b.program, b.loads, b.dyn, b.v, b.ydot)
+                        b.state, b.kin, b.program, b.loads, b.dyn, b.v, b.ydot, current)
 
 
 @jit
@@ -302,7 +305,7 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
                  B: np.ndarray, C: np.ndarray, correct: bool, K: np.ndarray, dy: np.ndarray,
                  ys: np.ndarray, out: np.ndarray, manifold: tuple, state: np.ndarray,
                  kin: tuple, program: tuple, loads: tuple, dyn: tuple, v: np.ndarray,
-                 ydot: np.ndarray) -> int:
+                 ydot: np.ndarray, current: bool = False) -> int:
     """``n_steps`` explicit Runge-Kutta steps of size ``h`` from ``(t0, y)``, in place.
 
     The tableau ``A`` (s, s), ``B``, ``C`` (s,) and the stage arithmetic are
@@ -310,8 +313,10 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
     correction), each evaluation :func:`scene_derivative` at ``state`` (the
     scene's state vector, which ``kin`` views). Work arrays: ``K`` (s, nt),
     ``dy`` (nt,), ``ys``, ``out`` (ny,); ``manifold`` = (eu_y, eu_t, rot_q,
-    rot_v). Returns -1, or the number of evaluations done when one was
-    non-finite (its state left in ``state``): the caller diagnoses it.
+    rot_v). With ``current``, the kinematics at ``(t0, y)`` were published
+    already (a tick's outputs) and the first evaluation reuses them. Returns
+    -1, or the number of evaluations done when one was non-finite (its state
+    left in ``state``): the caller diagnoses it.
     """
     s = B.size
     eu_y, eu_t, rot_q, rot_v = manifold
@@ -320,7 +325,8 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
         t = t0 + step * h
         _copy(state, y)
         n_eval += 1
-        if not math.isfinite(scene_derivative(kin, program, loads, dyn, v, ydot, t)):
+        if not math.isfinite(scene_derivative(kin, program, loads, dyn, v, ydot, t,
+                                              not (current and step == 0))):
             return n_eval
         _copy(K[0], ydot)
         for i in range(1, s):
@@ -360,6 +366,11 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
     m, d = b.kin[2], b.kin[3]
     p = b.program
     n_eval, n_steps = 0, 0
+    # Between ticks only the tasks' programs run: they write messages, never the
+    # scene's state, so the kinematics published at a tick are those of the
+    # next interval's first evaluation. Not so before the first interval: the
+    # state may have been set, or a stage evaluated, since the last tick.
+    current = False
     while True:
         t_ns = ticks[0] * periods[0]
         for k in range(1, ticks.size):
@@ -372,7 +383,7 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
             interval = t - t0
             n = 1 if max_step <= 0.0 else max(1, math.ceil(interval / max_step * (1.0 - 1e-9)))
             _copy(y, b.state)
-            done = propagate_bundle(b, y, t0, interval / n, n)
+            done = propagate_bundle(b, y, t0, interval / n, n, current)
             if done >= 0:
                 return done, scene_ns, n_eval + done, n_steps
             n_eval += n * s
@@ -380,6 +391,7 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
             _copy(b.state, y)
             scene_ns = t_ns
             publish_bundle(b, t)
+            current = True
             _full_m(m, d, M.ctypes)
             M_slot[0] = t
             run_program(p[0], p[1], p[2], p[3], p[4], p[5], 0, p[6], t)
