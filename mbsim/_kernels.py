@@ -38,6 +38,9 @@ __all__: list[str] = []
 # evaluation's non-finite guard, which names the culprit) instead of raising
 # from compiled code without context.
 jit = njit(cache=True, nogil=True, error_model="numpy")
+# For helpers that take tuples of tens of arrays: inlined into their compiled
+# callers, the tuples are not passed element by element at each call.
+jit_inline = njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
 # -- attitude ------------------------------------------------------------------

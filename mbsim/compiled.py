@@ -246,13 +246,14 @@ class ModelSequence:
         if self._wiring != wiring_version():
             self.build()
         if not self.calls:
-            return _NO_PROGRAM
+            return NO_PROGRAM
         if len(self.calls) == 1 and self.programs and self.programs[0]._checked:
             return self.programs[0].run_args
         return None
 
 
-_NO_PROGRAM = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
+#: run_program's arguments for no models (a scene's dynamics task that runs elsewhere).
+NO_PROGRAM = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
                np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(1),
                np.zeros(1), 0)
 

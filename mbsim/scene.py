@@ -31,6 +31,7 @@ import numpy as np
 
 from mbsim import _kernels as _k
 from mbsim import compiled as compiled_updates
+from mbsim.compiled import NO_PROGRAM
 from mbsim.attitude import mrp_to_quat
 from mbsim.backends import get_backend_class
 from mbsim.backends.base import MultibodyBackend
@@ -897,29 +898,40 @@ class Scene(DynamicObject):
         self._args = (q, v, shift, publish, loads, rows, buffers, solve_tail)
         # One compiled call per evaluation (or per fixed-step interval) where the
         # backend offers it and nothing needs Python between its phases.
-        plain = not (self._has_constraints or self._mass_states or self._mass_abs
-                     or self._kin_slots.needs_push or self._load_slots.needs_pull
-                     or self._load_slots.needs_push or len(self.ydot) != 2 * nv)
+        # (Model-owned states need nothing: their models write their rates.)
+        plain = not (self._mass_states or self._mass_abs or self._kin_slots.needs_push
+                     or self._load_slots.needs_pull or self._load_slots.needs_push)
         com = (self._origin, self._origin_v, np.array([be.total_mass()]),
                self.com_state_out_msg.buffer)
-        self._compiled = (be.compiled_scene(self._galilean, shift, publish, loads, com)
-                          if plain else None)
+        constraints = (self._has_constraints, rows, buffers,
+                       np.zeros((max(1, len(self._c_unit)), nv)), solve_tail)
+        self._compiled = (be.compiled_scene(self._galilean, shift, publish, loads, com,
+                                            constraints) if plain else None)
         return self._args
 
-    def _compiled_program(self) -> tuple | None:
-        """The compiled scene and dynamics-task program args, when one compiled
-        call can do a whole evaluation; else None."""
+    def _compiled_program(self, split: bool = False) -> tuple | None:
+        """The compiled scene and the dynamics-task program's arguments, when the
+        dynamics task is one compiled program (the evaluation is then one
+        compiled call on MuJoCo); with ``split`` also when it is not (an empty
+        program then stands in, and the task runs between the scene's
+        ``before_models`` and ``after_models``). Else None."""
         if self._args is None:
             self._kernel_args()
         if self._compiled is None or not compiled_updates.enabled:
             return None
         program = self._dynamics_sequence.program_args()
-        return None if program is None else (self._compiled, program)
+        if program is None:
+            if not split:
+                return None
+            program = NO_PROGRAM
+        return self._compiled, program
 
-    def _bundle(self, tableau: tuple | None, work: tuple | None) -> tuple | None:
+    def _bundle(self, tableau: tuple | None, work: tuple | None, split: bool = False
+                ) -> tuple | None:
         """(compiled scene, its argument bundle) for these integrator arrays (None:
-        the last ones, or placeholders), or None when no compiled evaluation applies."""
-        compiled = self._compiled_program()
+        the last ones, or placeholders), or None when no compiled evaluation
+        applies (``split``: see :meth:`_compiled_program`)."""
+        compiled = self._compiled_program(split)
         if compiled is None:
             return None
         scene, program = compiled
@@ -932,12 +944,18 @@ class Scene(DynamicObject):
                                    (mf.eu_y, mf.eu_t, mf.rot_q, mf.rot_v), self.y, tableau, work)
 
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
-        compiled = self._bundle(None, None)
+        compiled = self._bundle(None, None, split=True)
         if compiled is None:
             return super().derivative(t, y)
         scene, bundle = compiled
         self.y[:] = y
-        if not math.isfinite(scene.derivative(bundle, t)):
+        if self._dynamics_sequence.program_args() is not None:
+            checksum = scene.derivative(bundle, t)
+        else:  # Python models in the dynamics task: between two compiled calls
+            scene.before_models(bundle, t)
+            self._dynamics_sequence.run(t)
+            checksum = scene.after_models(bundle, t)
+        if not math.isfinite(checksum):
             self._diagnose_non_finite(t, y)
         return self.ydot
 
@@ -950,7 +968,8 @@ class Scene(DynamicObject):
         are the arguments of ``_mujoco_kernels.run_ticks``. False: not possible
         (nothing was run); the simulation then runs its Python loop."""
         integ = self.integrator
-        if (getattr(integ, "adaptive", True) or not hasattr(integ, "_tableau")
+        if (self._has_constraints or getattr(integ, "adaptive", True)
+                or not hasattr(integ, "_tableau")
                 or integ._prepared_for != (id(self.manifold), self.n_y, self.n_t)
                 or self.com_state_out_msg._recorders or self.mass_matrix_out_msg._recorders
                 or any(eq.active_in_msg.is_linked() for eq in self._equalities.values())):
@@ -984,8 +1003,10 @@ class Scene(DynamicObject):
     def propagate_rk(self, t0: float, h: float, n: int, y: np.ndarray, tableau: tuple,
                      work: tuple) -> int | None:
         """The integrators' compiled fixed-step hook (``mbsim.integrators``)."""
+        if self._has_constraints:
+            return None  # each step ends in a projection (accept_step), in Python
         compiled = self._bundle(tableau, work)
-        if compiled is None:
+        if compiled is None or not hasattr(compiled[0], "propagate_rk"):
             return None
         scene, bundle = compiled
         done = scene.propagate_rk(bundle, y, t0, h, n)
@@ -1077,8 +1098,9 @@ class Scene(DynamicObject):
 
     def _publish(self, t: float) -> None:
         self._ensure_plan()
-        compiled = None if self.com_state_out_msg._recorders else self._bundle(None, None)
-        if compiled is not None:
+        compiled = (None if self.com_state_out_msg._recorders
+                    else self._bundle(None, None, split=True))
+        if compiled is not None and hasattr(compiled[0], "publish"):
             scene, bundle = compiled
             scene.publish(bundle, t)  # kinematics and CoM; mass inputs make this None
             self.backend.mass_matrix(self._tick_outputs[3])

@@ -21,8 +21,9 @@ import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
-from mbsim._kernels import (assemble_loads, finish_scene_derivative, jit, publish_kinematics,
-                            rk_combine, shift_to_origin)
+from mbsim._kernels import (assemble_loads, constraint_rows, finish_scene_derivative, jit,
+                            jit_inline, publish_kinematics, rk_combine, shift_to_origin,
+                            solve_constraints)
 from mbsim._model_kernels import run_program
 
 __all__ = ["forward_kinematics", "forward_dynamics", "scene_derivative", "scene_dynamics",
@@ -184,41 +185,66 @@ def _copy(dst: np.ndarray, src: np.ndarray) -> None:
         dst[i] = src[i]
 
 
-@jit
-def scene_derivative(kin: tuple, program: tuple, loads: tuple, dyn: tuple, v: np.ndarray,
-                     ydot: np.ndarray, t: float, kinematics: bool = True) -> float:
-    """One whole scene evaluation at the state the ``kin`` views hold:
-    :func:`scene_kinematics` ``(*kin, t)`` (skipped with ``kinematics=False``:
-    they are current, published at this very state), the dynamics-task program
-    (``mbsim._model_kernels.run_program(*program[:6], 0, program[6], t)``),
-    :func:`scene_dynamics` ``(loads, *dyn)``, then ydot = [v, qacc]
-    (``dyn[-1]``). Returns the non-finite checksum."""
-    # The bodies of scene_kinematics and scene_dynamics, written out: passing
-    # their tuples on through two more calls costs ~1 us an evaluation.
+@jit_inline
+def _kinematics_part(kin: tuple, t: float) -> None:
+    """:func:`scene_kinematics` ``(*kin, t)``, written out (see below)."""
     galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
-    if kinematics:
-        if galilean:
-            shift_to_origin(shift[0], shift[1], shift[2], shift[3], shift[4], shift[5],
-                            shift[6], shift[7])
-            _copy(qpos, shift[4])
-            _copy(qvel, shift[5])
+    if galilean:
+        shift_to_origin(shift[0], shift[1], shift[2], shift[3], shift[4], shift[5], shift[6],
+                        shift[7])
+        _copy(qpos, shift[4])
+        _copy(qvel, shift[5])
+    else:
+        _copy(qpos, shift[0])
+        _copy(qvel, shift[1])
+    forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, pub[0], pub[2],
+                       pub[1], pub[3])
+    publish_kinematics(pub[0], pub[1], pub[2], pub[3], pub[4], pub[5], pub[6], pub[7], pub[8],
+                       pub[9], pub[10], pub[11], pub[12], pub[13], pub[14], pub[15], pub[16],
+                       pub[17], t)
+
+
+@jit_inline
+def _dynamics_part(loads: tuple, dyn: tuple, cons: tuple, v: np.ndarray, ydot: np.ndarray,
+                   t: float) -> float:
+    """:func:`scene_dynamics` ``(loads, *dyn)``, then the joint locks and stops in
+    contact (``cons`` = (active, the rows of ``mbsim._kernels.constraint_rows``,
+    its buffers, a (rows, nv) work array for M^-1 rows, the force arguments of
+    ``mbsim._kernels.solve_constraints``), as ``Scene._apply_constraints``),
+    then ydot = [v, qacc]; returns the non-finite checksum."""
+    L = loads
+    assemble_loads(L[0], L[1], L[2], L[3], L[4], L[5], L[6], L[7], L[8], L[9], L[10], L[11],
+                   L[12], L[13], L[14], L[15], L[16], L[17], L[18], L[19], L[20], L[21])
+    m, d, qacc = dyn[0], dyn[1], dyn[8]
+    forward_dynamics(m, d, L[20], L[21], dyn[2], dyn[3], dyn[4], dyn[5], dyn[6], dyn[7], qacc)
+    active, rows, bufs, minv, tail = cons
+    if active:
+        n = constraint_rows(rows[0], rows[1], rows[2], bufs[0], bufs[1], bufs[2], bufs[3])
+        if n:
+            _solve(m, d, minv.ctypes, bufs[3].ctypes, n)
+            solve_constraints(minv, n, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
+                              tail[2], tail[3], tail[4], t)
         else:
-            _copy(qpos, shift[0])
-            _copy(qvel, shift[1])
-        forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, pub[0], pub[2],
-                           pub[1], pub[3])
-        publish_kinematics(pub[0], pub[1], pub[2], pub[3], pub[4], pub[5], pub[6], pub[7],
-                           pub[8], pub[9], pub[10], pub[11], pub[12], pub[13], pub[14], pub[15],
-                           pub[16], pub[17], t)
+            solve_constraints(bufs[3], 0, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
+                              tail[2], tail[3], tail[4], t)
+    return finish_scene_derivative(v, qacc, ydot)
+
+
+@jit
+def scene_derivative(kin: tuple, program: tuple, loads: tuple, dyn: tuple, cons: tuple,
+                     v: np.ndarray, ydot: np.ndarray, t: float, kinematics: bool = True) -> float:
+    """One whole scene evaluation at the state the ``kin`` views hold: the
+    kinematics (skipped with ``kinematics=False``: they are current, published
+    at this very state), the dynamics-task program
+    (``mbsim._model_kernels.run_program(*program[:6], 0, program[6], t)``), the
+    dynamics and constraints (:func:`_dynamics_part`). The two parts are
+    written out and inlined: passing their tuples through calls costs ~1 us
+    an evaluation. Returns the non-finite checksum."""
+    if kinematics:
+        _kinematics_part(kin, t)
     run_program(program[0], program[1], program[2], program[3], program[4], program[5], 0,
                 program[6], t)
-    assemble_loads(loads[0], loads[1], loads[2], loads[3], loads[4], loads[5], loads[6],
-                   loads[7], loads[8], loads[9], loads[10], loads[11], loads[12], loads[13],
-                   loads[14], loads[15], loads[16], loads[17], loads[18], loads[19], loads[20],
-                   loads[21])
-    forward_dynamics(dyn[0], dyn[1], loads[20], loads[21], dyn[2], dyn[3], dyn[4], dyn[5],
-                     dyn[6], dyn[7], dyn[8])
-    return finish_scene_derivative(v, dyn[8], ydot)
+    return _dynamics_part(loads, dyn, cons, v, ydot, t)
 
 
 @structref.register
@@ -238,7 +264,8 @@ class SceneBundle(structref.StructRefProxy):
     bundle sees their values; rebuild it when any of them is reallocated.
     Fields: kin, program, loads, dyn (as :func:`scene_derivative`), v, ydot,
     manifold, state (as :func:`propagate_rk`), tableau = (A, B, C, correct),
-    work = (K, dy, ys, out), com (as :func:`publish_bundle`).
+    work = (K, dy, ys, out), com (as :func:`publish_bundle`), cons (as
+    :func:`_dynamics_part`).
     """
 
 
@@ -248,16 +275,17 @@ structref.define_boxing(SceneBundleType, SceneBundle)
 @jit
 def _new_scene_bundle(typ: types.TypeRef, kin: tuple, program: tuple, loads: tuple,
                       dyn: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
-                      state: np.ndarray, tableau: tuple, work: tuple, com: tuple) -> SceneBundle:
+                      state: np.ndarray, tableau: tuple, work: tuple, com: tuple,
+                      cons: tuple) -> SceneBundle:
     b = structref.new(typ)
     b.kin, b.program, b.loads, b.dyn = kin, program, loads, dyn
     b.v, b.ydot, b.manifold, b.state = v, ydot, manifold, state
-    b.tableau, b.work, b.com = tableau, work, com
+    b.tableau, b.work, b.com, b.cons = tableau, work, com, cons
     return b
 
 
 _BUNDLE_FIELDS = ("kin", "program", "loads", "dyn", "v", "ydot", "manifold", "state",
-                  "tableau", "work", "com")
+                  "tableau", "work", "com", "cons")
 
 
 def scene_bundle(*values: object) -> SceneBundle:
@@ -274,7 +302,7 @@ def propagate_bundle(b: SceneBundle, y: np.ndarray, t0: float, h: float, n_steps
     A, B, C, correct = b.tableau
     K, dy, ys, out = b.work
     return propagate_rk(y, t0, h, n_steps, A, B, C, correct, K, dy, ys, out, b.manifold,
-                        b.state, b.kin, b.program, b.loads, b.dyn, b.v, b.ydot, current)
+                        b.state, b.kin, b.program, b.loads, b.dyn, b.cons, b.v, b.ydot, current)
 
 
 @jit
@@ -297,15 +325,27 @@ def publish_bundle(b: SceneBundle, t: float) -> None:
 @jit
 def derivative_bundle(b: SceneBundle, t: float) -> float:
     """:func:`scene_derivative` with its arguments from the bundle ``b``."""
-    return scene_derivative(b.kin, b.program, b.loads, b.dyn, b.v, b.ydot, t)
+    return scene_derivative(b.kin, b.program, b.loads, b.dyn, b.cons, b.v, b.ydot, t)
+
+
+@jit
+def before_models_bundle(b: SceneBundle, t: float) -> None:
+    """The kinematics part of :func:`scene_derivative` (Python models run next)."""
+    _kinematics_part(b.kin, t)
+
+
+@jit
+def after_models_bundle(b: SceneBundle, t: float) -> float:
+    """The dynamics part of :func:`scene_derivative`; returns the checksum."""
+    return _dynamics_part(b.loads, b.dyn, b.cons, b.v, b.ydot, t)
 
 
 @jit
 def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray,
                  B: np.ndarray, C: np.ndarray, correct: bool, K: np.ndarray, dy: np.ndarray,
                  ys: np.ndarray, out: np.ndarray, manifold: tuple, state: np.ndarray,
-                 kin: tuple, program: tuple, loads: tuple, dyn: tuple, v: np.ndarray,
-                 ydot: np.ndarray, current: bool = False) -> int:
+                 kin: tuple, program: tuple, loads: tuple, dyn: tuple, cons: tuple,
+                 v: np.ndarray, ydot: np.ndarray, current: bool = False) -> int:
     """``n_steps`` explicit Runge-Kutta steps of size ``h`` from ``(t0, y)``, in place.
 
     The tableau ``A`` (s, s), ``B``, ``C`` (s,) and the stage arithmetic are
@@ -325,7 +365,7 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
         t = t0 + step * h
         _copy(state, y)
         n_eval += 1
-        if not math.isfinite(scene_derivative(kin, program, loads, dyn, v, ydot, t,
+        if not math.isfinite(scene_derivative(kin, program, loads, dyn, cons, v, ydot, t,
                                               not (current and step == 0))):
             return n_eval
         _copy(K[0], ydot)
@@ -333,7 +373,7 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
             rk_combine(y, K, A[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v, correct and i >= 2)
             _copy(state, ys)
             n_eval += 1
-            if not math.isfinite(scene_derivative(kin, program, loads, dyn, v, ydot,
+            if not math.isfinite(scene_derivative(kin, program, loads, dyn, cons, v, ydot,
                                                   t + C[i] * h)):
                 return n_eval
             _copy(K[i], ydot)

@@ -21,10 +21,16 @@ import math
 
 import numpy as np
 
-from mbsim._kernels import jit
+from numba import typeof, types
+from numba.experimental import structref
+
+from mbsim._kernels import (assemble_loads, finish_scene_derivative, jit, publish_kinematics,
+                            shift_to_origin)
+from mbsim._model_kernels import run_program
 
 __all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
-           "mass_matrix_to_world"]
+           "mass_matrix_to_world", "SceneBundle", "scene_bundle", "before_kinematics",
+           "between", "after_dynamics"]
 
 
 @jit
@@ -171,3 +177,93 @@ def mass_matrix_to_world(M: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
         for r in range(nv):
             _rotate(quat[free_quat[i]], M[r, d], M[r, d + 1], M[r, d + 2], 1.0, tmp)
             M[r, d], M[r, d + 1], M[r, d + 2] = tmp[0], tmp[1], tmp[2]
+
+
+# -- one scene evaluation in three calls around pin's two ----------------------------
+
+@structref.register
+class SceneBundleType(types.StructRef):
+    """Numba type of :class:`SceneBundle`."""
+
+    def preprocess_fields(self, fields: tuple) -> tuple:
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class SceneBundle(structref.StructRefProxy):
+    """The arrays of a scene evaluation, passed as one object (numba unboxes
+    each array argument of a call, ~0.08 us apiece; a structref once).
+
+    Fields: ``pre`` = (galilean, shift (``mbsim._kernels.shift_to_origin``'s
+    8 arrays), then :func:`set_state`'s arguments after q, v); ``mid`` =
+    (has_frames, :func:`frames`' arguments, ``publish`` (the arguments of
+    ``publish_kinematics`` but t), ``loads`` (of ``assemble_loads``), then
+    :func:`loads`' arguments after frame_wrench_N but tau); ``post`` = (qacc,
+    quat, free_quat, free_lin, omega_x_v, v, ydot); ``program`` (as
+    ``mbsim._model_kernels.run_program``'s arguments with n).
+    """
+
+
+structref.define_boxing(SceneBundleType, SceneBundle)
+
+
+@jit
+def _new_scene_bundle(typ: types.TypeRef, pre: tuple, mid: tuple, post: tuple,
+                      program: tuple) -> SceneBundle:
+    b = structref.new(typ)
+    b.pre, b.mid, b.post, b.program = pre, mid, post, program
+    return b
+
+
+def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple) -> SceneBundle:
+    typ = SceneBundleType(fields=[("pre", typeof(pre)), ("mid", typeof(mid)),
+                                  ("post", typeof(post)), ("program", typeof(program))])
+    return _new_scene_bundle(typ, pre, mid, post, program)
+
+
+@jit
+def before_kinematics(b: SceneBundle) -> None:
+    """Shift to the co-moving origin (if galilean) and pin's q, v (:func:`set_state`)."""
+    galilean, s, q_pin, v_pin, sq, sq0, qi, quat, fq, fl, oxv = b.pre
+    if galilean:
+        shift_to_origin(s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7])
+        set_state(s[4], s[5], q_pin, v_pin, sq, sq0, qi, quat, fq, fl, oxv)
+    else:
+        set_state(s[0], s[1], q_pin, v_pin, sq, sq0, qi, quat, fq, fl, oxv)
+
+
+#: What :func:`between` does: the frames and their messages (after
+#: ``pin.forwardKinematics``), the loads (before ``pin.aba``), or both with the
+#: dynamics-task program between them.
+KINEMATICS, LOADS, ALL = 1, 2, 3
+
+
+@jit
+def between(b: SceneBundle, t: float, what: int) -> None:
+    """Between pin's calls: with KINEMATICS the frames and their messages; with
+    ALL then the dynamics-task program; with LOADS (or ALL) the loads and pin's
+    tau and fext (:func:`loads`)."""
+    has_frames, fr, pub, L, ld = b.mid
+    if what != LOADS:
+        if has_frames:
+            frames(fr[0], fr[1], fr[2], fr[3], fr[4], fr[5], fr[6], fr[7], fr[8])
+        publish_kinematics(pub[0], pub[1], pub[2], pub[3], pub[4], pub[5], pub[6], pub[7],
+                           pub[8], pub[9], pub[10], pub[11], pub[12], pub[13], pub[14], pub[15],
+                           pub[16], pub[17], t)
+    if what == ALL:
+        p = b.program
+        run_program(p[0], p[1], p[2], p[3], p[4], p[5], 0, p[6], t)
+    if what != KINEMATICS:
+        assemble_loads(L[0], L[1], L[2], L[3], L[4], L[5], L[6], L[7], L[8], L[9], L[10],
+                       L[11], L[12], L[13], L[14], L[15], L[16], L[17], L[18], L[19], L[20],
+                       L[21])
+        loads(L[21], ld[0], ld[1], ld[2], ld[3], L[20], ld[4], ld[5], ld[6], ld[7], ld[8],
+              ld[9])
+
+
+@jit
+def after_dynamics(b: SceneBundle, ddq: np.ndarray) -> float:
+    """After ``pin.aba``: qacc in mbsim's layout (:func:`accelerations`), ydot =
+    [v, qacc]; returns the non-finite checksum."""
+    qacc, quat, fq, fl, oxv, v, ydot = b.post
+    accelerations(ddq, qacc, quat, fq, fl, oxv)
+    return finish_scene_derivative(v, qacc, ydot)

@@ -109,8 +109,8 @@ class MujocoBackend(MultibodyBackend):
                             self.frame_dcm_BF, publish, t)
 
     def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
-                       com: tuple) -> _CompiledScene:
-        return _CompiledScene(self, galilean, shift, publish, loads, com)
+                       com: tuple, constraints: tuple) -> _CompiledScene:
+        return _CompiledScene(self, galilean, shift, publish, loads, com, constraints)
 
     def scene_dynamics(self, loads: tuple) -> np.ndarray:
         _k.scene_dynamics(loads, self._m, self._d, self.frame_body, self.frame_r_N,
@@ -181,7 +181,8 @@ class _CompiledScene:
     of the scene's, the program's and the integrator's arrays."""
 
     def __init__(self, be: MujocoBackend, galilean: bool, shift: tuple, publish: tuple,
-                 loads: tuple, com: tuple) -> None:
+                 loads: tuple, com: tuple, constraints: tuple) -> None:
+        self._cons = constraints
         self._com = (be.body_mass, be._xipos, be._cvel, be._subtree_com, be._body_root,
                      be._r_C, be._v_C, *com)
         self._kin = (galilean, shift, be._m, be._d, be._qpos, be._qvel, be._xpos, be._xmat,
@@ -199,7 +200,8 @@ class _CompiledScene:
         key = (program, tableau, work)
         if len(self._key) != 3 or any(a is not b for a, b in zip(key, self._key)):
             self._bundle = _k.scene_bundle(self._kin, program, self._loads, self._dyn, v, ydot,
-                                           manifold, state, tableau, work, self._com)
+                                           manifold, state, tableau, work, self._com,
+                                           self._cons)
             self._key = key
         return self._bundle
 
@@ -214,6 +216,14 @@ class _CompiledScene:
     @staticmethod
     def derivative(bundle: _k.SceneBundle, t: float) -> float:
         return _k.derivative_bundle(bundle, t)
+
+    @staticmethod
+    def before_models(bundle: _k.SceneBundle, t: float) -> None:
+        _k.before_models_bundle(bundle, t)
+
+    @staticmethod
+    def after_models(bundle: _k.SceneBundle, t: float) -> float:
+        return _k.after_models_bundle(bundle, t)
 
     @staticmethod
     def propagate_rk(bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float, n: int) -> int:

@@ -203,6 +203,12 @@ class PinocchioBackend(MultibodyBackend):
                          self._omega_x_v)
         return self._qacc
 
+    def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
+                       com: tuple, constraints: tuple) -> _CompiledScene | None:
+        if constraints[0]:
+            return None  # the constraint solve needs pin.computeMinverse between kernels
+        return _CompiledScene(self, galilean, shift, publish, loads)
+
     def mass_matrix(self, out: np.ndarray | None = None) -> np.ndarray:
         if out is None:
             out = np.empty((self.nv, self.nv))
@@ -244,3 +250,54 @@ class PinocchioBackend(MultibodyBackend):
             return self._static_moment / total, np.zeros(3)
         r = (moving * data.com[0] + self._static_moment) / total
         return r, moving * data.vcom[0] / total
+
+
+class _CompiledScene:
+    """Contract item 11 on Pinocchio, evaluations only: three compiled calls
+    around ``pin.forwardKinematics`` and ``pin.aba`` (pin cannot be called from
+    compiled code), with every array in one
+    :class:`~mbsim.backends._pinocchio_kernels.SceneBundle`."""
+
+    def __init__(self, be: PinocchioBackend, galilean: bool, shift: tuple, publish: tuple,
+                 loads: tuple) -> None:
+        self._be = be
+        self._pre = (galilean, shift, be._q_pin, be._v_pin, be._scalar_q, be._scalar_q0,
+                     np.ascontiguousarray(be._quat_idx, dtype=np.int64), be._quat,
+                     be._free_quat, be._free_lin, be._omega_x_v)
+        frames = (be._oMi, be._vJ, be._frame_joint, be._frame_p_JF, be._frame_R_JF,
+                  be.frame_r_N, be.frame_dcm_NF, be.frame_v_N, be.frame_omega_F)
+        load_args = (be._frame_joint, be._frame_p_JF, be._oMi, be._fext_all, be._tau_pin,
+                     be._quat, be._free_quat, be._free_lin, be._free_arm, be._omega_x_v)
+        self._mid = (bool(be.nframes), frames, publish, loads, load_args)
+        self._post_head = (be._qacc, be._quat, be._free_quat, be._free_lin, be._omega_x_v)
+        self._key: tuple = ()
+        self._bundle: _k.SceneBundle | None = None
+        self._call = (be.model, be.data, be._q_pin, be._v_pin)
+
+    def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, *unused: object
+               ) -> _k.SceneBundle:
+        key = (program, v, ydot)
+        if len(self._key) != 3 or any(a is not b for a, b in zip(key, self._key)):
+            self._bundle = _k.scene_bundle(self._pre, self._mid, self._post_head + (v, ydot),
+                                           program)
+            self._key = key
+        return self._bundle
+
+    def derivative(self, bundle: _k.SceneBundle, t: float) -> float:
+        self.before_models(bundle, t, _k.ALL)
+        return self.after_models(bundle, t, False)
+
+    def before_models(self, bundle: _k.SceneBundle, t: float, what: int = _k.KINEMATICS
+                      ) -> None:
+        model, data, q, v = self._call
+        _k.before_kinematics(bundle)
+        if self._be.nframes:
+            pin.forwardKinematics(model, data, q, v)
+        _k.between(bundle, t, what)
+
+    def after_models(self, bundle: _k.SceneBundle, t: float, loads: bool = True) -> float:
+        if loads:
+            _k.between(bundle, t, _k.LOADS)
+        model, data, q, v = self._call
+        be = self._be
+        return _k.after_dynamics(bundle, pin.aba(model, data, q, v, be._tau_pin, be._fext))
