@@ -27,6 +27,15 @@ arena offset of its first element, a message's write time by its slot start):
   ``F = [K, P, Ki, law type, known torque (3), I_sc_B (9, if given)]``.
 * ``OP_RW_MOTOR_TORQUE``: ``I = [n, L_r, u (n), u time, (input, time) * n]``,
   ``F = [torque_map (n x 3, row-major), u_max (n)]``.
+* ``OP_TRAPEZOID``: ``I = [derivative, out, time]``, ``F = [initial, final,
+  sign, a_max, t_start, t_end, t1, t2, d_accel, v_peak]``
+  (``mbsim.fsw.profiles.TrapezoidalProfile._scalar``).
+* ``OP_CUBIC``: ``I = [derivative, out, time]``, ``F = [initial, final,
+  t_start, duration]`` (``CubicProfile._scalar``).
+* ``OP_JOINT_PID`` (continuous integral): ``I = [desired, desired_dot,
+  measured, measured_dot, u, time, integral address, rate address]`` (the
+  integral's value and rate are in the dynamic object's state vectors),
+  ``F = [K_p, K_d, K_i, max_output (inf: none)]``.
 * ``OP_RECORD``: ``I = [slot, size, address, capacity, count, max_samples]``:
   the message slot (size floats) copied into row ``arena[count]`` of the
   recorder's (capacity, size) float64 storage at ``address``, its time
@@ -44,7 +53,8 @@ from numba.extending import intrinsic
 from mbsim._kernels import jit, point_mass_forces
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR", "OP_MRP_FEEDBACK",
-           "OP_RW_MOTOR_TORQUE", "OP_RECORD", "run_program"]
+           "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC", "OP_JOINT_PID",
+           "run_program"]
 
 OP_NOTHING = 0  # a model whose update does nothing (a dynamic object: it propagates instead)
 OP_SET_COPY = 1
@@ -53,6 +63,9 @@ OP_ATTITUDE_ERROR = 3
 OP_MRP_FEEDBACK = 4
 OP_RW_MOTOR_TORQUE = 5
 OP_RECORD = 6
+OP_TRAPEZOID = 7
+OP_CUBIC = 8
+OP_JOINT_PID = 9
 
 _MRP_DEN_TOL = 0.1  # as mbsim.attitude: below it add_mrp composes quaternions
 
@@ -245,6 +258,69 @@ def _record(I: np.ndarray, arena: np.ndarray, t: float) -> None:
 
 
 @jit
+def _trapezoid(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    initial, final, s, a, t_start, t_end, t1, t2, d_accel, v_peak = (
+        F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7], F[8], F[9])
+    derivative = I[0]
+    if t < t_start or t >= t_end:
+        if derivative:
+            x = 0.0
+        else:
+            x = initial if t < t_start else final
+    elif t < t1:
+        tau = t - t_start
+        x = initial + s * 0.5 * a * tau * tau if derivative == 0 else (
+            s * a * tau if derivative == 1 else s * a)
+    elif t < t2:
+        x = initial + s * (d_accel + v_peak * (t - t1)) if derivative == 0 else (
+            s * v_peak if derivative == 1 else 0.0)
+    else:
+        rem = t_end - t
+        x = final - s * 0.5 * a * rem * rem if derivative == 0 else (
+            s * a * rem if derivative == 1 else -s * a)
+    arena[I[1]] = x
+    arena[I[2]] = t
+
+
+@jit
+def _cubic(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    initial, final, t_start, T = F[0], F[1], F[2], F[3]
+    derivative = I[0]
+    if t < t_start or t >= t_start + T:
+        if derivative:
+            x = 0.0
+        else:
+            x = initial if t < t_start else final
+    else:
+        d = final - initial
+        s = (t - t_start) / T
+        if derivative == 0:
+            x = initial + d * s * s * (3.0 - 2.0 * s)
+        elif derivative == 1:
+            x = 6.0 * d * s * (1.0 - s) / T
+        else:
+            x = 6.0 * d * (1.0 - 2.0 * s) / (T * T)
+    arena[I[1]] = x
+    arena[I[2]] = t
+
+
+@jit
+def _joint_pid(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    e = arena[I[0]] - arena[I[2]]
+    e_dot = arena[I[1]] - arena[I[3]]
+    integral = carray(_float_pointer(I[6]), (1,))
+    carray(_float_pointer(I[7]), (1,))[0] = e
+    u = F[0] * e + F[1] * e_dot + F[2] * integral[0]
+    limit = F[3]
+    if u < -limit:  # NaN passes unclamped, as Python's min/max leave it
+        u = -limit
+    elif u > limit:
+        u = limit
+    arena[I[4]] = u
+    arena[I[5]] = t
+
+
+@jit
 def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start: np.ndarray,
                 floats: np.ndarray, arena: np.ndarray, first: int, stop: int, t: float) -> None:
     """Run compiled updates k = first..stop-1 in order at time ``t`` (s).
@@ -269,3 +345,11 @@ def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start:
             _rw_motor_torque(I, F, arena, t)
         elif op == OP_RECORD:
             _record(I, arena, t)
+        elif op == OP_TRAPEZOID:
+            _trapezoid(I, F, arena, t)
+        elif op == OP_CUBIC:
+            _cubic(I, F, arena, t)
+        elif op == OP_JOINT_PID:
+            _joint_pid(I, F, arena, t)
+        elif op != OP_NOTHING:
+            raise ValueError("mbsim: unknown model kernel opcode (stale compiled code?)")

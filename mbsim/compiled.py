@@ -19,8 +19,10 @@ Rules (for implementers of ``Model.compiled_update``):
    ``Simulation.run`` and whenever the wiring changes, so parameter changes
    between runs take effect; a parameter changed *during* a run by another
    model is not seen until the next run.
-2. All state the kernel changes lives in messages (the arena): a model with
-   other internal state returns None.
+2. All state the kernel changes lives in messages or model-owned
+   :class:`~mbsim.messages.ArenaSlot` s (the arena), or is a continuous state
+   of a dynamic object (addressed by pointer into its state vectors, which are
+   only reallocated at reset); a model with other internal state returns None.
 3. Until every input a program reads has been written, a model whose input
    was not runs its Python ``update`` instead, so that reading it raises the
    usual error naming the input (a kernel would read NaN).
@@ -80,8 +82,8 @@ class CompiledUpdate:
         src = self._msg(msg)
         return src._offset + type(src)._offsets[name]
 
-    def time_offset_of_input(self, msg: Message) -> int:
-        """Arena offset of the slot (write time first) of a message the model reads."""
+    def slot_offset(self, msg: Message) -> int:
+        """Arena offset of the slot (write time, then the fields) of a message read."""
         return self._msg(msg)._offset
 
     def time_offset(self, msg: Message) -> int:

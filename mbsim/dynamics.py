@@ -24,6 +24,7 @@ import numpy as np
 
 from mbsim._model_kernels import OP_NOTHING
 from mbsim.compiled import CompiledUpdate, ModelSequence
+from mbsim.messages import bump_wiring
 from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
 from mbsim.integrators import RK4, Integrator, Manifold
 from mbsim.model import ContinuousState, Model
@@ -139,6 +140,7 @@ class DynamicObject(Model):
             j += s.size
         self._states = states
         self._y_prop = self.y.copy()
+        bump_wiring()  # compiled updates address the old state vectors: rebuild them
         self.n_y, self.n_t = len(self.y), len(self.ydot)
         # Model-owned states are Euclidean, after the configuration block.
         eu_y, eu_t, rot_q, rot_v = self._config_manifold()

@@ -114,6 +114,12 @@ def wiring_version() -> int:
     return _wiring[0]
 
 
+def bump_wiring() -> None:
+    """Change :func:`wiring_version`: plans that address messages or state
+    vectors (compiled programs, gather plans) are rebuilt before their next use."""
+    _wiring[0] += 1
+
+
 class Payload:
     """Field values of one message type, as attributes.
 
@@ -624,7 +630,7 @@ class Recorder:
         from mbsim.compiled import CompiledUpdate
 
         cu = CompiledUpdate(OP_RECORD, self)
-        cu.ints.append(cu.time_offset_of_input(self.msg))
+        cu.ints.append(cu.slot_offset(self.msg))
         cu.int(self.msg._size, self._data.ctypes.data, len(self._data))
         cu.slot(self._count)
         cu.int(-1 if self.max_samples is None else self.max_samples)

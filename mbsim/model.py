@@ -75,6 +75,9 @@ class Model:
        later outputs (integrals, previous samples, random-generator states), as
        picklable values. ``load_state_dict`` runs after ``reset`` on a model
        built by the same script.
+    6. Optionally ``compiled_update()``: the update as a compiled kernel call,
+       for library models whose update is fixed arithmetic on messages (see
+       :mod:`mbsim.compiled` for its rules). User models need not have one.
     """
 
     def __init__(self, name: str | None = None) -> None:

@@ -24,7 +24,7 @@ import math
 import os
 import re
 import warnings
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import mujoco
 import numpy as np
@@ -959,14 +959,15 @@ class Scene(DynamicObject):
             self._diagnose_non_finite(t, y)
         return self.ydot
 
-    def run_ticks(self, until_ns: int, periods: np.ndarray, ticks: np.ndarray,
-                  firsts: np.ndarray, stops: np.ndarray, tasks: tuple) -> bool:
+    def run_ticks(self, until_ns: int, schedule: Callable[[], tuple | None]) -> bool:
         """The simulation's tick loop in one compiled call, when this scene can
         run it: a fixed-step Runge-Kutta integrator, a compiled evaluation and
-        publish, no equality switched by a message, no per-write recorder on the
-        tick outputs. The tasks (all compiled; ``ticks`` (k,) updated in place)
-        are the arguments of ``_mujoco_kernels.run_ticks``. False: not possible
-        (nothing was run); the simulation then runs its Python loop."""
+        publish, no joint constraints, no equality switched by a message, no
+        per-write recorder on the tick outputs. ``schedule()`` gives the tasks
+        (None: they are not all compiled) as ``(periods, ticks, firsts, stops,
+        program)``, the arguments of ``_mujoco_kernels.run_ticks``; ``ticks``
+        (k,) is advanced in place. False: nothing was run; the simulation then
+        runs its Python loop."""
         integ = self.integrator
         if (self._has_constraints or getattr(integ, "adaptive", True)
                 or not hasattr(integ, "_tableau")
@@ -978,6 +979,10 @@ class Scene(DynamicObject):
         compiled = self._bundle(integ._tableau, integ._work)
         if compiled is None or not hasattr(compiled[0], "run_ticks"):
             return False
+        plan = schedule()
+        if plan is None:
+            return False
+        periods, ticks, firsts, stops, tasks = plan
         scene, bundle = compiled
         status, scene_ns, n_eval, n_steps = scene.run_ticks(
             bundle, self._y_prop, integ.max_step or 0.0, self._tick_outputs[3],

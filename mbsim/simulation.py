@@ -212,16 +212,24 @@ class Simulation:
     def _run_compiled(self, obj: DynamicObject, until_ns: int) -> bool:
         """Run to ``until_ns`` in one compiled call if every task is one compiled
         program and ``obj`` can propagate itself in compiled code; False if not."""
-        schedule = combine([task.sequence for task in self.tasks])
         run_ticks = getattr(obj, "run_ticks", None)
-        if schedule is None or run_ticks is None:
+        if run_ticks is None:
             return False
-        args, firsts, stops, program = schedule
         tasks = self.tasks
-        periods = np.array([task.period_ns for task in tasks], dtype=np.int64)
         ticks = np.array([task.ticks for task in tasks], dtype=np.int64)
+        kept = []  # the combined program, alive while its kernels run
+
+        def schedule() -> tuple | None:
+            combined = combine([task.sequence for task in tasks])
+            if combined is None:
+                return None
+            args, firsts, stops, program = combined
+            kept.append(program)
+            periods = np.array([task.period_ns for task in tasks], dtype=np.int64)
+            return periods, ticks, firsts, stops, args
+
         try:
-            ran = run_ticks(until_ns, periods, ticks, firsts, stops, args)
+            ran = run_ticks(until_ns, schedule)
         except NonFiniteError as exc:
             self._name_writer(exc)
             raise

@@ -236,3 +236,61 @@ def test_per_write_recorder_keeps_model_in_python():
     seq.run(0.0)
     seq.run(1.0)
     assert not seq.programs and list(rec.times) == [0.0, 1.0]
+
+
+@pytest.mark.parametrize("derivative", [0, 1, 2])
+@pytest.mark.parametrize("kind", ["trapezoid", "triangle", "cubic"])
+def test_profile_interpolators(kind, derivative):
+    from mbsim.fsw.profiles import CubicProfile, ProfileInterpolator, TrapezoidalProfile
+
+    profile = {"trapezoid": TrapezoidalProfile(0.2, -1.3, 0.1, 0.05, t_start=3.0),
+               "triangle": TrapezoidalProfile(0.0, 0.01, 0.5, 0.05, t_start=1.0),
+               "cubic": CubicProfile(1.0, 2.0, 20.0, t_start=2.0)}[kind]
+    interp = ProfileInterpolator(profile, derivative)
+    seq = ModelSequence([interp])
+    for t in np.concatenate([[0.0, 1.0, 3.0], np.linspace(0.0, 40.0, 97), [profile.t_end]]):
+        seq.run(float(t))
+        assert interp.interpolated_out_msg.payload.state == profile._scalar(float(t), derivative)
+    assert seq.programs and seq.programs[0]._checked
+
+
+def test_user_profile_stays_in_python():
+    from mbsim.fsw.profiles import ProfileInterpolator, TrapezoidalProfile
+
+    class Shifted(TrapezoidalProfile):
+        def _scalar(self, t: float, derivative: int) -> float:
+            return super()._scalar(t - 1.0, derivative)
+
+    assert ProfileInterpolator(Shifted(0.0, 1.0, 0.1, 0.1)).compiled_update() is None
+
+
+def test_joint_pid_in_a_dynamics_task_is_compiled_and_exact():
+    """The PID of Listing 3 in a dynamics task: its integral is the scene's state
+    (the kernel reads it and writes its rate in place), so a constant error e
+    gives integral = e t exactly, and u = K_p e + K_i e t."""
+    from pathlib import Path
+
+    from mbsim import RK4, Scene, Simulation
+    from mbsim.fsw import JointPID
+
+    model = Path(compiled.__file__).parent / "models" / "reaction_wheels.xml"
+    sim = Simulation()
+    sim.add_task("t", 0.5)
+    scene = Scene.from_file(model, integrator=RK4())
+    sim.add_model_to_task("t", scene)
+    joint = scene.get_body("rw1").get_scalar_joint("rw1Spin")
+    target, zero = ScalarJointStateMsg("target"), ScalarJointStateMsg("zero")
+    target.write(time=0.0, state=1e-3)
+    zero.write(time=0.0, state=0.0)
+    pid = JointPID(K_p=0.0, K_d=0.0, K_i=2.0, max_output=1.0)
+    pid.desired_in_msg.subscribe_to(target)
+    pid.desired_dot_in_msg.subscribe_to(zero)
+    pid.measured_in_msg.subscribe_to(zero)  # a constant error of 1e-3 rad
+    pid.measured_dot_in_msg.subscribe_to(zero)
+    scene.add_model_to_dynamics_task(pid)
+    act = scene.add_joint_single_actuator("act", joint)
+    act.actuator_in_msg.subscribe_to(pid.output_out_msg)
+    sim.run(10.0)
+    assert scene._dynamics_sequence.program_args() is not None  # compiled
+    assert pid.integral == pytest.approx(1e-3 * 10.0, rel=1e-13)
+    assert pid.output_out_msg.payload.input == pytest.approx(2.0 * 1e-2, rel=1e-13)

@@ -81,3 +81,23 @@ def test_recorder_max_samples_in_the_compiled_loop(monkeypatch):
     np.testing.assert_array_equal(capped.times, np.arange(50) / 10)
     np.testing.assert_array_equal(capped.sigma_BR, setup["recorders"]["guidance"].sigma_BR[:50])
     assert scene.integrator.n_evaluations == 800
+
+
+@pytest.mark.parametrize("scenario", ["arm_thrusters", "branching_panels"])
+def test_compiled_evaluations_are_the_python_ones(monkeypatch, scenario):
+    """Adaptive integration with no dynamics-task models (arms: one compiled call
+    per evaluation) and with Python models, locks and stops (panels: compiled
+    calls around the Python models, the constraint solve compiled): bit for bit."""
+    import importlib
+
+    module = importlib.import_module(f"examples.{scenario}")
+    kwargs = {"duration": 60.0} if scenario == "arm_thrusters" else {"leg_duration": 600.0}
+    results = {}
+    for enabled in (True, False):
+        monkeypatch.setattr(compiled, "enabled", enabled)
+        results[enabled] = module.run("mujoco", **kwargs)
+    a, b = results[True], results[False]
+    assert a["derivative_evaluations"] == b["derivative_evaluations"]
+    for key, value in b["series"].items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(a["series"][key], value, err_msg=key)

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mbsim._model_kernels import OP_MRP_FEEDBACK
+from mbsim._model_kernels import OP_JOINT_PID, OP_MRP_FEEDBACK
 from mbsim.compiled import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
@@ -404,6 +404,24 @@ class JointPID(Model):
             u = min(max(u, -self.max_output), self.max_output)
         self._u[()] = u
         self.output_out_msg.stamp(t)
+
+    def compiled_update(self) -> CompiledUpdate | None:
+        """In a dynamics task (the integral a continuous state); the discrete
+        integral of a fixed-rate task keeps Python state, and runs in Python."""
+        if not self._continuous:
+            return None
+        cu = CompiledUpdate(OP_JOINT_PID, self)
+        for inp in (self.desired_in_msg, self.desired_dot_in_msg, self.measured_in_msg,
+                    self.measured_dot_in_msg):
+            cu.field(inp, "state")
+        out = self.output_out_msg
+        cu.field(out, "input").stamp(out)
+        # The state vector's views (the dynamic object rebinds them only at reset,
+        # which rebuilds every program): addressed by pointer, kept alive.
+        cu.int(self._x.ctypes.data, self._dx.ctypes.data)
+        cu.keep.extend((self._x, self._dx))
+        return cu.floats(self.K_p, self.K_d, self.K_i,
+                         math.inf if self.max_output is None else self.max_output)
 
     def state_dict(self) -> dict[str, Any]:
         # In continuous mode the integral is part of the dynamic object's state instead.

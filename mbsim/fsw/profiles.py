@@ -21,6 +21,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mbsim._model_kernels import OP_CUBIC, OP_TRAPEZOID
+from mbsim.compiled import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import ArrayMsg
@@ -144,6 +146,11 @@ class TrapezoidalProfile(Profile):
         rem = self.t_end - t
         return (self.final - s * 0.5 * a * rem * rem, s * a * rem, -s * a)[derivative]
 
+    def _kernel(self) -> tuple[int, list[float]]:
+        """Opcode and parameters of this profile's compiled evaluation."""
+        return OP_TRAPEZOID, [self.initial, self.final, self._sign, self.a_max, self.t_start,
+                              self.t_end, self._t1, self._t2, self._d_accel, self.v_peak]
+
     def _array(self, t: np.ndarray, derivative: int) -> np.ndarray:
         s, a = self._sign, self.a_max
         conditions = [t < self.t_start, t < self._t1, t < self._t2, t < self.t_end]
@@ -197,6 +204,10 @@ class CubicProfile(Profile):
             return 6.0 * d * s * (1.0 - s) / T
         return 6.0 * d * (1.0 - 2.0 * s) / (T * T)
 
+    def _kernel(self) -> tuple[int, list[float]]:
+        """Opcode and parameters of this profile's compiled evaluation."""
+        return OP_CUBIC, [self.initial, self.final, self.t_start, self.duration]
+
     def _array(self, t: np.ndarray, derivative: int) -> np.ndarray:
         T, d = self.duration, self.final - self.initial
         s = (t - self.t_start) / T
@@ -242,6 +253,15 @@ class ProfileInterpolator(Model):
     def update(self, t: float) -> None:
         self._out[()] = self.profile._scalar(t, self.derivative)
         self.interpolated_out_msg.stamp(t)
+
+    def compiled_update(self) -> CompiledUpdate | None:
+        """The library's profiles; a user's Profile subclass runs in Python."""
+        if type(self.profile) not in (TrapezoidalProfile, CubicProfile):
+            return None
+        op, params = self.profile._kernel()
+        out = self.interpolated_out_msg
+        cu = CompiledUpdate(op, self).int(self.derivative)
+        return cu.field(out, "state").stamp(out).floats(params)
 
 
 def generate_profiles(initial_point: float, final_point: float, v_max: float, a_max: float,
