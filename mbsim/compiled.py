@@ -143,7 +143,9 @@ class _Unlinked(Exception):
 class _Program:
     """Consecutive compiled updates as the arrays of :func:`mbsim._model_kernels.run_program`."""
 
-    def __init__(self, models: list[Any], updates: list[CompiledUpdate], block: int) -> None:
+    def __init__(self, models: list[Any], updates: list[CompiledUpdate], block: int,
+                 changes: list[int] | None = None) -> None:
+        self._changes = changes if changes is not None else [0]  # the owner's counter
         self.models = models
         self.updates = updates
         self.block = block
@@ -185,6 +187,8 @@ class _Program:
                 model.update(t)
                 checked = False
         self._checked = checked
+        if checked:
+            self._changes[0] += 1
 
 
 class ModelSequence:
@@ -197,16 +201,25 @@ class ModelSequence:
     def __init__(self, models: Iterable[Any] = ()) -> None:
         self.models = list(models)
         self._wiring = -1
+        self._changes = [0]
         self.calls: list[Callable[[float], None]] = []
         self.programs: list[_Program] = []
+
+    @property
+    def changes(self) -> int:
+        """A counter that changes when the sequence is rebuilt or a program of it
+        passes its input check (what :meth:`program_args` returns may change)."""
+        return self._changes[0]
 
     def invalidate(self) -> None:
         """Rebuild before the next run (parameters are read again)."""
         self._wiring = -1
+        self._changes[0] += 1
 
     def build(self) -> None:
         """Split the models into compiled programs and Python updates."""
         self._wiring = wiring_version()
+        self._changes[0] += 1
         self.calls, self.programs = [], []
         run: list[tuple[Any, CompiledUpdate]] = []
         block: int | None = ANY_BLOCK
@@ -228,7 +241,7 @@ class ModelSequence:
     def _close(self, run: list[tuple[Any, CompiledUpdate]], block: int | None) -> None:
         if not run:
             return
-        program = _Program([m for m, _ in run], [u for _, u in run], block)
+        program = _Program([m for m, _ in run], [u for _, u in run], block, self._changes)
         self.programs.append(program)
         self.calls.append(program)
 

@@ -408,6 +408,7 @@ class Scene(DynamicObject):
         self._plan_version = -1
         self._args: tuple | None = None  # see _kernel_args
         self._compiled: object | None = None  # ditto
+        self._plan: tuple | None = None  # see _evaluation_plan
         # The integrator arrays of the last compiled interval; placeholders of the
         # same types before one, so that derivative() alone compiles the same bundle.
         self._rk_arrays: tuple = ((np.zeros((1, 1)), np.zeros(1), np.zeros(1), False),
@@ -796,7 +797,7 @@ class Scene(DynamicObject):
                     "derivative_mass_properties_in_msg, not both")
         self._plan_version = wiring_version()
         self._dirty = False
-        self._args = None
+        self._args = self._plan = None
 
     @staticmethod
     def _ctrl_bounds(acts: list[SingleActuator]) -> tuple[np.ndarray, np.ndarray]:
@@ -811,7 +812,7 @@ class Scene(DynamicObject):
     # -- DynamicObject hooks ---------------------------------------------------------
     def _bind_states(self) -> None:
         super()._bind_states()
-        self._args = None  # new state vector
+        self._args = self._plan = None  # new state vector
 
     def reset(self, t: float) -> None:
         eqs = self.vehicle.equalities
@@ -937,24 +938,44 @@ class Scene(DynamicObject):
         scene, program = compiled
         if tableau is None:
             tableau, work = self._rk_arrays
-        else:
+        elif self._rk_arrays[0] is not tableau or self._rk_arrays[1] is not work:
             self._rk_arrays = (tableau, work)
+            self._plan = None
         mf = self.manifold
         return scene, scene.bundle(program, self._args[1], self.ydot,
                                    (mf.eu_y, mf.eu_t, mf.rot_q, mf.rot_v), self.y, tableau, work)
 
-    def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
+    def _evaluation_plan(self) -> tuple:
+        """How :meth:`derivative` evaluates, and until when: ``(wiring version,
+        dynamics-task changes, kind, first call, second call, bundle)`` with kind
+        0 (Python), 1 (one compiled call) or 2 (two around the Python models).
+        Reset to None wherever the arguments it was built from change."""
+        seq = self._dynamics_sequence
         compiled = self._bundle(None, None, split=True)
+        token = (wiring_version(), seq.changes)
         if compiled is None:
-            return super().derivative(t, y)
+            return (*token, 0, None, None, None)
         scene, bundle = compiled
+        if seq.program_args() is not None:
+            return (*token, 1, scene.derivative, None, bundle)
+        return (*token, 2, scene.before_models, scene.after_models, bundle)
+
+    def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
+        # The plan is checked with two integer compares: the per-evaluation
+        # Python cost is what the compiled evaluation is ~4 us against.
+        plan, seq = self._plan, self._dynamics_sequence
+        if plan is None or plan[0] != wiring_version() or plan[1] != seq.changes:
+            plan = self._plan = self._evaluation_plan()
+        kind = plan[2]
+        if not kind:
+            return super().derivative(t, y)
         self.y[:] = y
-        if self._dynamics_sequence.program_args() is not None:
-            checksum = scene.derivative(bundle, t)
+        if kind == 1:
+            checksum = plan[3](plan[5], t)
         else:  # Python models in the dynamics task: between two compiled calls
-            scene.before_models(bundle, t)
-            self._dynamics_sequence.run(t)
-            checksum = scene.after_models(bundle, t)
+            plan[3](plan[5], t)
+            seq.run(t)
+            checksum = plan[4](plan[5], t)
         if not math.isfinite(checksum):
             self._diagnose_non_finite(t, y)
         return self.ydot
@@ -1149,7 +1170,7 @@ class Scene(DynamicObject):
         body.mass_properties_out_msg.write(time=t, mass=mass, c_B=com_B, I_B=inertia)
 
     def _refresh_frames(self) -> None:
-        self._args = None  # the backend reallocates its frame outputs
+        self._args = self._plan = None  # the backend reallocates its frame outputs
         frames = self._frame_list
         self.backend.set_frames(np.array([f.body_id for f in frames], dtype=int),
                                 np.array([f._pos for f in frames]).reshape(-1, 3),

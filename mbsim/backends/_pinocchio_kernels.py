@@ -24,13 +24,13 @@ import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
-from mbsim._kernels import (assemble_loads, finish_scene_derivative, jit, publish_kinematics,
-                            shift_to_origin)
+from mbsim._kernels import (assemble_loads, constraint_rows, finish_scene_derivative, jit,
+                            publish_kinematics, shift_to_origin, solve_constraints)
 from mbsim._model_kernels import run_program
 
 __all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
            "mass_matrix_to_world", "SceneBundle", "scene_bundle", "before_kinematics",
-           "between", "after_dynamics"]
+           "between", "after_dynamics", "finish"]
 
 
 @jit
@@ -199,7 +199,10 @@ class SceneBundle(structref.StructRefProxy):
     ``publish_kinematics`` but t), ``loads`` (of ``assemble_loads``), then
     :func:`loads`' arguments after frame_wrench_N but tau); ``post`` = (qacc,
     quat, free_quat, free_lin, omega_x_v, v, ydot); ``program`` (as
-    ``mbsim._model_kernels.run_program``'s arguments with n).
+    ``mbsim._model_kernels.run_program``'s arguments with n); ``cons`` = the
+    joint constraints (active, the rows and buffers of
+    ``mbsim._kernels.constraint_rows``, an (nv, nv) M^-1 work array, a (rows,
+    nv) one, the force arguments of ``solve_constraints``).
     """
 
 
@@ -208,16 +211,18 @@ structref.define_boxing(SceneBundleType, SceneBundle)
 
 @jit
 def _new_scene_bundle(typ: types.TypeRef, pre: tuple, mid: tuple, post: tuple,
-                      program: tuple) -> SceneBundle:
+                      program: tuple, cons: tuple) -> SceneBundle:
     b = structref.new(typ)
-    b.pre, b.mid, b.post, b.program = pre, mid, post, program
+    b.pre, b.mid, b.post, b.program, b.cons = pre, mid, post, program, cons
     return b
 
 
-def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple) -> SceneBundle:
+def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple, cons: tuple
+                 ) -> SceneBundle:
     typ = SceneBundleType(fields=[("pre", typeof(pre)), ("mid", typeof(mid)),
-                                  ("post", typeof(post)), ("program", typeof(program))])
-    return _new_scene_bundle(typ, pre, mid, post, program)
+                                  ("post", typeof(post)), ("program", typeof(program)),
+                                  ("cons", typeof(cons))])
+    return _new_scene_bundle(typ, pre, mid, post, program, cons)
 
 
 @jit
@@ -261,9 +266,46 @@ def between(b: SceneBundle, t: float, what: int) -> None:
 
 
 @jit
-def after_dynamics(b: SceneBundle, ddq: np.ndarray) -> float:
-    """After ``pin.aba``: qacc in mbsim's layout (:func:`accelerations`), ydot =
-    [v, qacc]; returns the non-finite checksum."""
+def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float) -> tuple:
+    """After ``pin.aba``: qacc in mbsim's layout (:func:`accelerations`), then
+    the active joint-constraint rows: ``(n, checksum)``. With n = 0 the
+    evaluation is finished (:func:`finish`) and checksum is its non-finite
+    checksum; with n > 0 the rows need pin's M^-1 and :func:`finish`."""
     qacc, quat, fq, fl, oxv, v, ydot = b.post
     accelerations(ddq, qacc, quat, fq, fl, oxv)
+    active, rows, bufs, _, _, _ = b.cons
+    n = 0
+    if active:
+        n = constraint_rows(rows[0], rows[1], rows[2], bufs[0], bufs[1], bufs[2], bufs[3])
+    if n:
+        return n, 0.0
+    return 0, finish(b, bufs[3], 0, t)
+
+
+@jit
+def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float) -> float:
+    """The constraint forces on the ``n`` rows (``minv_pin``: pin's M^-1 (nv, nv),
+    upper triangle, when n > 0), as ``Scene._apply_constraints``; ydot = [v,
+    qacc]; returns the non-finite checksum."""
+    qacc, quat, fq, fl, oxv, v, ydot = b.post
+    active, rows, bufs, minv, minv_rows, tail = b.cons
+    if active:
+        if n:
+            nv = minv.shape[0]
+            for i in range(nv):
+                for j in range(nv):
+                    minv[i, j] = minv_pin[i, j]
+            mass_matrix_to_world(minv, quat, fq, fl)
+            unit = bufs[3]
+            for r in range(n):  # rows of unit @ M^-1 (unit rows: exact)
+                for j in range(nv):
+                    s = 0.0
+                    for k in range(nv):
+                        s += unit[r, k] * minv[k, j]
+                    minv_rows[r, j] = s
+            solve_constraints(minv_rows, n, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
+                              tail[2], tail[3], tail[4], t)
+        else:
+            solve_constraints(bufs[3], 0, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
+                              tail[2], tail[3], tail[4], t)
     return finish_scene_derivative(v, qacc, ydot)

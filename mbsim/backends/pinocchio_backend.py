@@ -204,10 +204,8 @@ class PinocchioBackend(MultibodyBackend):
         return self._qacc
 
     def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
-                       com: tuple, constraints: tuple) -> _CompiledScene | None:
-        if constraints[0]:
-            return None  # the constraint solve needs pin.computeMinverse between kernels
-        return _CompiledScene(self, galilean, shift, publish, loads)
+                       com: tuple, constraints: tuple) -> _CompiledScene:
+        return _CompiledScene(self, galilean, shift, publish, loads, constraints)
 
     def mass_matrix(self, out: np.ndarray | None = None) -> np.ndarray:
         if out is None:
@@ -259,8 +257,10 @@ class _CompiledScene:
     :class:`~mbsim.backends._pinocchio_kernels.SceneBundle`."""
 
     def __init__(self, be: PinocchioBackend, galilean: bool, shift: tuple, publish: tuple,
-                 loads: tuple) -> None:
+                 loads: tuple, constraints: tuple) -> None:
         self._be = be
+        active, rows, buffers, minv_rows, tail = constraints
+        self._cons = (active, rows, buffers, np.zeros((be.nv, be.nv)), minv_rows, tail)
         self._pre = (galilean, shift, be._q_pin, be._v_pin, be._scalar_q, be._scalar_q0,
                      np.ascontiguousarray(be._quat_idx, dtype=np.int64), be._quat,
                      be._free_quat, be._free_lin, be._omega_x_v)
@@ -279,7 +279,7 @@ class _CompiledScene:
         key = (program, v, ydot)
         if len(self._key) != 3 or any(a is not b for a, b in zip(key, self._key)):
             self._bundle = _k.scene_bundle(self._pre, self._mid, self._post_head + (v, ydot),
-                                           program)
+                                           program, self._cons)
             self._key = key
         return self._bundle
 
@@ -300,4 +300,9 @@ class _CompiledScene:
             _k.between(bundle, t, _k.LOADS)
         model, data, q, v = self._call
         be = self._be
-        return _k.after_dynamics(bundle, pin.aba(model, data, q, v, be._tau_pin, be._fext))
+        n, checksum = _k.after_dynamics(bundle, pin.aba(model, data, q, v, be._tau_pin,
+                                                        be._fext), t)
+        if not n:
+            return checksum
+        # M^-1 at the state aba used (pin's O(n) algorithm), for the active rows.
+        return _k.finish(bundle, pin.computeMinverse(model, data, q), n, t)
