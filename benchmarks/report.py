@@ -6,9 +6,12 @@ import math
 
 import numpy as np
 
-CONFIG_ORDER = ("mbsim-mujoco", "mbsim-pinocchio", "basilisk", "basilisk-python-pid",
+CONFIG_ORDER = ("mbsim-mujoco", "mbsim-pinocchio", "mbsim-mujoco-python-pid",
+                "mbsim-pinocchio-python-pid", "basilisk", "basilisk-python-pid",
                 "bare-mujoco", "bare-pinocchio", "reference")
 LABELS = {"mbsim-mujoco": "mbsim, MuJoCo backend", "mbsim-pinocchio": "mbsim, Pinocchio backend",
+          "mbsim-mujoco-python-pid": "mbsim, MuJoCo backend, PID in Python",
+          "mbsim-pinocchio-python-pid": "mbsim, Pinocchio backend, PID in Python",
           "basilisk": "Basilisk (MJScene)", "basilisk-python-pid": "Basilisk (MJScene), PID in Python",
           "bare-mujoco": "bare loop: `mj_forward`",
           "bare-pinocchio": "bare loop: `pin.aba`", "reference": "reference (mbsim, MuJoCo)"}
@@ -152,8 +155,9 @@ def _ratios(cfg: dict) -> list[str]:
         r.append(_f(m["wall_s"] / bsk["wall_s"]) if _ok(bsk) else "–")
         r.append(_f(m["whole_process_s"] / bsk["whole_process_s"]) if _ok(bsk) else "–")
         if with_py:
-            if _ok(bsk_py):
-                ratio = m["wall_s"] / bsk_py["wall_s"]
+            m_py = cfg.get(f"mbsim-{backend}-python-pid")
+            if _ok(bsk_py) and _ok(m_py):
+                ratio = m_py["wall_s"] / bsk_py["wall_s"]
                 r.append(f"{_f(ratio)} ({'met' if ratio <= PYTHON_PID_TARGET else 'not met'})")
             else:
                 r.append("–")
@@ -173,20 +177,22 @@ def _ratios(cfg: dict) -> list[str]:
         return []
     head = ["", "wall / Basilisk wall", "whole process / Basilisk's"]
     if with_py:
-        head.append(f"wall / Basilisk-with-Python-PID wall (target ≤ {_f(PYTHON_PID_TARGET)})")
+        head.append(f"PID in Python: wall / Basilisk's (target ≤ {_f(PYTHON_PID_TARGET)})")
     head += ["us per eval / bare loop's", "us per eval above the bare loop",
              "backend call alone (us)", "one evaluation alone (us)", "of it in dynamics-task models (us)",
              f"framework per evaluation (us, target ≤ {_f(OVERHEAD_TARGET_US)})"]
     note = []
     if with_py:
-        note = [f"Target (the issue): with the joint PIDs in Python on both sides (mbsim's "
-                f"`JointPID` in its scene's dynamics task; Basilisk's `PythonJointPID` in MJScene's "
-                f"dynamics task), mbsim's wall is at most {_f(PYTHON_PID_TARGET)} of Basilisk's, "
-                f"i.e. mbsim at least {_f(1 / PYTHON_PID_TARGET)}x faster.", ""]
+        note = [f"Target (the issue): with the joint PIDs in Python on both sides (the rows "
+                f"'PID in Python': mbsim's `JointPID` run as a user model, its compiled update "
+                f"switched off, in its scene's dynamics task; Basilisk's `PythonJointPID` in "
+                f"MJScene's dynamics task), mbsim's wall is at most {_f(PYTHON_PID_TARGET)} of "
+                f"Basilisk's, i.e. mbsim at least {_f(1 / PYTHON_PID_TARGET)}x faster.", ""]
     note += ["One evaluation alone: a Runge-Kutta step of the scenario's integrator at the end of "
              "the short run, per evaluation (derivative and stage arithmetic, no flight software, "
-             "no task ticks); the framework's part is that less the dynamics-task models' own "
-             "`update` time and less the backend call alone (the issue's overhead target).", ""]
+             "no task ticks); the framework's part is that less the dynamics-task models' time "
+             "(one run of the dynamics task as the evaluation runs it: library models compiled, "
+             "from Python) and less the backend call alone (the issue's overhead target).", ""]
     return ["Ratios, all measured in this run:", ""] + _table(head, rows) + note
 
 
@@ -196,7 +202,8 @@ def _accuracy(sc: dict) -> list[str]:
     if not _ok(ref):
         return []
     rows = []
-    for key in ("mbsim-mujoco", "mbsim-pinocchio", "basilisk", "basilisk-python-pid"):
+    for key in ("mbsim-mujoco", "mbsim-pinocchio", "mbsim-mujoco-python-pid",
+                "mbsim-pinocchio-python-pid", "basilisk", "basilisk-python-pid"):
         res = cfg.get(key)
         if not _ok(res):
             continue

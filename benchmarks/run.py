@@ -43,8 +43,9 @@ QUICK = {"quick": True, "quick_factor": 0.1, "reps": 3, "min_reps": 2, "budget_s
          "scaling_chunk_s": 0.06, "kernel_steps": 1500, "reference_max_run_s": 2.0,
          "timeout_s": 300}
 SIZES = [4, 16, 64, 256]
-# Scenarios whose Basilisk port also runs with its joint PIDs as a Python model in the
-# dynamics task (bsk_panels.py, python_pid=True): the row "Basilisk ..., PID in Python".
+# Scenarios that also run with their joint PIDs as a Python model in the dynamics task,
+# on both sides (bsk_panels.py, python_pid=True; mbsim's JointPID with its compiled
+# update off): the rows "..., PID in Python".
 PYTHON_PID_SCENARIOS = ("branching_panels",)
 
 
@@ -125,6 +126,9 @@ def scenario(name: str, info: dict, mode: dict) -> dict:
     do("basilisk", {**base, "job": "basilisk"})
     if name in PYTHON_PID_SCENARIOS:
         do("basilisk-python-pid", {**base, "job": "basilisk", "python_pid": True})
+        for backend in ("mujoco", "pinocchio"):
+            do(f"mbsim-{backend}-python-pid", {**base, "job": "mbsim", "backend": backend,
+                                               "python_pid": True, "heap": False})
     first = configs["mbsim-mujoco"]
     simulated = first.get("simulated_s", x)
     if info["method"] in ("RK4", "RKF45") and info["max_step"] is None:

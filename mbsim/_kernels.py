@@ -53,11 +53,13 @@ def _drop_stale_caches() -> None:
     its user cache instead, unguarded (installs replace every file, and with it
     every numba cache key, anyway).
     """
+    global cache_was_stale
     digest = hashlib.sha256(b"".join(f.read_bytes() for f in _KERNEL_FILES)).hexdigest()
     stamp = _HERE / "__pycache__" / "mbsim-kernels.sha256"
     try:
         if stamp.exists() and stamp.read_text() == digest:
             return
+        cache_was_stale = True
         for folder in {f.parent / "__pycache__" for f in _KERNEL_FILES}:
             for name in {f.stem for f in _KERNEL_FILES}:
                 for cached in folder.glob(f"{name}.*.nb[ic]"):
@@ -68,6 +70,8 @@ def _drop_stale_caches() -> None:
         pass
 
 
+#: True when this process found no valid kernel cache (its first calls compile).
+cache_was_stale = False
 _drop_stale_caches()
 
 # error_model="numpy": a division by zero gives inf or NaN (caught by the
