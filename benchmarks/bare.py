@@ -50,6 +50,11 @@ class MujocoBare:
         self._mj.mj_forward(self.m, self.d)
         out[:] = self._qacc
 
+    def apply_body_forces(self) -> None:
+        """From now on a force on every body (``xfrc_applied``), as gravity on
+        every body is in mbsim: MuJoCo's own cost of applying them."""
+        self.d.xfrc_applied[1:, :3] = 1.0
+
     def integrate(self, q: np.ndarray, dq: np.ndarray, h: float, out: np.ndarray) -> None:
         out[:] = q
         self._mj.mj_integratePos(self.m, out, dq, h)
@@ -80,9 +85,21 @@ class PinocchioBare:
         self.nq, self.nv = model.nq, model.nv
         self.q0 = pin.neutral(model)
         self._tau = np.zeros(model.nv)
+        self._fext = None
 
     def accel(self, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
-        out[:] = self._pin.aba(self.model, self.data, q, v, self._tau)
+        if self._fext is None:
+            out[:] = self._pin.aba(self.model, self.data, q, v, self._tau)
+        else:
+            out[:] = self._pin.aba(self.model, self.data, q, v, self._tau, self._fext)
+
+    def apply_body_forces(self) -> None:
+        """From now on a force on every joint's body (``fext``), as gravity on
+        every body is in mbsim: aba's own cost of them."""
+        pin = self._pin
+        self._fext = pin.StdVec_Force()
+        for _ in range(self.model.njoints):
+            self._fext.append(pin.Force(np.array([1.0, 0.0, 0.0]), np.zeros(3)))
 
     def integrate(self, q: np.ndarray, dq: np.ndarray, h: float, out: np.ndarray) -> None:
         out[:] = self._pin.integrate(self.model, q, dq * h)

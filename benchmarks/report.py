@@ -230,21 +230,27 @@ def scaling_section(results: dict) -> list[str]:
     for part in results.get("scaling", []):
         status = _status(part)
         if status:
-            rows.append([part.get("backend", "?"), status] + [""] * 7)
+            rows.append([part.get("backend", "?"), status] + [""] * 9)
             continue
         for r in part["rows"]:
             m, b = r["mbsim"]["us_per_evaluation"], r["bare"]["us_per_evaluation"]
-            rows.append([r["topology"], str(r["n"]), r["backend"], _f(m), _f(b), _f(r["bare"]["call_us"]),
-                         _f(m / b), _f(m - b), _f(r["build_s"])])
+            call, forced = r["bare"]["call_us"], r["bare"].get("call_forces_us", math.nan)
+            rows.append([r["topology"], str(r["n"]), r["backend"], _f(m), _f(b), _f(call),
+                         _f(forced), _f(m / b), _f(m - b), _f(m - b - (forced - call)),
+                         _f(r["build_s"])])
     rows.sort(key=lambda r: (r[0], r[2], int(r[1]) if r[1].isdigit() else 0))
     return ["## Scaling with the number of bodies", "",
             "Generated vehicles (`benchmarks/scaling.py`): a chain and a binary tree of N bodies, "
             "free root, circular orbit at 7000 km, point-mass gravity on every body "
             "(`NBodyGravity`), RK4 at 0.1 s, no flight software. us per evaluation, all included "
-            "(median of the timed chunks); the bare loop runs the same file without gravity.", ""
+            "(median of the timed chunks); the bare loop runs the same file without gravity. "
+            "The backend applies mbsim's per-body forces at a cost of its own (MuJoCo: a "
+            "Jacobian per body with `xfrc_applied`): the backend call with a force on every "
+            "body measures it, and the last column takes it out of mbsim's excess.", ""
             ] + _table(["topology", "N", "backend", "mbsim us/eval", "bare loop us/eval",
-                        "backend call (us)", "mbsim / bare", "mbsim − bare (us)", "scene build (s)"],
-                       rows)
+                        "backend call (us)", "backend call, a force on every body (us)",
+                        "mbsim / bare", "mbsim − bare (us)",
+                        "mbsim − bare − the forces' own cost (us)", "scene build (s)"], rows)
 
 
 def kernel_section(results: dict) -> list[str]:

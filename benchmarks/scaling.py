@@ -105,5 +105,9 @@ def time_bare(xml: str, backend: str, reps: int, chunk_s: float) -> dict:
         for _ in range(steps):
             loop.propagate(q, v, STEP)
         samples.append(1e6 * (time.perf_counter() - start) / (loop.n_evaluations - e0))
-    return {"us_per_evaluation": statistics.median(samples),
-            "call_us": backend_call_us(system, calls=max(50, 20000 // len(system.q0)), repeats=reps)}
+    calls = max(50, 20000 // len(system.q0))
+    out = {"us_per_evaluation": statistics.median(samples),
+           "call_us": backend_call_us(system, calls=calls, repeats=reps)}
+    system.apply_body_forces()
+    out["call_forces_us"] = backend_call_us(system, calls=calls, repeats=reps)
+    return out

@@ -312,7 +312,7 @@ def publish_bundle(b: SceneBundle, t: float) -> None:
     ([time, mass, r_CN_N, v_CN_N]) with ``b.com`` = (body_mass, xipos, cvel,
     subtree_com, body_root, r_C, v_C (3,) work, origin, origin_v (3,), total
     mass (1,), slot); see :func:`system_com`."""
-    scene_kinematics(*b.kin, t)
+    _kinematics_part(b.kin, t)
     body_mass, xipos, cvel, subtree_com, root, r_C, v_C, origin, origin_v, total, slot = b.com
     system_com(body_mass, xipos, cvel, subtree_com, root, r_C, v_C)
     slot[1] = total[0]
