@@ -312,8 +312,13 @@ def publish_bundle(b: SceneBundle, t: float) -> None:
     ([time, mass, r_CN_N, v_CN_N]) with ``b.com`` = (body_mass, xipos, cvel,
     subtree_com, body_root, r_C, v_C (3,) work, origin, origin_v (3,), total
     mass (1,), slot); see :func:`system_com`."""
-    _kinematics_part(b.kin, t)
-    body_mass, xipos, cvel, subtree_com, root, r_C, v_C, origin, origin_v, total, slot = b.com
+    _publish_part(b.kin, b.com, t)
+
+
+@jit_inline
+def _publish_part(kin: tuple, com: tuple, t: float) -> None:
+    _kinematics_part(kin, t)
+    body_mass, xipos, cvel, subtree_com, root, r_C, v_C, origin, origin_v, total, slot = com
     system_com(body_mass, xipos, cvel, subtree_com, root, r_C, v_C)
     slot[1] = total[0]
     for k in range(3):
@@ -401,10 +406,14 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
     non-finite evaluation stopped it after ``status`` evaluations of the
     interval ending at the next tick (its state left in ``b.state``).
     """
+    # Every field read once: reading a structref's tuple field reference-counts
+    # each of its arrays, ~2 us a tick if done per call.
     A, B, C, correct = b.tableau
+    K, dy, ys, out = b.work
+    kin, p, loads, dyn, cons, com = b.kin, b.program, b.loads, b.dyn, b.cons, b.com
+    manifold, state, v, ydot = b.manifold, b.state, b.v, b.ydot
     s = B.size
-    m, d = b.kin[2], b.kin[3]
-    p = b.program
+    m, d = kin[2], kin[3]
     n_eval, n_steps = 0, 0
     # Between ticks only the tasks' programs run: they write messages, never the
     # scene's state, so the kinematics published at a tick are those of the
@@ -422,15 +431,16 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
             t0 = scene_ns / 1000000000
             interval = t - t0
             n = 1 if max_step <= 0.0 else max(1, math.ceil(interval / max_step * (1.0 - 1e-9)))
-            _copy(y, b.state)
-            done = propagate_bundle(b, y, t0, interval / n, n, current)
+            _copy(y, state)
+            done = propagate_rk(y, t0, interval / n, n, A, B, C, correct, K, dy, ys, out,
+                                manifold, state, kin, p, loads, dyn, cons, v, ydot, current)
             if done >= 0:
                 return done, scene_ns, n_eval + done, n_steps
             n_eval += n * s
             n_steps += n
-            _copy(b.state, y)
+            _copy(state, y)
             scene_ns = t_ns
-            publish_bundle(b, t)
+            _publish_part(kin, com, t)
             current = True
             _full_m(m, d, M.ctypes)
             M_slot[0] = t
