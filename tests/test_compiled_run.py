@@ -101,3 +101,109 @@ def test_compiled_evaluations_are_the_python_ones(monkeypatch, scenario):
     for key, value in b["series"].items():
         if isinstance(value, np.ndarray):
             np.testing.assert_array_equal(a["series"][key], value, err_msg=key)
+
+
+class _Wobble:
+    """A user's Python model in the dynamics task: u = -k q - c qdot + a sin(t)."""
+
+    def __init__(self, name: str) -> None:
+        from mbsim.messages import InMsg, ScalarJointStateMsg, SingleActuatorMsg
+        from mbsim.model import Model
+
+        class Wobble(Model):
+            def __init__(self) -> None:
+                super().__init__(name)
+                self.q_in_msg = InMsg(ScalarJointStateMsg, self, "q_in_msg")
+                self.qd_in_msg = InMsg(ScalarJointStateMsg, self, "qd_in_msg")
+                self.u_out_msg = SingleActuatorMsg(f"{name}.u_out_msg")
+
+            def update(self, t: float) -> None:
+                q, qd = float(self.q_in_msg.read().state), float(self.qd_in_msg.read().state)
+                self.u_out_msg.payload.input[()] = -2.0 * q - 0.5 * qd + np.sin(t)
+                self.u_out_msg.stamp(t)
+
+        self.model = Wobble()
+
+
+def _random_vehicle_run(xml: str, backend: str, integrator: str, lock: bool, user_model: bool
+                        ) -> np.ndarray:
+    from mbsim import RK4, RKF45, Scene, Simulation
+    from mbsim.effects.gravity import NBodyGravity
+    from mbsim.effects.gravity_models import PointMassGravityModel
+    from mbsim.fsw import JointPID
+    from mbsim.fsw.profiles import generate_profiles
+    from mbsim.messages import ForceAtSiteMsg, ScalarJointStateMsg, SingleActuatorMsg
+
+    sim = Simulation()
+    sim.add_task("fsw", 0.25)
+    integ = RK4(max_step=0.05) if integrator == "RK4" else RKF45(rtol=1e-8, atol=1e-9)
+    scene = Scene.from_file(xml, backend=backend, integrator=integ)
+    sim.add_model_to_task("fsw", scene, priority=10)
+    v = scene.vehicle
+    gravity = NBodyGravity("g")
+    gravity.add_gravity_source("earth", PointMassGravityModel(mu=3.986e14), is_central_body=True)
+    for name in v.bodies.names[1:]:
+        gravity.add_gravity_target(name, scene.get_body(name))
+    scene.add_model_to_dynamics_task(gravity)
+    scalar = [k for k, t in enumerate(v.joints.type) if t in ("hinge", "slide")]
+    for i, k in enumerate(scalar):
+        body = scene.get_body(v.bodies.names[v.joints.body[k]])
+        joint = body.get_scalar_joint(v.joints.names[k])
+        act = scene.add_joint_single_actuator(f"act{k}", joint)
+        if lock and i == 0:
+            held, idle = ScalarJointStateMsg(f"held{k}"), SingleActuatorMsg(f"idle{k}")
+            held.write(time=0.0, state=0.05)
+            idle.write(time=0.0, input=0.0)
+            joint.constrained_state_in_msg.subscribe_to(held)
+            act.actuator_in_msg.subscribe_to(idle)
+        elif user_model and i % 2:
+            wobble = _Wobble(f"wobble{k}").model
+            wobble.q_in_msg.subscribe_to(joint.state_out_msg)
+            wobble.qd_in_msg.subscribe_to(joint.state_dot_out_msg)
+            scene.add_model_to_dynamics_task(wobble, priority=5)
+            act.actuator_in_msg.subscribe_to(wobble.u_out_msg)
+        else:
+            pos, vel = generate_profiles(0.0, 0.2, 0.1, 0.05, name=f"p{k}")
+            pid = JointPID(K_p=5.0, K_d=1.0, K_i=0.5, max_output=3.0, name=f"pid{k}")
+            pid.desired_in_msg.subscribe_to(pos.interpolated_out_msg)
+            pid.desired_dot_in_msg.subscribe_to(vel.interpolated_out_msg)
+            pid.measured_in_msg.subscribe_to(joint.state_out_msg)
+            pid.measured_dot_in_msg.subscribe_to(joint.state_dot_out_msg)
+            for priority, model in ((50, pos), (49, vel), (25, pid)):
+                scene.add_model_to_dynamics_task(model, priority=priority)
+            act.actuator_in_msg.subscribe_to(pid.output_out_msg)
+    for s, name in enumerate(v.sites.names):
+        thrust = ForceAtSiteMsg(f"thrust{s}")
+        thrust.write(time=0.0, force_S=[0.0, 0.0, 0.3 * (s + 1)])
+        frame = scene.get_body(v.bodies.names[v.sites.body[s]]).get_site(name)
+        scene.add_force_actuator(f"f{s}", frame).force_in_msg.subscribe_to(thrust)
+    for name in v.bodies.names[1:]:
+        body = scene.get_body(name)
+        if v.bodies.parent[body.id] == 0 and any(v.joints.type[k] == "free"
+                                                 for k in v.bodies.joints[body.id]):
+            body.set_position([7.0e6, 0.0, 0.0])
+            body.set_velocity([0.0, 7.5e3, 0.0])
+            body.set_attitude_rate([0.01, -0.02, 0.03])
+    sim.run(1.5)
+    return np.concatenate([scene.y, [scene.integrator.n_evaluations]])
+
+
+@pytest.mark.filterwarnings("ignore:.*is not applied")
+@pytest.mark.parametrize("seed", range(6))
+def test_random_vehicles_compiled_equals_python(monkeypatch, tmp_path, seed):
+    """Random trees (hinge, slide, ball, free joints; several roots; sites with
+    thrust, stops from the file's ranges, a lock, profiles and PIDs, a user's
+    Python model, gravity on every body), fixed-step and adaptive: the compiled
+    paths give the Python paths' states bit for bit, on both backends."""
+    from trees import random_tree_xml
+
+    xml = tmp_path / "tree.xml"
+    xml.write_text(random_tree_xml(5 + seed, seed=100 + seed, n_roots=1 + seed % 2))
+    integrator = ("RK4", "RKF45")[seed % 2]
+    lock, user_model = seed % 3 == 0, seed % 3 != 1
+    for backend in ("mujoco", "pinocchio"):
+        states = {}
+        for enabled in (True, False):
+            monkeypatch.setattr(compiled, "enabled", enabled)
+            states[enabled] = _random_vehicle_run(str(xml), backend, integrator, lock, user_model)
+        np.testing.assert_array_equal(states[True], states[False], err_msg=backend)
