@@ -324,6 +324,14 @@ METHOD = """## Method
   their updates, which gives the evaluations of the timed run. Same vehicle file,
   integrator, tolerances, gains and initial state; no visualization, one recorder.
   Basilisk's MJScene uses its own bundled MuJoCo build.
+- **mbsim, PID in Python**: the same mbsim scenario with `JointPID`'s compiled update
+  switched off (`benchmarks/worker.py`), so that its Python `update` runs at every
+  evaluation between the scene's compiled calls, as a user's own Python model does; the
+  other library models stay compiled. The plain mbsim rows run the library as shipped:
+  library models (gravity, navigation, guidance, MRP feedback, wheel torques, profiles,
+  dynamics-task PIDs, recorders) as compiled programs (`mbsim/compiled.py`), and, where
+  everything is compiled (one MuJoCo scene, a fixed-step integrator: the reaction
+  wheels), the whole tick loop in one compiled call.
 - **accuracy**: the end state (qpos/qvel) of the run, and of a short run
   `run(backend, x / 10)` (for a plain duration, the same trajectory at a tenth of the
   time), against the same runs of mbsim's MuJoCo backend with a tight integrator: RK4 at
