@@ -207,3 +207,28 @@ def test_random_vehicles_compiled_equals_python(monkeypatch, tmp_path, seed):
             monkeypatch.setattr(compiled, "enabled", enabled)
             states[enabled] = _random_vehicle_run(str(xml), backend, integrator, lock, user_model)
         np.testing.assert_array_equal(states[True], states[False], err_msg=backend)
+
+
+def test_compiled_loop_with_tasks_of_different_periods(monkeypatch):
+    """Two tasks whose ticks interleave irregularly (0.1 s and 0.25 s; the scene
+    propagates to every tick of either): the compiled loop keeps the Python
+    loop's order and intervals."""
+    runs = {}
+    for enabled in (True, False):
+        monkeypatch.setattr(compiled, "enabled", enabled)
+        setup = rw.build("mujoco")
+        sim, scene = setup["sim"], setup["scene"]
+        sim.add_task("slow", 0.25, priority=5)
+        err = next(m for m in sim.models if m.name == "att_tracking_error")
+        slow = err.att_guid_out_msg.recorder()
+        sim.add_model_to_task("slow", slow)
+        ran = []
+        run_ticks = scene.run_ticks
+        monkeypatch.setattr(scene, "run_ticks", lambda *a: ran.append(run_ticks(*a)) or ran[-1])
+        sim.run(10.0)
+        assert any(ran) == enabled  # the compiled loop ran, or (disabled) was refused
+        runs[enabled] = (slow.times, slow.sigma_BR, scene.y.copy(), scene.integrator.n_steps)
+    for a, b in zip(runs[True], runs[False]):
+        np.testing.assert_array_equal(a, b)
+    assert runs[True][3] == 120  # 100 ticks at 0.1 s, 40 at 0.25 s, 20 of them shared
+    np.testing.assert_allclose(runs[True][0], np.arange(41) * 0.25, rtol=0, atol=1e-12)
