@@ -187,7 +187,7 @@ def _copy(dst: np.ndarray, src: np.ndarray) -> None:
 
 @jit_inline
 def _kinematics_part(kin: tuple, t: float) -> None:
-    """:func:`scene_kinematics` ``(*kin, t)``, written out (see below)."""
+    """:func:`scene_kinematics` ``(*kin, t)``, written out (see propagate_rk)."""
     galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
     if galilean:
         shift_to_origin(shift[0], shift[1], shift[2], shift[3], shift[4], shift[5], shift[6],
@@ -205,13 +205,16 @@ def _kinematics_part(kin: tuple, t: float) -> None:
 
 
 @jit_inline
-def _dynamics_part(loads: tuple, dyn: tuple, cons: tuple, v: np.ndarray, ydot: np.ndarray,
-                   t: float) -> float:
-    """:func:`scene_dynamics` ``(loads, *dyn)``, then the joint locks and stops in
+def _dynamics_part(program: tuple, loads: tuple, dyn: tuple, cons: tuple, v: np.ndarray,
+                   ydot: np.ndarray, t: float) -> float:
+    """The dynamics-task program (``program``: run_program's arguments with n),
+    :func:`scene_dynamics` ``(loads, *dyn)``, then the joint locks and stops in
     contact (``cons`` = (active, the rows of ``mbsim._kernels.constraint_rows``,
     its buffers, a (rows, nv) work array for M^-1 rows, the force arguments of
     ``mbsim._kernels.solve_constraints``), as ``Scene._apply_constraints``),
     then ydot = [v, qacc]; returns the non-finite checksum."""
+    g = program
+    run_program(g[0], g[1], g[2], g[3], g[4], g[5], 0, g[6], t)
     L = loads
     assemble_loads(L[0], L[1], L[2], L[3], L[4], L[5], L[6], L[7], L[8], L[9], L[10], L[11],
                    L[12], L[13], L[14], L[15], L[16], L[17], L[18], L[19], L[20], L[21])
@@ -235,16 +238,13 @@ def scene_derivative(kin: tuple, program: tuple, loads: tuple, dyn: tuple, cons:
                      v: np.ndarray, ydot: np.ndarray, t: float, kinematics: bool = True) -> float:
     """One whole scene evaluation at the state the ``kin`` views hold: the
     kinematics (skipped with ``kinematics=False``: they are current, published
-    at this very state), the dynamics-task program
+    at this very state), then the dynamics-task program
     (``mbsim._model_kernels.run_program(*program[:6], 0, program[6], t)``), the
-    dynamics and constraints (:func:`_dynamics_part`). The two parts are
-    written out and inlined: passing their tuples through calls costs ~1 us
-    an evaluation. Returns the non-finite checksum."""
+    dynamics and constraints (:func:`_dynamics_part`). Returns the non-finite
+    checksum."""
     if kinematics:
         _kinematics_part(kin, t)
-    run_program(program[0], program[1], program[2], program[3], program[4], program[5], 0,
-                program[6], t)
-    return _dynamics_part(loads, dyn, cons, v, ydot, t)
+    return _dynamics_part(program, loads, dyn, cons, v, ydot, t)
 
 
 @structref.register
@@ -342,7 +342,7 @@ def before_models_bundle(b: SceneBundle, t: float) -> None:
 @jit
 def after_models_bundle(b: SceneBundle, t: float) -> float:
     """The dynamics part of :func:`scene_derivative`; returns the checksum."""
-    return _dynamics_part(b.loads, b.dyn, b.cons, b.v, b.ydot, t)
+    return _dynamics_part(b.program, b.loads, b.dyn, b.cons, b.v, b.ydot, t)
 
 
 @jit
@@ -365,21 +365,57 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
     """
     s = B.size
     eu_y, eu_t, rot_q, rot_v = manifold
+    # The calls of _kinematics_part and _dynamics_part, on the tuples' arrays
+    # unpacked once for the interval: every array taken out of a tuple is
+    # reference-counted, ~0.5 us an evaluation for the ~100 arrays here. (Not a
+    # shared helper: a call with more than 30 arguments compiles to *args, which
+    # numba cannot inline.)
+    galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
+    s0, s1, s2, s3, s4, s5, s6, s7 = shift
+    p0, p1, p2, p3, p4, p5, p6, p7, p8, p9, p10, p11, p12, p13, p14, p15, p16, p17 = pub
+    g0, g1, g2, g3, g4, g5, g6 = program
+    L0, L1, L2, L3, L4, L5, L6, L7, L8, L9, L10, L11, L12, L13, L14, L15, L16, L17, L18, L19, L20, L21 = loads
+    _, _, fb, r_N, xipos, xfrc, qfrc, qacc_d, qacc = dyn
+    active, rows, bufs, minv, tail = cons
+    r0, r1, r2 = rows
+    b0, b1, b2, b3 = bufs
+    c0, c1, c2, c3, c4 = tail
     n_eval = 0
     for step in range(n_steps):
         t = t0 + step * h
-        _copy(state, y)
-        n_eval += 1
-        if not math.isfinite(scene_derivative(kin, program, loads, dyn, cons, v, ydot, t,
-                                              not (current and step == 0))):
-            return n_eval
-        _copy(K[0], ydot)
-        for i in range(1, s):
-            rk_combine(y, K, A[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v, correct and i >= 2)
-            _copy(state, ys)
+        for i in range(s):
+            if i == 0:
+                _copy(state, y)
+                ti = t
+            else:
+                rk_combine(y, K, A[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v,
+                           correct and i >= 2)
+                _copy(state, ys)
+                ti = t + C[i] * h
             n_eval += 1
-            if not math.isfinite(scene_derivative(kin, program, loads, dyn, cons, v, ydot,
-                                                  t + C[i] * h)):
+            if i or not (current and step == 0):
+                if galilean:
+                    shift_to_origin(s0, s1, s2, s3, s4, s5, s6, s7)
+                    _copy(qpos, s4)
+                    _copy(qvel, s5)
+                else:
+                    _copy(qpos, s0)
+                    _copy(qvel, s1)
+                forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, p0, p2,
+                                   p1, p3)
+                publish_kinematics(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9, p10, p11, p12, p13, p14, p15, p16, p17, ti)
+            run_program(g0, g1, g2, g3, g4, g5, 0, g6, ti)
+            assemble_loads(L0, L1, L2, L3, L4, L5, L6, L7, L8, L9, L10, L11, L12, L13, L14, L15, L16, L17, L18, L19, L20,
+                           L21)
+            forward_dynamics(m, d, L20, L21, fb, r_N, xipos, xfrc, qfrc, qacc_d, qacc)
+            if active:
+                n = constraint_rows(r0, r1, r2, b0, b1, b2, b3)
+                if n:
+                    _solve(m, d, minv.ctypes, b3.ctypes, n)
+                    solve_constraints(minv, n, b0, b1, b2, qacc, c0, c1, c2, c3, c4, ti)
+                else:
+                    solve_constraints(b3, 0, b0, b1, b2, qacc, c0, c1, c2, c3, c4, ti)
+            if not math.isfinite(finish_scene_derivative(v, qacc, ydot)):
                 return n_eval
             _copy(K[i], ydot)
         rk_combine(y, K, B, s, h, dy, out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
