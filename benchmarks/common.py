@@ -172,13 +172,14 @@ def evaluation_cost_us(scene: Any, repeats: int = 5, steps: int = 400) -> dict[s
     scenario's integrator per evaluation (stage glue included; 1 ms steps, so
     that no event or step control enters), and ``models_us``, the part spent in
     the dynamics-task models (user and effect code, not the framework): one run
-    of the dynamics task as the evaluation runs it (library models compiled,
-    user models in Python; from Python, so a compiled program's call overhead
-    counts as the models'). Medians of ``repeats``."""
+    of the dynamics task as the evaluation runs it: a compiled program timed in
+    a compiled loop when the whole task is one (the evaluation runs it inside
+    its own compiled call), else the task's Python run. Medians of ``repeats``."""
     integ, y, t = scene.integrator, scene.y.copy(), scene.time
     out = y.copy()
     stages = len(integ.B)
-    models = scene._dynamics_sequence
+    sequence = scene._dynamics_sequence
+    program = sequence.program_args()
     evals, model_us = [], []
     for _ in range(repeats):
         start = time.perf_counter()
@@ -186,7 +187,33 @@ def evaluation_cost_us(scene: Any, repeats: int = 5, steps: int = 400) -> dict[s
             integ.step(scene, t, y, 1e-3, out)
         evals.append(1e6 * (time.perf_counter() - start) / (steps * stages))
         start = time.perf_counter()
-        for _ in range(steps):
-            models.run(t)
+        if program is None:
+            for _ in range(steps):
+                sequence.run(t)
+        else:
+            _program_loop()(*program, steps, t)
         model_us.append(1e6 * (time.perf_counter() - start) / steps)
     return {"evaluation_us": float(np.median(evals)), "models_us": float(np.median(model_us))}
+
+
+_LOOP: list[Callable] = []
+
+
+def _program_loop() -> Callable:
+    """A compiled loop running a compiled dynamics-task program ``steps`` times
+    (built on first use: Basilisk's workers import this module too)."""
+    if not _LOOP:
+        from numba import njit
+
+        from mbsim._model_kernels import run_program
+
+        @njit
+        def loop(ops, i_start, ints, f_start, floats, arena, n, steps, t):  # noqa: ANN001
+            for _ in range(steps):
+                run_program(ops, i_start, ints, f_start, floats, arena, 0, n, t)
+
+        from mbsim.compiled import NO_PROGRAM
+
+        loop(*NO_PROGRAM, 1, 0.0)  # compile outside the timing
+        _LOOP.append(loop)
+    return _LOOP[0]

@@ -22,9 +22,11 @@ The system protocol (implemented by :class:`mbsim.dynamics.DynamicObject`):
 * optionally ``propagate_rk(t0, h, n, y, tableau, work) -> int | None``: take
   ``n`` fixed steps of size ``h`` of the explicit Runge-Kutta method
   ``tableau = (A, B, C, lie_correction)`` from ``(t0, y)`` in place, with the
-  work arrays ``work = (K, dy, y_stage, y_out)`` of :class:`ExplicitRungeKutta`,
-  in one compiled call when the system can (no constraints to project between
-  steps), returning the evaluations done; None: it cannot, step in Python.
+  work arrays ``work = (K, dy, y_stage, scratch)`` of :class:`ExplicitRungeKutta`
+  (K holding the last step's stages after it), in one compiled call when the
+  system can, returning the evaluations done; None: it cannot, step in Python.
+  ``n = 1`` is one step with no ``accept_step`` (the caller's loop does it):
+  systems with constraints to project between steps take only that.
 """
 
 from __future__ import annotations
@@ -274,19 +276,29 @@ class ExplicitRungeKutta(Integrator):
                          np.ascontiguousarray(self.B, dtype=float),
                          np.ascontiguousarray(self.C, dtype=float), self._correct)
         self._work = (self._K, self._dy, self._y_stage, self._y_tmp)
+        # One step into the caller's y_out: a scratch of its own (y_out may be _y_tmp).
+        self._step_work = (self._K, self._dy, self._y_stage, np.zeros(system.n_y))
 
     def step(self, system: OdeSystem, t: float, y: np.ndarray, h: float, y_out: np.ndarray
              ) -> float | None:
         C, K, dy, ys = self.C, self._K, self._dy, self._y_stage
         eu_y, eu_t, rot_q, rot_v = self._manifold
         correct, s = self._correct, self._stages
-        K[0] = self._f(system, t, y)
-        # Each combination first Lie-corrects the stage before it (stage 0 needs none).
-        for i in range(1, s):
-            _k.rk_combine(y, K, self._rows[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v,
-                          correct and i >= 2)
-            K[i] = self._f(system, t + C[i] * h, ys)
-        _k.rk_combine(y, K, self.B, s, h, dy, y_out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
+        compiled = getattr(system, "propagate_rk", None)
+        y_out[:] = y
+        done = None if compiled is None else compiled(t, h, 1, y_out, self._tableau,
+                                                      self._step_work)
+        if done is not None:  # the same stages in one compiled call
+            self.n_evaluations += done
+        else:
+            K[0] = self._f(system, t, y)
+            # Each combination first Lie-corrects the stage before it (stage 0 needs none).
+            for i in range(1, s):
+                _k.rk_combine(y, K, self._rows[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v,
+                              correct and i >= 2)
+                K[i] = self._f(system, t + C[i] * h, ys)
+            _k.rk_combine(y, K, self.B, s, h, dy, y_out, eu_y, eu_t, rot_q, rot_v,
+                          correct and s >= 2)
         if self.E is None:
             return None
         _k.error_scale(y, y_out, self._atol, self._rtol, eu_y, eu_t, self._scale)
@@ -306,10 +318,13 @@ class ExplicitRungeKutta(Integrator):
                 if self._prepared_for != (id(system.manifold), system.n_y, system.n_t):
                     self.prepare(system)
                 n = self._substeps(t1 - t0)
-                done = compiled(t0, (t1 - t0) / n, n, y, self._tableau, self._work)
+                h = (t1 - t0) / n
+                done = compiled(t0, h, n, y, self._tableau, self._work)
                 if done is not None:
                     self.n_evaluations += done
                     self.n_steps += n
+                    if n == 1:  # a system with projections takes single steps only
+                        system.accept_step(t0 + h, y, h)
                     return
             super().propagate(system, t0, t1, y)
             return

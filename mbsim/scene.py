@@ -1029,7 +1029,7 @@ class Scene(DynamicObject):
     def propagate_rk(self, t0: float, h: float, n: int, y: np.ndarray, tableau: tuple,
                      work: tuple) -> int | None:
         """The integrators' compiled fixed-step hook (``mbsim.integrators``)."""
-        if self._has_constraints:
+        if self._has_constraints and n != 1:
             return None  # each step ends in a projection (accept_step), in Python
         compiled = self._bundle(tableau, work)
         if compiled is None or not hasattr(compiled[0], "propagate_rk"):
