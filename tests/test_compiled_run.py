@@ -125,8 +125,8 @@ class _Wobble:
         self.model = Wobble()
 
 
-def _random_vehicle_run(xml: str, backend: str, integrator: str, lock: bool, user_model: bool
-                        ) -> np.ndarray:
+def _random_vehicle_run(xml: str, backend: str, integrator: str, lock: bool, user_model: bool,
+                        substeps: bool = True) -> np.ndarray:
     from mbsim import RK4, RKF45, Scene, Simulation
     from mbsim.effects.gravity import NBodyGravity
     from mbsim.effects.gravity_models import PointMassGravityModel
@@ -136,7 +136,8 @@ def _random_vehicle_run(xml: str, backend: str, integrator: str, lock: bool, use
 
     sim = Simulation()
     sim.add_task("fsw", 0.25)
-    integ = RK4(max_step=0.05) if integrator == "RK4" else RKF45(rtol=1e-8, atol=1e-9)
+    integ = (RK4(max_step=0.05 if substeps else None) if integrator == "RK4"
+             else RKF45(rtol=1e-8, atol=1e-9))
     scene = Scene.from_file(xml, backend=backend, integrator=integ)
     sim.add_model_to_task("fsw", scene, priority=10)
     v = scene.vehicle
@@ -201,11 +202,13 @@ def test_random_vehicles_compiled_equals_python(monkeypatch, tmp_path, seed):
     xml.write_text(random_tree_xml(5 + seed, seed=100 + seed, n_roots=1 + seed % 2))
     integrator = ("RK4", "RKF45")[seed % 2]
     lock, user_model = seed % 3 == 0, seed % 3 != 1
+    substeps = seed % 4 == 0  # else one RK4 step per tick (compiled, then projected)
     for backend in ("mujoco", "pinocchio"):
         states = {}
         for enabled in (True, False):
             monkeypatch.setattr(compiled, "enabled", enabled)
-            states[enabled] = _random_vehicle_run(str(xml), backend, integrator, lock, user_model)
+            states[enabled] = _random_vehicle_run(str(xml), backend, integrator, lock,
+                                                  user_model, substeps)
         np.testing.assert_array_equal(states[True], states[False], err_msg=backend)
 
 
