@@ -191,8 +191,9 @@ def _ratios(cfg: dict) -> list[str]:
     note += ["One evaluation alone: a Runge-Kutta step of the scenario's integrator at the end of "
              "the short run, per evaluation (derivative and stage arithmetic, no flight software, "
              "no task ticks); the framework's part is that less the dynamics-task models' time "
-             "(one run of the dynamics task as the evaluation runs it: library models compiled, "
-             "from Python) and less the backend call alone (the issue's overhead target).", ""]
+             "(the dynamics task run as the evaluation runs it: a compiled program timed in "
+             "compiled code, Python models from Python) and less the backend call alone (the "
+             "issue's overhead target).", ""]
     return ["Ratios, all measured in this run:", ""] + _table(head, rows) + note
 
 

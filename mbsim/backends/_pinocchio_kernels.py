@@ -25,12 +25,12 @@ from numba import typeof, types
 from numba.experimental import structref
 
 from mbsim._kernels import (assemble_loads, constraint_rows, finish_scene_derivative, jit,
-                            publish_kinematics, shift_to_origin, solve_constraints)
+                            publish_kinematics, rk_combine, shift_to_origin, solve_constraints)
 from mbsim._model_kernels import run_program
 
 __all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
            "mass_matrix_to_world", "SceneBundle", "scene_bundle", "before_kinematics",
-           "between", "after_dynamics", "finish"]
+           "between", "after_dynamics", "finish", "stage_start", "step_end"]
 
 
 @jit
@@ -202,7 +202,9 @@ class SceneBundle(structref.StructRefProxy):
     ``mbsim._model_kernels.run_program``'s arguments with n); ``cons`` = the
     joint constraints (active, the rows and buffers of
     ``mbsim._kernels.constraint_rows``, an (nv, nv) M^-1 work array, a (rows,
-    nv) one, the force arguments of ``solve_constraints``).
+    nv) one, the force arguments of ``solve_constraints``); ``rk`` = the
+    Runge-Kutta arrays of :func:`stage_start` (A, B, correct, K, dy, ys, out,
+    eu_y, eu_t, rot_q, rot_v, the scene's state vector).
     """
 
 
@@ -211,18 +213,18 @@ structref.define_boxing(SceneBundleType, SceneBundle)
 
 @jit
 def _new_scene_bundle(typ: types.TypeRef, pre: tuple, mid: tuple, post: tuple,
-                      program: tuple, cons: tuple) -> SceneBundle:
+                      program: tuple, cons: tuple, rk: tuple) -> SceneBundle:
     b = structref.new(typ)
-    b.pre, b.mid, b.post, b.program, b.cons = pre, mid, post, program, cons
+    b.pre, b.mid, b.post, b.program, b.cons, b.rk = pre, mid, post, program, cons, rk
     return b
 
 
-def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple, cons: tuple
-                 ) -> SceneBundle:
+def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple, cons: tuple,
+                 rk: tuple) -> SceneBundle:
     typ = SceneBundleType(fields=[("pre", typeof(pre)), ("mid", typeof(mid)),
                                   ("post", typeof(post)), ("program", typeof(program)),
-                                  ("cons", typeof(cons))])
-    return _new_scene_bundle(typ, pre, mid, post, program, cons)
+                                  ("cons", typeof(cons)), ("rk", typeof(rk))])
+    return _new_scene_bundle(typ, pre, mid, post, program, cons, rk)
 
 
 @jit
@@ -309,3 +311,38 @@ def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float) -> float:
             solve_constraints(bufs[3], 0, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
                               tail[2], tail[3], tail[4], t)
     return finish_scene_derivative(v, qacc, ydot)
+
+
+# -- Runge-Kutta stages around pin's calls (see PinocchioBackend's _CompiledScene) ----
+
+@jit
+def stage_start(b: SceneBundle, y: np.ndarray, i: int, h: float) -> None:
+    """Stage i of a step from ``y`` (ny,) of size h: the previous stage's ydot
+    into K[i-1], the stage state (``mbsim._kernels.rk_combine``, as
+    ``ExplicitRungeKutta.step``) into the scene's state, then pin's q, v
+    (:func:`before_kinematics`)."""
+    A, B, correct, K, dy, ys, out, eu_y, eu_t, rot_q, rot_v, state = b.rk
+    ydot = b.post[6]
+    if i == 0:
+        for k in range(state.size):
+            state[k] = y[k]
+    else:
+        for k in range(ydot.size):
+            K[i - 1, k] = ydot[k]
+        rk_combine(y, K, A[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v, correct and i >= 2)
+        for k in range(state.size):
+            state[k] = ys[k]
+    before_kinematics(b)
+
+
+@jit
+def step_end(b: SceneBundle, y: np.ndarray, h: float) -> None:
+    """The last stage's ydot into K, then y (ny,) = the step's end state."""
+    A, B, correct, K, dy, ys, out, eu_y, eu_t, rot_q, rot_v, state = b.rk
+    ydot = b.post[6]
+    s = B.size
+    for k in range(ydot.size):
+        K[s - 1, k] = ydot[k]
+    rk_combine(y, K, B, s, h, dy, out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
+    for k in range(y.size):
+        y[k] = out[k]

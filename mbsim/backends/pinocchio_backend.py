@@ -39,6 +39,7 @@ linear acceleration back, ``a_N = R (a_B + omega x v_B)``.
 from __future__ import annotations
 
 import ctypes
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -274,14 +275,45 @@ class _CompiledScene:
         self._bundle: _k.SceneBundle | None = None
         self._call = (be.model, be.data, be._q_pin, be._v_pin)
 
-    def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, *unused: object
-               ) -> _k.SceneBundle:
-        key = (program, v, ydot)
-        if len(self._key) != 3 or any(a is not b for a, b in zip(key, self._key)):
+    def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
+               state: np.ndarray, tableau: tuple, work: tuple) -> _k.SceneBundle:
+        key = (program, v, ydot, tableau, work)
+        if len(self._key) != 5 or any(a is not b for a, b in zip(key, self._key)):
+            A, B, C, correct = tableau
+            rk = (A, B, correct, *work, *manifold, state)
             self._bundle = _k.scene_bundle(self._pre, self._mid, self._post_head + (v, ydot),
-                                           program, self._cons)
+                                           program, self._cons, rk)
             self._key = key
+            self._stages = (len(B), C)
         return self._bundle
+
+    def propagate_rk(self, bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float,
+                     n: int) -> int:
+        """``n`` Runge-Kutta steps from ``(t0, y)`` in place, as
+        ``ExplicitRungeKutta.step`` takes them, each stage two compiled calls
+        around ``pin.forwardKinematics`` and one after ``pin.aba`` (no Python
+        between them but the pin calls). Returns -1, or the evaluations done
+        when one was non-finite (its state left in the scene's state)."""
+        model, data, q, v = self._call
+        be = self._be
+        tau, fext, frames = be._tau_pin, be._fext, be.nframes
+        s, C = self._stages
+        for step in range(n):
+            t = t0 + step * h
+            for i in range(s):
+                ti = t + C[i] * h if i else t
+                _k.stage_start(bundle, y, i, h)
+                if frames:
+                    pin.forwardKinematics(model, data, q, v)
+                _k.between(bundle, ti, _k.ALL)
+                rows, checksum = _k.after_dynamics(bundle, pin.aba(model, data, q, v, tau, fext),
+                                                   ti)
+                if rows:
+                    checksum = _k.finish(bundle, pin.computeMinverse(model, data, q), rows, ti)
+                if not math.isfinite(checksum):
+                    return step * s + i + 1
+            _k.step_end(bundle, y, h)
+        return -1
 
     def derivative(self, bundle: _k.SceneBundle, t: float) -> float:
         self.before_models(bundle, t, _k.ALL)
