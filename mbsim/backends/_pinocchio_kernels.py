@@ -30,7 +30,7 @@ from mbsim._model_kernels import run_program
 
 __all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
            "mass_matrix_to_world", "SceneBundle", "scene_bundle", "before_kinematics",
-           "between", "after_dynamics", "finish", "stage_start", "step_end"]
+           "between", "after_dynamics", "finish", "stage_start", "step_end", "after_stage"]
 
 
 @jit
@@ -346,3 +346,15 @@ def step_end(b: SceneBundle, y: np.ndarray, h: float) -> None:
     rk_combine(y, K, B, s, h, dy, out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
     for k in range(y.size):
         y[k] = out[k]
+
+
+@jit
+def after_stage(b: SceneBundle, ddq: np.ndarray, t: float, y: np.ndarray, next_stage: int,
+                h: float) -> tuple:
+    """:func:`after_dynamics`; when that finished the evaluation (no active
+    constraint rows) and it is finite, also the next stage's start
+    (:func:`stage_start`, if ``next_stage`` >= 0): one call between pin's."""
+    rows, checksum = after_dynamics(b, ddq, t)
+    if not rows and next_stage >= 0 and math.isfinite(checksum):
+        stage_start(b, y, next_stage, h)
+    return rows, checksum

@@ -300,16 +300,19 @@ class _CompiledScene:
         s, C = self._stages
         for step in range(n):
             t = t0 + step * h
+            _k.stage_start(bundle, y, 0, h)
             for i in range(s):
                 ti = t + C[i] * h if i else t
-                _k.stage_start(bundle, y, i, h)
                 if frames:
                     pin.forwardKinematics(model, data, q, v)
                 _k.between(bundle, ti, _k.ALL)
-                rows, checksum = _k.after_dynamics(bundle, pin.aba(model, data, q, v, tau, fext),
-                                                   ti)
-                if rows:
+                following = i + 1 if i + 1 < s else -1
+                rows, checksum = _k.after_stage(
+                    bundle, pin.aba(model, data, q, v, tau, fext), ti, y, following, h)
+                if rows:  # the constraint forces need pin's M^-1 first
                     checksum = _k.finish(bundle, pin.computeMinverse(model, data, q), rows, ti)
+                    if following >= 0 and math.isfinite(checksum):
+                        _k.stage_start(bundle, y, following, h)
                 if not math.isfinite(checksum):
                     return step * s + i + 1
             _k.step_end(bundle, y, h)
