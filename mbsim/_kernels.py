@@ -85,6 +85,53 @@ jit_inline = njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 # -- attitude ------------------------------------------------------------------
 
+#: |denominator| below which add_mrp3 (and mbsim.attitude.add_mrp) compose Euler parameters.
+MRP_DEN_TOL = 0.1
+
+
+@jit
+def _mrp_to_quat(x: float, y: float, z: float) -> tuple:
+    s2 = x * x + y * y + z * z
+    d = 1.0 + s2
+    w, a, b, c = (1.0 - s2) / d, 2.0 * x / d, 2.0 * y / d, 2.0 * z / d
+    if w < 0.0:
+        return -w, -a, -b, -c
+    return w, a, b, c
+
+
+@jit
+def add_mrp3(a1: float, a2: float, a3: float, b1: float, b2: float, b3: float) -> tuple:
+    """``mbsim.attitude.add_mrp`` of one pair: sigma_FN (a tuple) of [FN] = [FB][BN]
+    with a = sigma_BN, b = sigma_FB, |sigma_FN| <= 1. Where the formula's
+    denominator is below 0.1 (near a 360 deg composite rotation) it composes
+    Euler parameters instead, which has no singularity."""
+    n1 = a1 * a1 + a2 * a2 + a3 * a3
+    n2 = b1 * b1 + b2 * b2 + b3 * b3
+    den = 1.0 + n1 * n2 - 2.0 * (a1 * b1 + a2 * b2 + a3 * b3)
+    if abs(den) < MRP_DEN_TOL:
+        # Near 360 deg: the Euler-parameter product beta_a (x) beta_b, as attitude does.
+        p0, p1, p2, p3 = _mrp_to_quat(b1, b2, b3)  # beta_FB
+        q0, q1, q2, q3 = _mrp_to_quat(a1, a2, a3)  # beta_BN
+        w = p0 * q0 - (p1 * q1 + p2 * q2 + p3 * q3)
+        x = p0 * q1 + q0 * p1 + (q2 * p3 - q3 * p2)
+        y = p0 * q2 + q0 * p2 + (q3 * p1 - q1 * p3)
+        z = p0 * q3 + q0 * p3 + (q1 * p2 - q2 * p1)
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
+        w, x, y, z = w / norm, x / norm, y / norm, z / norm
+        if w < 0.0:
+            w, x, y, z = -w, -x, -y, -z
+        x, y, z = x / (1.0 + w), y / (1.0 + w), z / (1.0 + w)
+    else:
+        c1, c2, c3 = b2 * a3 - b3 * a2, b3 * a1 - b1 * a3, b1 * a2 - b2 * a1  # b x a
+        x = ((1.0 - n1) * b1 + (1.0 - n2) * a1 - 2.0 * c1) / den
+        y = ((1.0 - n1) * b2 + (1.0 - n2) * a2 - 2.0 * c2) / den
+        z = ((1.0 - n1) * b3 + (1.0 - n2) * a3 - 2.0 * c3) / den
+    n = x * x + y * y + z * z
+    if n > 1.0:
+        x, y, z = -x / n, -y / n, -z / n
+    return x, y, z
+
+
 @jit
 def mrp_from_dcm_NF(N: np.ndarray, out: np.ndarray) -> None:
     """sigma_FN (3,) of a frame F whose [NF] is ``N`` (3, 3), |sigma| <= 1.

@@ -50,7 +50,7 @@ import numpy as np
 from numba import carray, types
 from numba.extending import intrinsic
 
-from mbsim._kernels import jit, point_mass_forces
+from mbsim._kernels import add_mrp3, jit, point_mass_forces
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR", "OP_MRP_FEEDBACK",
            "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC", "OP_JOINT_PID",
@@ -66,9 +66,6 @@ OP_RECORD = 6
 OP_TRAPEZOID = 7
 OP_CUBIC = 8
 OP_JOINT_PID = 9
-
-_MRP_DEN_TOL = 0.1  # as mbsim.attitude: below it add_mrp composes quaternions
-
 
 @jit
 def _set_copy(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
@@ -98,54 +95,14 @@ def _point_mass_gravity(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: floa
 
 
 @jit
-def _mrp_to_quat(x: float, y: float, z: float) -> tuple:
-    s2 = x * x + y * y + z * z
-    d = 1.0 + s2
-    w, a, b, c = (1.0 - s2) / d, 2.0 * x / d, 2.0 * y / d, 2.0 * z / d
-    if w < 0.0:
-        return -w, -a, -b, -c
-    return w, a, b, c
-
-
-@jit
-def _add_mrp(a1: float, a2: float, a3: float, b1: float, b2: float, b3: float) -> tuple:
-    """mbsim.attitude.add_mrp(a, b) (sigma_FN of [FB][BN], a = sigma_BN, b = sigma_FB)."""
-    n1 = a1 * a1 + a2 * a2 + a3 * a3
-    n2 = b1 * b1 + b2 * b2 + b3 * b3
-    den = 1.0 + n1 * n2 - 2.0 * (a1 * b1 + a2 * b2 + a3 * b3)
-    if abs(den) < _MRP_DEN_TOL:
-        # Near 360 deg: the Euler-parameter product beta_a (x) beta_b, as attitude does.
-        p0, p1, p2, p3 = _mrp_to_quat(b1, b2, b3)  # beta_FB
-        q0, q1, q2, q3 = _mrp_to_quat(a1, a2, a3)  # beta_BN
-        w = p0 * q0 - (p1 * q1 + p2 * q2 + p3 * q3)
-        x = p0 * q1 + q0 * p1 + (q2 * p3 - q3 * p2)
-        y = p0 * q2 + q0 * p2 + (q3 * p1 - q1 * p3)
-        z = p0 * q3 + q0 * p3 + (q1 * p2 - q2 * p1)
-        norm = math.sqrt(w * w + x * x + y * y + z * z)
-        w, x, y, z = w / norm, x / norm, y / norm, z / norm
-        if w < 0.0:
-            w, x, y, z = -w, -x, -y, -z
-        x, y, z = x / (1.0 + w), y / (1.0 + w), z / (1.0 + w)
-    else:
-        c1, c2, c3 = b2 * a3 - b3 * a2, b3 * a1 - b1 * a3, b1 * a2 - b2 * a1  # b x a
-        x = ((1.0 - n1) * b1 + (1.0 - n2) * a1 - 2.0 * c1) / den
-        y = ((1.0 - n1) * b2 + (1.0 - n2) * a2 - 2.0 * c2) / den
-        z = ((1.0 - n1) * b3 + (1.0 - n2) * a3 - 2.0 * c3) / den
-    n = x * x + y * y + z * z
-    if n > 1.0:
-        x, y, z = -x / n, -y / n, -z / n
-    return x, y, z
-
-
-@jit
 def _attitude_error(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
     sBN, wBN, sR0N, wRN, dwRN = I[0], I[1], I[2], I[3], I[4]
     sBR, wBR, wRN_B, dwRN_B, time = I[5], I[6], I[7], I[8], I[9]
     r1, r2, r3 = arena[sR0N], arena[sR0N + 1], arena[sR0N + 2]
     if F[0] != 0.0 or F[1] != 0.0 or F[2] != 0.0:
-        r1, r2, r3 = _add_mrp(r1, r2, r3, -F[0], -F[1], -F[2])
+        r1, r2, r3 = add_mrp3(r1, r2, r3, -F[0], -F[1], -F[2])
     s1, s2, s3 = arena[sBN], arena[sBN + 1], arena[sBN + 2]
-    x, y, z = _add_mrp(-r1, -r2, -r3, s1, s2, s3)  # sub_mrp(sigma_BN, sigma_RN)
+    x, y, z = add_mrp3(-r1, -r2, -r3, s1, s2, s3)  # sub_mrp(sigma_BN, sigma_RN)
     arena[sBR], arena[sBR + 1], arena[sBR + 2] = x, y, z
     moving = False
     for j in range(3):

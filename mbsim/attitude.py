@@ -79,6 +79,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mbsim._kernels import MRP_DEN_TOL, add_mrp3
+
 __all__ = [
     "skew",
     "quat_to_dcm",
@@ -104,9 +106,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-#: |denominator| below which add_mrp/sub_mrp use the Euler-parameter product.
-_MRP_DEN_TOL = 0.1
 
 
 def _f(x: ArrayLike) -> FloatArray:
@@ -421,40 +420,20 @@ def add_mrp(sigma1: ArrayLike, sigma2: ArrayLike) -> FloatArray:
         sigma_FN: (..., 3), broadcast leading shape, ``|sigma| <= 1``.
     """
     if np.shape(sigma1) == (3,) == np.shape(sigma2):
-        # One attitude (flight software at every tick): plain floats are ~50x
-        # faster than numpy's per-call overhead on 3-vectors.
-        out = _add_mrp3(*np.asarray(sigma1, dtype=float).tolist(),
-                        *np.asarray(sigma2, dtype=float).tolist())
-        if out is not None:
-            return out
+        # One attitude (flight software at every tick): the compiled kernel the
+        # flight-software kernels use, ~50x faster than numpy on 3-vectors.
+        return np.array(add_mrp3(*np.asarray(sigma1, dtype=float).tolist(),
+                                 *np.asarray(sigma2, dtype=float).tolist()))
     s1, s2 = np.broadcast_arrays(_f(sigma1), _f(sigma2))
     n1, n2 = _dot(s1, s1)[..., None], _dot(s2, s2)[..., None]
     den = 1.0 + n1 * n2 - 2.0 * _dot(s1, s2)[..., None]
     num = (1.0 - n1) * s2 + (1.0 - n2) * s1 - 2.0 * np.cross(s2, s1)
-    bad = np.abs(den) < _MRP_DEN_TOL
+    bad = np.abs(den) < MRP_DEN_TOL
     direct = num / np.where(bad, 1.0, den)
     if np.any(bad):
         fallback = quat_to_mrp(quat_multiply(mrp_to_quat(s2), mrp_to_quat(s1)))
         direct = np.where(bad, fallback, direct)
     return mrp_shadow(direct)
-
-
-def _add_mrp3(a1: float, a2: float, a3: float, b1: float, b2: float, b3: float
-              ) -> FloatArray | None:
-    """add_mrp for one pair (s1 = a, s2 = b); None where the fallback is needed."""
-    n1 = a1 * a1 + a2 * a2 + a3 * a3
-    n2 = b1 * b1 + b2 * b2 + b3 * b3
-    den = 1.0 + n1 * n2 - 2.0 * (a1 * b1 + a2 * b2 + a3 * b3)
-    if abs(den) < _MRP_DEN_TOL:
-        return None
-    c1, c2, c3 = b2 * a3 - b3 * a2, b3 * a1 - b1 * a3, b1 * a2 - b2 * a1  # s2 x s1
-    x = ((1.0 - n1) * b1 + (1.0 - n2) * a1 - 2.0 * c1) / den
-    y = ((1.0 - n1) * b2 + (1.0 - n2) * a2 - 2.0 * c2) / den
-    z = ((1.0 - n1) * b3 + (1.0 - n2) * a3 - 2.0 * c3) / den
-    n = x * x + y * y + z * z
-    if n > 1.0:
-        x, y, z = -x / n, -y / n, -z / n
-    return np.array([x, y, z])
 
 
 def sub_mrp(sigma_BN: ArrayLike, sigma_RN: ArrayLike) -> FloatArray:

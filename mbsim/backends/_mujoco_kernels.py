@@ -225,11 +225,9 @@ def _dynamics_part(program: tuple, loads: tuple, dyn: tuple, cons: tuple, v: np.
         n = constraint_rows(rows[0], rows[1], rows[2], bufs[0], bufs[1], bufs[2], bufs[3])
         if n:
             _solve(m, d, minv.ctypes, bufs[3].ctypes, n)
-            solve_constraints(minv, n, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
-                              tail[2], tail[3], tail[4], t)
-        else:
-            solve_constraints(bufs[3], 0, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
-                              tail[2], tail[3], tail[4], t)
+        # (n = 0 zeroes the constraint forces; minv is not read then.)
+        solve_constraints(minv, n, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1], tail[2],
+                          tail[3], tail[4], t)
     return finish_scene_derivative(v, qacc, ydot)
 
 
@@ -412,9 +410,7 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
                 n = constraint_rows(r0, r1, r2, b0, b1, b2, b3)
                 if n:
                     _solve(m, d, minv.ctypes, b3.ctypes, n)
-                    solve_constraints(minv, n, b0, b1, b2, qacc, c0, c1, c2, c3, c4, ti)
-                else:
-                    solve_constraints(b3, 0, b0, b1, b2, qacc, c0, c1, c2, c3, c4, ti)
+                solve_constraints(minv, n, b0, b1, b2, qacc, c0, c1, c2, c3, c4, ti)
             if not math.isfinite(finish_scene_derivative(v, qacc, ydot)):
                 return n_eval
             _copy(K[i], ydot)

@@ -281,7 +281,7 @@ def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float) -> tuple:
         n = constraint_rows(rows[0], rows[1], rows[2], bufs[0], bufs[1], bufs[2], bufs[3])
     if n:
         return n, 0.0
-    return 0, finish(b, bufs[3], 0, t)
+    return 0, finish(b, bufs[3], 0, t)  # (M^-1 is not read without rows)
 
 
 @jit
@@ -305,11 +305,9 @@ def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float) -> float:
                     for k in range(nv):
                         s += unit[r, k] * minv[k, j]
                     minv_rows[r, j] = s
-            solve_constraints(minv_rows, n, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
-                              tail[2], tail[3], tail[4], t)
-        else:
-            solve_constraints(bufs[3], 0, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
-                              tail[2], tail[3], tail[4], t)
+        # (n = 0 zeroes the constraint forces; minv_rows is not read then.)
+        solve_constraints(minv_rows, n, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
+                          tail[2], tail[3], tail[4], t)
     return finish_scene_derivative(v, qacc, ydot)
 
 
