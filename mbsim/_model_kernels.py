@@ -12,6 +12,7 @@ Layout of one model's data, by opcode (``I``: its int64 offsets into the
 arena, ``F``: its float64 parameters; a message field is addressed by the
 arena offset of its first element, a message's write time by its slot start):
 
+* ``OP_NOTHING``: no data; nothing to do (a dynamic object's tick).
 * ``OP_SET_COPY``: ``I = [n_set, (dst, size, f0) * n_set, n_copy, (src, dst,
   size) * n_copy, n_stamp, time slot * n_stamp]``: ``arena[dst:dst+size] =
   F[f0:f0+size]``, then the copies, then every listed message stamped.
@@ -43,8 +44,6 @@ arena offset of its first element, a message's write time by its slot start):
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from numba import carray, types
