@@ -24,7 +24,7 @@ import math
 import os
 import re
 import warnings
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterator, NoReturn
 
 import mujoco
 import numpy as np
@@ -1012,18 +1012,10 @@ class Scene(DynamicObject):
         integ.n_evaluations += n_eval
         integ.n_steps += n_steps
         self.time_ns = scene_ns
-        if status:
-            # A non-finite evaluation in the interval after scene_ns: name its culprit.
-            t_next = int(np.min(ticks * periods))
-            t0, t1 = scene_ns / NS_PER_S, t_next / NS_PER_S
-            n = integ._substeps(t1 - t0)
-            s, C = len(integ._tableau[1]), integ._tableau[2]
-            step, stage = divmod(status - 1, s)
-            h = (t1 - t0) / n
-            t = t0 + step * h + (C[stage] * h if stage else 0.0)
-            self._diagnose_non_finite(t, self.y.copy())
-            raise IntegrationError(f"{self.name}: the state derivative at t = {t:.9g} s "
-                                   f"overflows float64; state: {self._state_summary(self.y)}")
+        if status:  # a non-finite evaluation in the interval after scene_ns
+            t0, t1 = scene_ns / NS_PER_S, int(np.min(ticks * periods)) / NS_PER_S
+            self._non_finite_stage(t0, (t1 - t0) / integ._substeps(t1 - t0), status,
+                                   integ._tableau)
         return True
 
     def propagate_rk(self, t0: float, h: float, n: int, y: np.ndarray, tableau: tuple,
@@ -1038,12 +1030,16 @@ class Scene(DynamicObject):
         done = scene.propagate_rk(bundle, y, t0, h, n)
         if done < 0:
             return n * len(tableau[1])
-        # A non-finite evaluation: its state is in self.y; name the culprit.
+        self._non_finite_stage(t0, h, done, tableau)
+
+    def _non_finite_stage(self, t0: float, h: float, evaluation: int, tableau: tuple) -> NoReturn:
+        """Evaluation ``evaluation`` (from 1) of Runge-Kutta steps of size ``h``
+        from ``t0`` was non-finite, its state left in ``self.y``: raise naming
+        the culprit (NonFiniteError), or the overflow of the checksum itself."""
         s, C = len(tableau[1]), tableau[2]
-        step, stage = divmod(done - 1, s)
+        step, stage = divmod(evaluation - 1, s)
         t = t0 + step * h + (C[stage] * h if stage else 0.0)
         self._diagnose_non_finite(t, self.y.copy())
-        # Nothing non-finite: the checksum itself overflowed (components ~1e308).
         raise IntegrationError(f"{self.name}: the state derivative at t = {t:.9g} s overflows "
                                f"float64 (components beyond ~1e307); state: "
                                f"{self._state_summary(self.y)}")
