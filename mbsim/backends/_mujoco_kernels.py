@@ -26,7 +26,7 @@ from mbsim._kernels import (assemble_loads, constraint_rows, finish_scene_deriva
                             solve_constraints)
 from mbsim._model_kernels import run_program
 
-__all__ = ["forward_kinematics", "forward_dynamics", "scene_derivative", "scene_dynamics",
+__all__ = ["forward_kinematics", "forward_dynamics", "derivative_bundle", "scene_dynamics",
            "scene_kinematics", "propagate_rk", "run_ticks", "solve_m", "system_com"]
 
 
@@ -231,20 +231,6 @@ def _dynamics_part(program: tuple, loads: tuple, dyn: tuple, cons: tuple, v: np.
     return finish_scene_derivative(v, qacc, ydot)
 
 
-@jit
-def scene_derivative(kin: tuple, program: tuple, loads: tuple, dyn: tuple, cons: tuple,
-                     v: np.ndarray, ydot: np.ndarray, t: float, kinematics: bool = True) -> float:
-    """One whole scene evaluation at the state the ``kin`` views hold: the
-    kinematics (skipped with ``kinematics=False``: they are current, published
-    at this very state), then the dynamics-task program
-    (``mbsim._model_kernels.run_program(*program[:6], 0, program[6], t)``), the
-    dynamics and constraints (:func:`_dynamics_part`). Returns the non-finite
-    checksum."""
-    if kinematics:
-        _kinematics_part(kin, t)
-    return _dynamics_part(program, loads, dyn, cons, v, ydot, t)
-
-
 @structref.register
 class SceneBundleType(types.StructRef):
     """Numba type of :class:`SceneBundle`."""
@@ -260,10 +246,10 @@ class SceneBundle(structref.StructRefProxy):
     for a scene's tuples); a structref is unboxed once (~0.3 us). The fields
     are views of the scene's, backend's and integrator's arrays, so the
     bundle sees their values; rebuild it when any of them is reallocated.
-    Fields: kin, program, loads, dyn (as :func:`scene_derivative`), v, ydot,
-    manifold, state (as :func:`propagate_rk`), tableau = (A, B, C, correct),
-    work = (K, dy, ys, out), com (as :func:`publish_bundle`), cons (as
-    :func:`_dynamics_part`).
+    Fields: kin (as :func:`scene_kinematics`), program, loads, dyn, cons (as
+    :func:`_dynamics_part`), v, ydot, manifold, state (as :func:`propagate_rk`),
+    tableau = (A, B, C, correct), work = (K, dy, ys, out), com (as
+    :func:`publish_bundle`).
     """
 
 
@@ -294,13 +280,12 @@ def scene_bundle(*values: object) -> SceneBundle:
 
 
 @jit
-def propagate_bundle(b: SceneBundle, y: np.ndarray, t0: float, h: float, n_steps: int,
-                     current: bool = False) -> int:
+def propagate_bundle(b: SceneBundle, y: np.ndarray, t0: float, h: float, n_steps: int) -> int:
     """:func:`propagate_rk` with its arguments from the bundle ``b``."""
     A, B, C, correct = b.tableau
     K, dy, ys, out = b.work
     return propagate_rk(y, t0, h, n_steps, A, B, C, correct, K, dy, ys, out, b.manifold,
-                        b.state, b.kin, b.program, b.loads, b.dyn, b.cons, b.v, b.ydot, current)
+                        b.state, b.kin, b.program, b.loads, b.dyn, b.cons, b.v, b.ydot)
 
 
 @jit
@@ -327,19 +312,22 @@ def _publish_part(kin: tuple, com: tuple, t: float) -> None:
 
 @jit
 def derivative_bundle(b: SceneBundle, t: float) -> float:
-    """:func:`scene_derivative` with its arguments from the bundle ``b``."""
-    return scene_derivative(b.kin, b.program, b.loads, b.dyn, b.cons, b.v, b.ydot, t)
+    """One whole scene evaluation at the state the ``b.kin`` views hold: the
+    kinematics, the dynamics-task program, the dynamics and constraints
+    (:func:`_dynamics_part`); returns the non-finite checksum."""
+    _kinematics_part(b.kin, t)
+    return _dynamics_part(b.program, b.loads, b.dyn, b.cons, b.v, b.ydot, t)
 
 
 @jit
 def before_models_bundle(b: SceneBundle, t: float) -> None:
-    """The kinematics part of :func:`scene_derivative` (Python models run next)."""
+    """The kinematics part of :func:`derivative_bundle` (Python models run next)."""
     _kinematics_part(b.kin, t)
 
 
 @jit
 def after_models_bundle(b: SceneBundle, t: float) -> float:
-    """The dynamics part of :func:`scene_derivative`; returns the checksum."""
+    """The dynamics part of :func:`derivative_bundle`; returns the checksum."""
     return _dynamics_part(b.program, b.loads, b.dyn, b.cons, b.v, b.ydot, t)
 
 
@@ -353,7 +341,7 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
 
     The tableau ``A`` (s, s), ``B``, ``C`` (s,) and the stage arithmetic are
     those of ``mbsim.integrators.ExplicitRungeKutta.step`` (``correct``: Lie
-    correction), each evaluation :func:`scene_derivative` at ``state`` (the
+    correction), each evaluation :func:`derivative_bundle`'s at ``state`` (the
     scene's state vector, which ``kin`` views). Work arrays: ``K`` (s, nt),
     ``dy`` (nt,), ``ys``, ``out`` (ny,); ``manifold`` = (eu_y, eu_t, rot_q,
     rot_v). With ``current``, the kinematics at ``(t0, y)`` were published

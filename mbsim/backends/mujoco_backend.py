@@ -176,7 +176,7 @@ class MujocoBackend(MultibodyBackend):
 
 
 class _CompiledScene:
-    """Contract item 11 on MuJoCo: ``_mujoco_kernels.scene_derivative`` /
+    """Contract item 11 on MuJoCo: ``_mujoco_kernels.derivative_bundle`` /
     ``propagate_rk`` on one :class:`~mbsim.backends._mujoco_kernels.SceneBundle`
     of the scene's, the program's and the integrator's arrays."""
 
