@@ -22,7 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-MODELS = REPO / "mbsim" / "models"
+MODELS = REPO / "mbsim" / "vehicles"
 
 
 def emit(tag: str, payload: Any) -> None:
@@ -205,14 +205,14 @@ def _program_loop() -> Callable:
     if not _LOOP:
         from numba import njit
 
-        from mbsim._model_kernels import run_program
+        from mbsim.compiled.interpreter import run_program
 
         @njit
         def loop(ops, i_start, ints, f_start, floats, arena, n, steps, t):  # noqa: ANN001
             for _ in range(steps):
                 run_program(ops, i_start, ints, f_start, floats, arena, 0, n, t)
 
-        from mbsim.compiled import NO_PROGRAM
+        from mbsim.compiled.planner import NO_PROGRAM
 
         loop(*NO_PROGRAM, 1, 0.0)  # compile outside the timing
         _LOOP.append(loop)

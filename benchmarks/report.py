@@ -263,7 +263,7 @@ def kernel_section(results: dict) -> list[str]:
         return ["## Framework floor", "", status, ""]
     rows = [[r["configuration"], _f(r["us_per_evaluation"]), _f(r["derivative_us"])] for r in k["rows"]]
     return ["## Framework floor (no scene)", "",
-            "`mbsim.dynamics.DynamicObject` in a `Simulation`, RK4 at 0.1 s (`benchmarks/kernel.py`).",
+            "`mbsim.dynamic_object.DynamicObject` in a `Simulation`, RK4 at 0.1 s (`benchmarks/kernel.py`).",
             ""] + _table(["dynamics task", "us per eval, `sim.run` all included",
                           "`derivative()` alone (us)"], rows)
 
@@ -330,7 +330,7 @@ METHOD = """## Method
   evaluation between the scene's compiled calls, as a user's own Python model does; the
   other library models stay compiled. The plain mbsim rows run the library as shipped:
   library models (gravity, navigation, guidance, MRP feedback, wheel torques, profiles,
-  dynamics-task PIDs, recorders) as compiled programs (`mbsim/compiled.py`), and, where
+  dynamics-task PIDs, recorders) as compiled programs (`mbsim/compiled/planner.py`), and, where
   everything is compiled (one MuJoCo scene, a fixed-step integrator: the reaction
   wheels), the whole tick loop in one compiled call.
 - **accuracy**: the end state (qpos/qvel) of the run, and of a short run

@@ -89,7 +89,7 @@ from mbsim.fsw.arm_thruster_control import (
 )
 from mbsim.vehicle import VehicleDescription
 
-MODEL = Path(__file__).resolve().parents[1] / "mbsim" / "models" / "arm_thrusters.xml"
+MODEL = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "arm_thrusters.xml"
 FSW_PERIOD = 0.1  # s
 R0_N = np.array([0.6, -0.48, 0.64])  # m, |R0_N| = 1
 ROT_AXIS = np.array([1.0, -2.0, 2.0]) / 3.0

@@ -32,7 +32,7 @@ from mbsim.scenario import scenario_main
 from mbsim import RKF45, Scene, ScalarJointStateMsg, Simulation
 from mbsim.fsw import JointPID, generate_profiles
 
-MODEL = Path(__file__).resolve().parents[1] / "mbsim" / "models" / "branching_panels.xml"
+MODEL = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "branching_panels.xml"
 PANELS = ("10", "1p", "1n", "20", "2p", "2n")
 LEGS = (("10", "20"), ("1p", "2p"), ("1n", "2n"))  # deployment order (Fig. 4)
 STOWED = {"10": np.pi / 2, "1p": np.pi, "1n": np.pi, "20": np.pi, "2p": np.pi, "2n": np.pi}

@@ -32,7 +32,7 @@ from mbsim.fsw import (
 from mbsim.fsw.adapters import ScalarJointStatesToRWSpeed
 from mbsim.orbits import OrbitalElements, elements_to_rv
 
-MODEL = Path(__file__).resolve().parents[1] / "mbsim" / "models" / "reaction_wheels.xml"
+MODEL = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "reaction_wheels.xml"
 RPM = 2 * np.pi / 60
 WHEEL_U_MAX = 0.2  # N m
 WHEEL_JS = 50.0 / (6000 * RPM)  # kg m^2: HR16 small, 50 N m s at 6000 rpm

@@ -6,7 +6,7 @@ are small models that talk only through typed messages. Conventions:
 :mod:`mbsim.notation`.
 """
 
-from mbsim.dynamics import DynamicObject
+from mbsim.dynamic_object import DynamicObject
 from mbsim.errors import (
     ConfigurationError,
     IntegrationError,

@@ -79,7 +79,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mbsim._kernels import MRP_DEN_TOL, add_mrp3
+from mbsim.compiled.scene_kernels import MRP_DEN_TOL, add_mrp3
 
 __all__ = [
     "skew",

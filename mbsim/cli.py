@@ -50,9 +50,9 @@ def _run(args: argparse.Namespace, rest: list[str]) -> int:
         print(f"mbsim run: unknown scenario {args.name!r}; available: {', '.join(SCENARIOS)}",
               file=sys.stderr)
         return 2
-    from mbsim import _kernels
+    from mbsim.compiled import jit
 
-    if _kernels.cache_was_stale:
+    if jit.cache_was_stale:
         print("mbsim: first run since install or update: compiling the kernels (about half a "
               "minute, included in this run's wall time; cached for later runs)", file=sys.stderr)
     return int(load_scenario(args.name).main(rest) or 0)

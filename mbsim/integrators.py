@@ -5,9 +5,9 @@ them. An integrator therefore works with two sizes: the coordinates ``y``
 (``system.n_y``) and the tangent vectors ``dy`` (``system.n_t``) in which
 derivatives, stage combinations and errors live. The system describes the
 map between them once, as a :class:`Manifold`; the integrators apply it in
-compiled kernels (``mbsim._kernels``), so a stage costs one call.
+compiled kernels (``mbsim.compiled.scene_kernels``), so a stage costs one call.
 
-The system protocol (implemented by :class:`mbsim.dynamics.DynamicObject`):
+The system protocol (implemented by :class:`mbsim.dynamic_object.DynamicObject`):
 
 * ``n_y``, ``n_t``: sizes.
 * ``manifold``: a :class:`Manifold` of those sizes.
@@ -38,7 +38,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from mbsim import _kernels as _k
+from mbsim.compiled import scene_kernels as _k
 from mbsim.errors import ConfigurationError, IntegrationError
 
 __all__ = [

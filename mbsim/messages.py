@@ -500,7 +500,7 @@ class MessageGroup:
 
 class KernelSlots:
     """The slots of several message groups, addressed in one float64 array by
-    compiled kernels (``mbsim._kernels``).
+    compiled kernels (``mbsim.compiled.scene_kernels``).
 
     Element k of message i of group ``g`` is ``array[starts[g][i] + k]``, its
     write time ``array[times[g][i]]``. In practice every message lives in one
@@ -626,8 +626,8 @@ class Recorder:
         """A sampled recorder's update (see :mod:`mbsim.compiled`); None per write."""
         if not self._sampled:
             return None
-        from mbsim._model_kernels import OP_RECORD
-        from mbsim.compiled import CompiledUpdate
+        from mbsim.compiled.interpreter import OP_RECORD
+        from mbsim.compiled.planner import CompiledUpdate
 
         cu = CompiledUpdate(OP_RECORD, self)
         cu.ints.append(cu.slot_offset(self.msg))

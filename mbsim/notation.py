@@ -22,7 +22,7 @@ Attitude
 
 State convention (every backend)
     q, v follow MuJoCo's ``qpos``/``qvel`` layout; see
-    :mod:`mbsim.backends.base` for the details and :mod:`mbsim.dynamics` for the
+    :mod:`mbsim.backends.base` for the details and :mod:`mbsim.dynamic_object` for the
     integrated state vector.
 
 Units

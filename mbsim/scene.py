@@ -1,7 +1,7 @@
 """The Scene: a vehicle description loaded into a backend, exposed through messages.
 
 The scene is the paper's ``MJScene`` with a pluggable solver. It is a
-:class:`~mbsim.dynamics.DynamicObject` whose configuration block is the
+:class:`~mbsim.dynamic_object.DynamicObject` whose configuration block is the
 multibody state (see :mod:`mbsim.backends.base` for the state convention)::
 
     y_c  = [ q (nq) | v (nv) ]        dy_c = [ v (nv) | qacc (nv) ]
@@ -29,13 +29,13 @@ from typing import Any, Callable, Iterator, NoReturn
 import mujoco
 import numpy as np
 
-from mbsim import _kernels as _k
+from mbsim.compiled import scene_kernels as _k
 from mbsim import compiled as compiled_updates
-from mbsim.compiled import NO_PROGRAM
+from mbsim.compiled.planner import NO_PROGRAM
 from mbsim.attitude import mrp_to_quat
 from mbsim.backends import get_backend_class
 from mbsim.backends.base import MultibodyBackend
-from mbsim.dynamics import NS_PER_S, DynamicObject
+from mbsim.dynamic_object import NS_PER_S, DynamicObject
 from mbsim.errors import ConfigurationError, IntegrationError, unknown_name
 from mbsim.integrators import Integrator
 from mbsim.messages import (
@@ -1070,7 +1070,7 @@ class Scene(DynamicObject):
 
     def event_error(self, y0: np.ndarray, y1: np.ndarray, scale: np.ndarray) -> float:
         """Arrivals at joint stops within a step, scaled by the tolerance (see
-        :func:`mbsim._kernels.stop_crossing_error`): an adaptive integrator
+        :func:`mbsim.compiled.scene_kernels.stop_crossing_error`): an adaptive integrator
         shortens the step until the arrival is located to its tolerance, so the
         impact at the step's end finds the joint (almost) on its limit."""
         if not len(self._lim_q):

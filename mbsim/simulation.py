@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from mbsim.compiled import ModelSequence, combine
-from mbsim.dynamics import NS_PER_S, DynamicObject
+from mbsim.compiled.planner import ModelSequence, combine
+from mbsim.dynamic_object import NS_PER_S, DynamicObject
 from mbsim.errors import CheckpointError, ConfigurationError, NonFiniteError, unknown_name
 from mbsim.messages import Message, Recorder
 from mbsim.model import Model

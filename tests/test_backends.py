@@ -17,7 +17,7 @@ from mbsim.validate import describe_model, format_report, random_state, validate
 from mbsim.vehicle import load_mjcf, load_vehicle
 from trees import random_tree_xml
 
-MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "models"
+MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles"
 PAPER = ["arm_thrusters.xml", "branching_panels.xml", "reaction_wheels.xml"]
 BACKENDS = ["mujoco", "pinocchio"]
 TREES = [  # (seed, keyword arguments of random_tree_xml)

@@ -29,7 +29,7 @@ from mbsim.errors import CheckpointError
 from mbsim.fsw import SimpleNav
 from mbsim.messages import MassPropertiesMsg, SingleActuatorMsg
 
-RW = Path(__file__).resolve().parents[1] / "mbsim" / "models" / "reaction_wheels.xml"
+RW = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "reaction_wheels.xml"
 BACKENDS = ["mujoco", "pinocchio"]
 SCENARIO = load_scenario("rw_attitude_control")
 

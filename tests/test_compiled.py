@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import mbsim.compiled as compiled
-from mbsim.compiled import ModelSequence
+from mbsim.compiled.planner import ModelSequence
 from mbsim.effects.gravity import NBodyGravity
 from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
 from mbsim.errors import NotWrittenError
@@ -164,7 +164,7 @@ def test_point_mass_gravity_in_the_dynamics_task():
 
     from mbsim import RK4, Scene, Simulation
 
-    model = Path(compiled.__file__).parent / "models" / "reaction_wheels.xml"
+    model = Path(compiled.__file__).parents[1] / "vehicles" / "reaction_wheels.xml"
     sim = Simulation()
     sim.add_task("t", 1.0)
     scene = Scene.from_file(model, integrator=RK4())
@@ -273,7 +273,7 @@ def test_joint_pid_in_a_dynamics_task_is_compiled_and_exact():
     from mbsim import RK4, Scene, Simulation
     from mbsim.fsw import JointPID
 
-    model = Path(compiled.__file__).parent / "models" / "reaction_wheels.xml"
+    model = Path(compiled.__file__).parents[1] / "vehicles" / "reaction_wheels.xml"
     sim = Simulation()
     sim.add_task("t", 0.5)
     scene = Scene.from_file(model, integrator=RK4())

@@ -8,7 +8,7 @@ import pytest
 from mbsim import RKF45, RK4, Scene, ScalarJointStateMsg, Simulation, SingleActuatorMsg
 from mbsim.attitude import mrp_to_dcm
 
-MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "models"
+MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles"
 BACKENDS = ["mujoco", "pinocchio"]
 
 ARM = """<mujoco><worldbody>

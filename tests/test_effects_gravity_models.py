@@ -9,7 +9,7 @@ import pytest
 from scipy.special import eval_legendre
 
 from mbsim.attitude import mrp_to_dcm
-from mbsim.dynamics import DynamicObject
+from mbsim.dynamic_object import DynamicObject
 from mbsim.effects.gravity_models import (
     J2_EARTH,
     J3_EARTH,

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from mbsim.dynamics import DynamicObject
+from mbsim.dynamic_object import DynamicObject
 from mbsim.effects.joint_motor import JointMotor
 from mbsim.errors import UnlinkedInputError
 from mbsim.integrators import RK4

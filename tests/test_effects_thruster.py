@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from mbsim.dynamics import DynamicObject
+from mbsim.dynamic_object import DynamicObject
 from mbsim.effects.thruster import G0, MassFlowMsg, Thruster, ThrusterOnTimeCmdMsg
 from mbsim.errors import ConfigurationError, UnlinkedInputError
 from mbsim.integrators import RK4, RKF45

@@ -47,7 +47,7 @@ from mbsim.messages import _ARENA
 from mbsim.orbits import OrbitalElements, elements_to_rv
 from mbsim.vehicle import load_vehicle
 
-MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "models"
+MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles"
 RW = MODELS / "reaction_wheels.xml"
 BACKENDS = ["mujoco", "pinocchio"]
 
@@ -483,7 +483,7 @@ def test_scene_warnings_are_warnings_not_errors():
 
 
 # -- under load: a day in orbit ----------------------------------------------------
-# The reaction-wheel vehicle (mbsim/models/reaction_wheels.xml) with NBodyGravity
+# The reaction-wheel vehicle (mbsim/vehicles/reaction_wheels.xml) with NBodyGravity
 # (PointMassGravityModel, mu = MU_EARTH) on all four bodies, the bus tumbling and the
 # three free wheels spinning at 100, 200 and 300 rpm, no actuators, RK4 at 10 s.
 # Checked every simulated hour: the bus quaternion stays unit to 1e-12, the total

@@ -9,7 +9,7 @@ import pytest
 from mbsim import DOP853, RK4, ConfigurationError, Scene, Simulation, UnknownNameError
 from mbsim.attitude import mrp_to_dcm, quat_to_dcm
 
-MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "models"
+MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles"
 BACKENDS = ["mujoco", "pinocchio"]
 
 CUBE = """
@@ -210,7 +210,7 @@ def test_duplicate_actuator_name():
 
 @pytest.mark.parametrize("n", [5, 40])
 def test_frame_attitude_conversion_is_robust_near_180_degrees(n):
-    from mbsim._kernels import mrp_from_dcm_NF
+    from mbsim.compiled.scene_kernels import mrp_from_dcm_NF
     from mbsim.attitude import dcm_to_mrp
 
     rng = np.random.default_rng(n)

@@ -21,10 +21,10 @@ import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
-from mbsim._kernels import (assemble_loads, constraint_rows, finish_scene_derivative, jit,
-                            jit_inline, publish_kinematics, rk_combine, shift_to_origin,
-                            solve_constraints)
-from mbsim._model_kernels import run_program
+from mbsim.compiled.jit import jit, jit_inline
+from mbsim.compiled.scene_kernels import (assemble_loads, constraint_rows, finish_scene_derivative,
+    publish_kinematics, rk_combine, shift_to_origin, solve_constraints)
+from mbsim.compiled.interpreter import run_program
 
 __all__ = ["forward_kinematics", "forward_dynamics", "derivative_bundle", "scene_dynamics",
            "scene_kinematics", "propagate_rk", "run_ticks", "solve_m", "system_com"]
@@ -94,11 +94,11 @@ def scene_kinematics(galilean: bool, shift: tuple, m: int, d: int, qpos: np.ndar
                      frame_pos_F_B: np.ndarray, frame_dcm_BF: np.ndarray, publish: tuple,
                      t: float) -> None:
     """``MultibodyBackend.scene_kinematics`` in one call: with ``galilean`` the
-    shift to the co-moving origin (``mbsim._kernels.shift_to_origin(*shift)``),
+    shift to the co-moving origin (``mbsim.compiled.scene_kernels.shift_to_origin(*shift)``),
     the state (``shift[4:6]`` if shifted, else ``shift[0:2]``) into mjData's
     ``qpos``/``qvel``, :func:`forward_kinematics` into the frame outputs
     ``publish[0:4]`` (r_N, v_N, dcm_NF, omega_F), then
-    ``mbsim._kernels.publish_kinematics(*publish, t)``."""
+    ``mbsim.compiled.scene_kernels.publish_kinematics(*publish, t)``."""
     if galilean:
         shift_to_origin(*shift)
         qpos[:] = shift[4]
@@ -145,7 +145,7 @@ def scene_dynamics(loads: tuple, m: int, d: int, frame_body: np.ndarray, r_N: np
                    xipos: np.ndarray, xfrc: np.ndarray, qfrc: np.ndarray, qacc_d: np.ndarray,
                    qacc: np.ndarray) -> None:
     """``MultibodyBackend.scene_dynamics`` in one call:
-    ``mbsim._kernels.assemble_loads(*loads)``, then :func:`forward_dynamics` under
+    ``mbsim.compiled.scene_kernels.assemble_loads(*loads)``, then :func:`forward_dynamics` under
     the generalized forces and frame wrenches it filled (``loads[-2:]``)."""
     assemble_loads(*loads)
     forward_dynamics(m, d, loads[-2], loads[-1], frame_body, r_N, xipos, xfrc, qfrc, qacc_d,
@@ -209,9 +209,9 @@ def _dynamics_part(program: tuple, loads: tuple, dyn: tuple, cons: tuple, v: np.
                    ydot: np.ndarray, t: float) -> float:
     """The dynamics-task program (``program``: run_program's arguments with n),
     :func:`scene_dynamics` ``(loads, *dyn)``, then the joint locks and stops in
-    contact (``cons`` = (active, the rows of ``mbsim._kernels.constraint_rows``,
+    contact (``cons`` = (active, the rows of ``mbsim.compiled.scene_kernels.constraint_rows``,
     its buffers, a (rows, nv) work array for M^-1 rows, the force arguments of
-    ``mbsim._kernels.solve_constraints``), as ``Scene._apply_constraints``),
+    ``mbsim.compiled.scene_kernels.solve_constraints``), as ``Scene._apply_constraints``),
     then ydot = [v, qacc]; returns the non-finite checksum."""
     g = program
     run_program(g[0], g[1], g[2], g[3], g[4], g[5], 0, g[6], t)

@@ -24,9 +24,10 @@ import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
-from mbsim._kernels import (assemble_loads, constraint_rows, finish_scene_derivative, jit,
-                            publish_kinematics, rk_combine, shift_to_origin, solve_constraints)
-from mbsim._model_kernels import run_program
+from mbsim.compiled.jit import jit
+from mbsim.compiled.scene_kernels import (assemble_loads, constraint_rows, finish_scene_derivative,
+    publish_kinematics, rk_combine, shift_to_origin, solve_constraints)
+from mbsim.compiled.interpreter import run_program
 
 __all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
            "mass_matrix_to_world", "SceneBundle", "scene_bundle", "before_kinematics",
@@ -193,15 +194,15 @@ class SceneBundle(structref.StructRefProxy):
     """The arrays of a scene evaluation, passed as one object (numba unboxes
     each array argument of a call, ~0.08 us apiece; a structref once).
 
-    Fields: ``pre`` = (galilean, shift (``mbsim._kernels.shift_to_origin``'s
+    Fields: ``pre`` = (galilean, shift (``mbsim.compiled.scene_kernels.shift_to_origin``'s
     8 arrays), then :func:`set_state`'s arguments after q, v); ``mid`` =
     (has_frames, :func:`frames`' arguments, ``publish`` (the arguments of
     ``publish_kinematics`` but t), ``loads`` (of ``assemble_loads``), then
     :func:`loads`' arguments after frame_wrench_N but tau); ``post`` = (qacc,
     quat, free_quat, free_lin, omega_x_v, v, ydot); ``program`` (as
-    ``mbsim._model_kernels.run_program``'s arguments with n); ``cons`` = the
+    ``mbsim.compiled.interpreter.run_program``'s arguments with n); ``cons`` = the
     joint constraints (active, the rows and buffers of
-    ``mbsim._kernels.constraint_rows``, an (nv, nv) M^-1 work array, a (rows,
+    ``mbsim.compiled.scene_kernels.constraint_rows``, an (nv, nv) M^-1 work array, a (rows,
     nv) one, the force arguments of ``solve_constraints``); ``rk`` = the
     Runge-Kutta arrays of :func:`stage_start` (A, B, correct, K, dy, ys, out,
     eu_y, eu_t, rot_q, rot_v, the scene's state vector).
@@ -316,7 +317,7 @@ def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float) -> float:
 @jit
 def stage_start(b: SceneBundle, y: np.ndarray, i: int, h: float) -> None:
     """Stage i of a step from ``y`` (ny,) of size h: the previous stage's ydot
-    into K[i-1], the stage state (``mbsim._kernels.rk_combine``, as
+    into K[i-1], the stage state (``mbsim.compiled.scene_kernels.rk_combine``, as
     ``ExplicitRungeKutta.step``) into the scene's state, then pin's q, v
     (:func:`before_kinematics`)."""
     A, B, correct, K, dy, ys, out, eu_y, eu_t, rot_q, rot_v, state = b.rk

@@ -33,7 +33,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from mbsim import _kernels as _k
+from mbsim.compiled import scene_kernels as _k
 from mbsim.errors import UnsupportedFeatureError
 
 from mbsim.vehicle import VehicleDescription
@@ -136,7 +136,7 @@ class MultibodyBackend(abc.ABC):
     9. No method may print, and every error names the body, joint or frame.
     10. The per-evaluation methods (``set_state``, ``forward_kinematics``,
         ``forward_dynamics``, ``solve_mass_matrix``) run thousands of times a
-        second: keep their arithmetic in compiled kernels (``mbsim._kernels``
+        second: keep their arithmetic in compiled kernels (``mbsim.compiled.scene_kernels``
         conventions; the MuJoCo and Pinocchio backends each have a kernel
         module), since a numpy call on a 3-vector costs more than a small
         vehicle's whole forward dynamics.
@@ -303,10 +303,10 @@ class MultibodyBackend(abc.ABC):
 
     def scene_kinematics(self, galilean: bool, shift: tuple, publish: tuple, t: float) -> None:
         """One evaluation's kinematics for :class:`mbsim.scene.Scene`, given its
-        kernel arguments: with ``galilean``, ``mbsim._kernels.shift_to_origin(*shift)``
+        kernel arguments: with ``galilean``, ``mbsim.compiled.scene_kernels.shift_to_origin(*shift)``
         and ``set_state`` of the shifted state (``shift[4:6]``), else of
         ``shift[0:2]``; ``forward_kinematics()``; then
-        ``mbsim._kernels.publish_kinematics(*publish, t)``. A backend whose
+        ``mbsim.compiled.scene_kernels.publish_kinematics(*publish, t)``. A backend whose
         kinematics is a compiled kernel overrides this to do all of it in one
         call: from Python each call costs about a microsecond.
         """
@@ -320,7 +320,7 @@ class MultibodyBackend(abc.ABC):
 
     def scene_dynamics(self, loads: tuple) -> np.ndarray:
         """One evaluation's forward dynamics for the scene:
-        ``mbsim._kernels.assemble_loads(*loads)`` (which fills ``tau`` =
+        ``mbsim.compiled.scene_kernels.assemble_loads(*loads)`` (which fills ``tau`` =
         ``loads[-2]`` and the frame wrenches ``loads[-1]``), then
         ``forward_dynamics`` under them; returns qacc. Fused like
         :meth:`scene_kinematics` where the backend can."""

@@ -28,9 +28,9 @@ from typing import Callable
 
 import numpy as np
 
-from mbsim._kernels import point_mass_forces
-from mbsim._model_kernels import OP_POINT_MASS_GRAVITY
-from mbsim.compiled import CompiledUpdate
+from mbsim.compiled.scene_kernels import point_mass_forces
+from mbsim.compiled.interpreter import OP_POINT_MASS_GRAVITY
+from mbsim.compiled.planner import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.effects.gravity_models import PointMassGravityModel
 from mbsim.messages import (FrameStateMsg, InertialForceAtSiteMsg, InMsg, KernelSlots,

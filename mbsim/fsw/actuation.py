@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mbsim._model_kernels import OP_RW_MOTOR_TORQUE
-from mbsim.compiled import CompiledUpdate
+from mbsim.compiled.interpreter import OP_RW_MOTOR_TORQUE
+from mbsim.compiled.planner import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import ArrayMotorTorqueMsg, CmdTorqueBodyMsg

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from mbsim.compiled import CompiledUpdate, set_copy_update
+from mbsim.compiled.planner import CompiledUpdate, set_copy_update
 from mbsim.errors import ConfigurationError
 from mbsim.fsw.messages import RWSpeedMsg
 from mbsim.messages import InMsg, MessageGroup, ScalarJointStateMsg

@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mbsim._model_kernels import OP_JOINT_PID, OP_MRP_FEEDBACK
-from mbsim.compiled import CompiledUpdate
+from mbsim.compiled.interpreter import OP_JOINT_PID, OP_MRP_FEEDBACK
+from mbsim.compiled.planner import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import (

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mbsim._model_kernels import OP_ATTITUDE_ERROR
+from mbsim.compiled.interpreter import OP_ATTITUDE_ERROR
 from mbsim.attitude import add_mrp, mrp_shadow, mrp_to_dcm, sub_mrp
-from mbsim.compiled import CompiledUpdate, set_copy_update
+from mbsim.compiled.planner import CompiledUpdate, set_copy_update
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import AttGuidMsg, AttRefMsg, NavAttMsg
 from mbsim.messages import InMsg

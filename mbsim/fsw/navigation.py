@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mbsim.attitude import add_mrp
-from mbsim.compiled import CompiledUpdate, set_copy_update
+from mbsim.compiled.planner import CompiledUpdate, set_copy_update
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import NavAttMsg, NavTransMsg

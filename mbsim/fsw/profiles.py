@@ -21,8 +21,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mbsim._model_kernels import OP_CUBIC, OP_TRAPEZOID
-from mbsim.compiled import CompiledUpdate
+from mbsim.compiled.interpreter import OP_CUBIC, OP_TRAPEZOID
+from mbsim.compiled.planner import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import ArrayMsg

@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from mbsim._model_kernels import OP_NOTHING
-from mbsim.compiled import CompiledUpdate, ModelSequence
+from mbsim.compiled.interpreter import OP_NOTHING
+from mbsim.compiled.planner import CompiledUpdate, ModelSequence
 from mbsim.messages import bump_wiring
 from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
 from mbsim.integrators import RK4, Integrator, Manifold

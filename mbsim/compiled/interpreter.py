@@ -17,7 +17,7 @@ arena offset of its first element, a message's write time by its slot start):
   size) * n_copy, n_stamp, time slot * n_stamp]``: ``arena[dst:dst+size] =
   F[f0:f0+size]``, then the copies, then every listed message stamped.
 * ``OP_POINT_MASS_GRAVITY``: ``I = [n, r * n, m * n, force * n, time * n]``,
-  ``F = [mu]`` (:func:`mbsim._kernels.point_mass_forces`).
+  ``F = [mu]`` (:func:`mbsim.compiled.scene_kernels.point_mass_forces`).
 * ``OP_ATTITUDE_ERROR``: ``I`` = sigma_BN, omega_BN_B, sigma_R0N, omega_RN_N,
   domega_RN_N, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, guid time;
   ``F = sigma_R0R`` (3).
@@ -49,7 +49,8 @@ import numpy as np
 from numba import carray, types
 from numba.extending import intrinsic
 
-from mbsim._kernels import add_mrp3, jit, point_mass_forces
+from mbsim.compiled.jit import jit
+from mbsim.compiled.scene_kernels import add_mrp3, point_mass_forces
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR", "OP_MRP_FEEDBACK",
            "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC", "OP_JOINT_PID",

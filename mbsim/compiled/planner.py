@@ -3,7 +3,7 @@
 A Python model update costs 3-20 us on 3-vectors, mostly interpreter and numpy
 call overhead; at 10 Hz flight software and four evaluations per step that is
 more than the dynamics. A model may therefore also describe its update as a
-:class:`CompiledUpdate`: an opcode of :mod:`mbsim._model_kernels` with the arena
+:class:`CompiledUpdate`: an opcode of :mod:`mbsim.compiled.interpreter` with the arena
 offsets of the message fields it reads and writes and its parameters.
 :class:`ModelSequence` runs a list of models in order (a task, or a scene's
 dynamics task) and executes each run of consecutive compiled models as one
@@ -37,19 +37,14 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-from mbsim import _model_kernels as _mk
+import mbsim.compiled
+from mbsim.compiled import interpreter as _mk
 from mbsim.messages import _ARENA, ArenaSlot, InMsg, Message, wiring_version
 
-__all__ = ["CompiledUpdate", "ModelSequence", "set_copy_update", "enabled"]
-
-#: False runs every model's Python ``update`` and every scene evaluation in
-#: Python (to compare, or to debug step by step); takes effect at the next
-#: ``Simulation.run``.
-enabled = True
-
+__all__ = ["CompiledUpdate", "ModelSequence", "set_copy_update", "combine", "NO_PROGRAM"]
 
 class CompiledUpdate:
-    """A model's update as one kernel of :mod:`mbsim._model_kernels`.
+    """A model's update as one kernel of :mod:`mbsim.compiled.interpreter`.
 
     Build it with the offset helpers, in the layout the opcode documents::
 
@@ -141,7 +136,7 @@ class _Unlinked(Exception):
 
 
 class _Program:
-    """Consecutive compiled updates as the arrays of :func:`mbsim._model_kernels.run_program`."""
+    """Consecutive compiled updates as the arrays of :func:`mbsim.compiled.interpreter.run_program`."""
 
     def __init__(self, models: list[Any], updates: list[CompiledUpdate], block: int,
                  changes: list[int] | None = None) -> None:
@@ -254,7 +249,7 @@ class ModelSequence:
 
     def program_args(self) -> tuple | None:
         """Arguments ``(ops, i_start, ints, f_start, floats, arena, n)`` of
-        :func:`mbsim._model_kernels.run_program` (from 0 to n) that do what
+        :func:`mbsim.compiled.interpreter.run_program` (from 0 to n) that do what
         :meth:`run` does, when that is one compiled call: every model compiled
         into one program whose inputs were all checked (rule 3), or no models.
         None otherwise."""
@@ -275,7 +270,7 @@ NO_PROGRAM = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
 
 def _compiled_update(model: Any) -> CompiledUpdate | None:
     make = getattr(model, "compiled_update", None)
-    if make is None or not enabled:
+    if make is None or not mbsim.compiled.enabled:
         return None
     try:
         update = make()
@@ -313,7 +308,7 @@ def set_copy_update(model: Any, sets: Sequence[tuple[Message, str, Any]] = (),
 
 def combine(sequences: Sequence[ModelSequence]) -> tuple | None:
     """Several sequences as one program: ``(args, firsts, stops)`` with ``args``
-    the first six arguments of :func:`mbsim._model_kernels.run_program` and
+    the first six arguments of :func:`mbsim.compiled.interpreter.run_program` and
     sequence k its models ``firsts[k]:stops[k]``; None unless every sequence is
     one checked program (or empty) and all lie in one arena block."""
     models: list[Any] = []
