@@ -22,7 +22,6 @@ import time
 from typing import Any
 
 import numpy as np
-
 from bsk_common import run  # noqa: F401  (one sim.ExecuteSimulation to the duration)
 from common import Unavailable, build_setup, load_example, run_parameter
 
@@ -101,10 +100,16 @@ def _build(module: Any, counter: Any = None) -> dict:
     from Basilisk.architecture import messaging, sysModel
     from Basilisk.simulation import mujoco
     from Basilisk.utilities import SimulationBaseClass, macros
+
     from mbsim.attitude import quat_to_mrp
     from mbsim.messages import Recorder
-    from mbsim.scene import (ForceActuator, ForceTorqueActuator, InertialForceActuator,
-                             SingleActuator, TorqueActuator)
+    from mbsim.scene import (
+        ForceActuator,
+        ForceTorqueActuator,
+        InertialForceActuator,
+        SingleActuator,
+        TorqueActuator,
+    )
 
     msim, mscene, _ = build_setup(module, "mujoco")
     if len(msim.tasks) != 1:

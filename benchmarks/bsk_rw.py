@@ -34,8 +34,14 @@ def import_basilisk() -> None:
     from Basilisk.architecture import messaging, sysModel  # noqa: F401
     from Basilisk.fswAlgorithms import attTrackingError, inertial3D, mrpFeedback, rwMotorTorque  # noqa: F401
     from Basilisk.simulation import (  # noqa: F401
-        NBodyGravity, arrayMotorTorqueToSingleActuators, mujoco, pointMassGravityModel,
-        saturationSingleActuator, scalarJointStatesToRWSpeed, simpleNav, svIntegrators,
+        NBodyGravity,
+        arrayMotorTorqueToSingleActuators,
+        mujoco,
+        pointMassGravityModel,
+        saturationSingleActuator,
+        scalarJointStatesToRWSpeed,
+        simpleNav,
+        svIntegrators,
     )
     from Basilisk.utilities import SimulationBaseClass, macros, orbitalMotion  # noqa: F401
 
@@ -51,8 +57,14 @@ def build(name: str, x: float, counter: Any = None) -> dict:
     from Basilisk.architecture import messaging
     from Basilisk.fswAlgorithms import attTrackingError, inertial3D, mrpFeedback, rwMotorTorque
     from Basilisk.simulation import (
-        NBodyGravity, arrayMotorTorqueToSingleActuators, mujoco, pointMassGravityModel,
-        saturationSingleActuator, scalarJointStatesToRWSpeed, simpleNav, svIntegrators,
+        NBodyGravity,
+        arrayMotorTorqueToSingleActuators,
+        mujoco,
+        pointMassGravityModel,
+        saturationSingleActuator,
+        scalarJointStatesToRWSpeed,
+        simpleNav,
+        svIntegrators,
     )
     from Basilisk.utilities import SimulationBaseClass, macros, orbitalMotion
 

@@ -14,9 +14,23 @@ import statistics
 import sys
 import traceback
 
-from common import (Unavailable, build_setup, emit, end_state, evaluation_cost_us, heap_peak_mib,
-                    integrator_label, joint_layout, load_example, now, peak_rss_mib,
-                    reference_integrator, run_example, run_parameter, task_periods)
+from common import (
+    Unavailable,
+    build_setup,
+    emit,
+    end_state,
+    evaluation_cost_us,
+    heap_peak_mib,
+    integrator_label,
+    joint_layout,
+    load_example,
+    now,
+    peak_rss_mib,
+    reference_integrator,
+    run_example,
+    run_parameter,
+    task_periods,
+)
 
 # The heap is measured on the short run (x / 10) under tracemalloc, which slows Python
 # code several-fold: only where that run is short (the suite has a time budget).

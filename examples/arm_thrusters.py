@@ -76,17 +76,20 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
-from mbsim.scenario import scenario_main
 from mbsim import RKF45, Scene, Simulation
 from mbsim.attitude import quat_to_dcm
 from mbsim.fsw.arm_thruster_control import (
-    ArmJointControl, ArmLayout, ArmThrusterAllocation, HubPoseFeedback,
+    ArmJointControl,
+    ArmLayout,
+    ArmThrusterAllocation,
+    HubPoseFeedback,
 )
+from mbsim.scenario import scenario_main
 from mbsim.vehicle import VehicleDescription
 
 MODEL = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "arm_thrusters.xml"

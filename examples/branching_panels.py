@@ -23,14 +23,14 @@ Writes DIR/branching_panels.png (Fig. 6) and DIR/branching_panels.json.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
-from mbsim.scenario import scenario_main
-from mbsim import RKF45, Scene, ScalarJointStateMsg, Simulation
+from mbsim import RKF45, ScalarJointStateMsg, Scene, Simulation
 from mbsim.fsw import JointPID, generate_profiles
+from mbsim.scenario import scenario_main
 
 MODEL = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "branching_panels.xml"
 PANELS = ("10", "1p", "1n", "20", "2p", "2n")

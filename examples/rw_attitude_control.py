@@ -16,21 +16,26 @@ and DIR/rw_attitude_control.json (metrics).
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
-from mbsim.scenario import scenario_main
 from mbsim import RK4, Scene, Simulation
 from mbsim.effects.gravity import NBodyGravity
 from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
 from mbsim.fsw import (
-    AttitudeTrackingError, InertialPointing, MrpFeedback, RWArrayConfigMsg, RwMotorTorque,
-    SimpleNav, VehicleConfigMsg,
+    AttitudeTrackingError,
+    InertialPointing,
+    MrpFeedback,
+    RWArrayConfigMsg,
+    RwMotorTorque,
+    SimpleNav,
+    VehicleConfigMsg,
 )
 from mbsim.fsw.adapters import ScalarJointStatesToRWSpeed
 from mbsim.orbits import OrbitalElements, elements_to_rv
+from mbsim.scenario import scenario_main
 
 MODEL = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "reaction_wheels.xml"
 RPM = 2 * np.pi / 60

@@ -10,8 +10,19 @@ from mbsim.effects.ephemeris import JD_J2000, moon_position, sun_position, third
 from mbsim.effects.fuel_tank import FuelTank
 from mbsim.effects.gravity import NBodyGravity
 from mbsim.effects.gravity_models import (
-    AU, G0, J2_EARTH, J3_EARTH, J4_EARTH, MU_EARTH, MU_MOON, MU_SUN, OMEGA_EARTH, R_EARTH,
-    GravityModel, PointMassGravityModel, ZonalHarmonicsGravityModel,
+    AU,
+    G0,
+    J2_EARTH,
+    J3_EARTH,
+    J4_EARTH,
+    MU_EARTH,
+    MU_MOON,
+    MU_SUN,
+    OMEGA_EARTH,
+    R_EARTH,
+    GravityModel,
+    PointMassGravityModel,
+    ZonalHarmonicsGravityModel,
 )
 from mbsim.effects.joint_motor import JointMotor
 from mbsim.effects.srp import SOLAR_PRESSURE_1AU, SolarRadiationPressure

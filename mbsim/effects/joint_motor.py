@@ -9,6 +9,7 @@ owns a continuous state that is integrated with the multibody state.
 from __future__ import annotations
 
 import math
+
 from mbsim.effects.gravity_models import _positive, _real
 from mbsim.errors import ConfigurationError
 from mbsim.messages import InMsg, SingleActuatorMsg

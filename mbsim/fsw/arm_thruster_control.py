@@ -34,8 +34,9 @@ body; all vectors in B unless named otherwise. Units SI, angles in radians.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
