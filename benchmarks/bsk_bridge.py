@@ -67,7 +67,8 @@ class _Plant:
         return body.getSite(frame.name)
 
     def joint(self, joint_id: int) -> Any:
-        return self.body(int(self.v.joints.body[joint_id])).getScalarJoint(self.v.joints.names[joint_id])
+        body = self.body(int(self.v.joints.body[joint_id]))
+        return body.getScalarJoint(self.v.joints.names[joint_id])
 
 
 def _scene_messages(mscene: Any) -> tuple[dict, dict, set]:
@@ -80,7 +81,8 @@ def _scene_messages(mscene: Any) -> tuple[dict, dict, set]:
             joints[id(j.state_dot_out_msg)] = (j, "stateDotOutMsg")
         constant = {id(b.mass_properties_out_msg) for b in mscene._bodies.values()}
     except AttributeError as exc:
-        raise Unavailable(f"mbsim's Scene internals changed ({exc}); update benchmarks/bsk_bridge.py")
+        raise Unavailable(f"mbsim's Scene internals changed ({exc}); "
+                          "update benchmarks/bsk_bridge.py") from exc
     others = {id(m) for m in mscene.output_messages()} - constant
     return frames, joints, others
 
@@ -151,7 +153,8 @@ def _build(module: Any, counter: Any = None) -> dict:
                     bsk = getattr(plant.joint(joint.id), attr)
                     bridges[id(src)] = (type(src)(f"bridge.{src.name}"), bsk, "joint")
                 elif id(src) in others:
-                    raise Unavailable(f"{inp.label} reads {src.name}, which the bridge does not translate")
+                    raise Unavailable(f"{inp.label} reads {src.name}, "
+                                      "which the bridge does not translate")
                 else:
                     continue  # written by the script or by another FSW model
             inp.subscribe_to(bridges[id(src)][0])
@@ -179,7 +182,8 @@ def _build(module: Any, counter: Any = None) -> dict:
                       act.ctrl_range)]
         elif isinstance(act, (TorqueActuator, ForceActuator, ForceTorqueActuator)):
             site = plant.frame(act.frame)
-            adders = {TorqueActuator: bscene.addTorqueActuator, ForceActuator: bscene.addForceActuator,
+            adders = {TorqueActuator: bscene.addTorqueActuator,
+                      ForceActuator: bscene.addForceActuator,
                       ForceTorqueActuator: bscene.addForceTorqueActuator}
             bact = adders[type(act)](act.name, site)
             pairs = []
@@ -188,9 +192,11 @@ def _build(module: Any, counter: Any = None) -> dict:
                               messaging.ForceAtSiteMsgPayload(), "force_S", act.force_in_msg, None))
             if isinstance(act, (TorqueActuator, ForceTorqueActuator)):
                 pairs.append((bact.torqueInMsg, messaging.TorqueAtSiteMsg(),
-                              messaging.TorqueAtSiteMsgPayload(), "torque_S", act.torque_in_msg, None))
+                              messaging.TorqueAtSiteMsgPayload(), "torque_S", act.torque_in_msg,
+                              None))
         elif isinstance(act, InertialForceActuator):
-            raise Unavailable(f"{act.name}: Basilisk's MJScene has no inertial-frame force actuator")
+            raise Unavailable(
+                f"{act.name}: Basilisk's MJScene has no inertial-frame force actuator")
         else:
             raise Unavailable(f"{act.name}: actuator type {type(act).__name__} not bridged")
         for bsk_in, bsk_msg, payload, field, mbsim_in, ctrl in pairs:

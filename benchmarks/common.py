@@ -65,7 +65,8 @@ def load_example(name: str) -> Any:
     except FileNotFoundError:
         raise Unavailable(f"examples/{name}.py does not exist yet") from None
     except Exception as exc:  # an example under construction may not import yet
-        raise Unavailable(f"examples/{name}.py does not import: {type(exc).__name__}: {exc}") from None
+        raise Unavailable(
+            f"examples/{name}.py does not import: {type(exc).__name__}: {exc}") from None
     missing = [f for f in ("build", "run") if not callable(getattr(module, f, None))]
     if missing:
         raise Unavailable(f"examples/{name}.py has no {' or '.join(f + '()' for f in missing)}")

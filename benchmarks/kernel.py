@@ -40,7 +40,8 @@ def _configs():
     return {
         "empty dynamics task": lambda: make([]),
         "10 models, update() does nothing": lambda: make([Idle(f"idle{i}") for i in range(10)]),
-        "10 models, one state each (dx/dt = -x)": lambda: make([Decay(f"decay{i}") for i in range(10)]),
+        "10 models, one state each (dx/dt = -x)":
+            lambda: make([Decay(f"decay{i}") for i in range(10)]),
     }
 
 

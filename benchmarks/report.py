@@ -12,7 +12,8 @@ CONFIG_ORDER = ("mbsim-mujoco", "mbsim-pinocchio", "mbsim-mujoco-python-pid",
 LABELS = {"mbsim-mujoco": "mbsim, MuJoCo backend", "mbsim-pinocchio": "mbsim, Pinocchio backend",
           "mbsim-mujoco-python-pid": "mbsim, MuJoCo backend, PID in Python",
           "mbsim-pinocchio-python-pid": "mbsim, Pinocchio backend, PID in Python",
-          "basilisk": "Basilisk (MJScene)", "basilisk-python-pid": "Basilisk (MJScene), PID in Python",
+          "basilisk": "Basilisk (MJScene)",
+          "basilisk-python-pid": "Basilisk (MJScene), PID in Python",
           "bare-mujoco": "bare loop: `mj_forward`",
           "bare-pinocchio": "bare loop: `pin.aba`", "reference": "reference (mbsim, MuJoCo)"}
 # The target for the scenario with its joint PIDs in Python on both sides:
@@ -63,7 +64,8 @@ def state_errors(layout: list[dict], ref: dict, got: dict) -> dict[str, float]:
             err["dr"] = max(err["dr"], float(np.linalg.norm(q[a:a + 3] - qr[a:a + 3])))
             err["dv"] = max(err["dv"], float(np.linalg.norm(v[d:d + 3] - vr[d:d + 3])))
             err["dtheta"] = max(err["dtheta"], _angle(q[a + 3:a + 7], qr[a + 3:a + 7]))
-            err["domega"] = max(err["domega"], float(np.linalg.norm(v[d + 3:d + 6] - vr[d + 3:d + 6])))
+            err["domega"] = max(err["domega"],
+                                float(np.linalg.norm(v[d + 3:d + 6] - vr[d + 3:d + 6])))
         elif j["type"] == "ball":
             err["dq"] = max(err["dq"], _angle(q[a:a + 4], qr[a:a + 4]))
             err["dqd"] = max(err["dqd"], float(np.linalg.norm(v[d:d + 3] - vr[d:d + 3])))
@@ -75,8 +77,8 @@ def state_errors(layout: list[dict], ref: dict, got: dict) -> dict[str, float]:
 
 def _angle(p: np.ndarray, r: np.ndarray) -> float:
     p, r = p / np.linalg.norm(p), r / np.linalg.norm(r)
-    return float(2.0 * math.atan2(np.linalg.norm(r[0] * p[1:] - p[0] * r[1:] - np.cross(r[1:], p[1:])),
-                                  abs(float(r @ p))))
+    vector_part = r[0] * p[1:] - p[0] * r[1:] - np.cross(r[1:], p[1:])
+    return float(2.0 * math.atan2(np.linalg.norm(vector_part), abs(float(r @ p))))
 
 
 def _status(res: dict) -> str | None:
@@ -91,10 +93,11 @@ def scenario_section(name: str, sc: dict, mode: dict) -> list[str]:
     info, cfg = sc["info"], sc["configs"]
     out = [f"### {name}", "",
            f"`run(backend, {info['param']}={_f(sc['x'])})`: {_f(sc['simulated_s'])} s simulated; "
-           f"integrator {info['integrator']}; vehicle `{info['xml_rel']}` ({info['nbody']} bodies). "
+           f"integrator {info['integrator']}; vehicle `{info['xml_rel']}` "
+           f"({info['nbody']} bodies). "
            f"Wall: median [min–max] ×runs, each run on a fresh build ({mode['reps']} runs, or "
-           f"{mode['min_reps']} once a configuration has spent {_f(mode['budget_s'])} s); the first "
-           "run is the cold one that ends the whole-process time.", ""]
+           f"{mode['min_reps']} once a configuration has spent {_f(mode['budget_s'])} s); "
+           "the first run is the cold one that ends the whole-process time.", ""]
     head = ["configuration", "derivative evals", "wall, run alone (s)", "us / eval",
             "whole process (s)", "imports (s)", "peak RSS (MiB)", "Python heap, short run (MiB)"]
     rows = []
@@ -162,7 +165,8 @@ def _ratios(cfg: dict) -> list[str]:
             else:
                 r.append("–")
         if _ok(bare):
-            r += [_f(per_eval / bare["us_per_evaluation"]), _f(per_eval - bare["us_per_evaluation"]),
+            r += [_f(per_eval / bare["us_per_evaluation"]),
+                  _f(per_eval - bare["us_per_evaluation"]),
                   _f(bare["call_us"])]
         else:
             r += ["–", "–", "–"]
@@ -179,7 +183,8 @@ def _ratios(cfg: dict) -> list[str]:
     if with_py:
         head.append(f"PID in Python: wall / Basilisk's (target ≤ {_f(PYTHON_PID_TARGET)})")
     head += ["us per eval / bare loop's", "us per eval above the bare loop",
-             "backend call alone (us)", "one evaluation alone (us)", "of it in dynamics-task models (us)",
+             "backend call alone (us)", "one evaluation alone (us)",
+             "of it in dynamics-task models (us)",
              f"framework per evaluation (us, target ≤ {_f(OVERHEAD_TARGET_US)})"]
     note = []
     if with_py:
@@ -261,9 +266,11 @@ def kernel_section(results: dict) -> list[str]:
     status = _status(k)
     if status:
         return ["## Framework floor", "", status, ""]
-    rows = [[r["configuration"], _f(r["us_per_evaluation"]), _f(r["derivative_us"])] for r in k["rows"]]
+    rows = [[r["configuration"], _f(r["us_per_evaluation"]), _f(r["derivative_us"])]
+            for r in k["rows"]]
     return ["## Framework floor (no scene)", "",
-            "`mbsim.dynamic_object.DynamicObject` in a `Simulation`, RK4 at 0.1 s (`benchmarks/kernel.py`).",
+            "`mbsim.dynamic_object.DynamicObject` in a `Simulation`, RK4 at 0.1 s "
+            "(`benchmarks/kernel.py`).",
             ""] + _table(["dynamics task", "us per eval, `sim.run` all included",
                           "`derivative()` alone (us)"], rows)
 
@@ -276,10 +283,13 @@ def profile_section(results: dict) -> list[str]:
             out += [f"### {p['scenario']} ({p.get('backend', '?')})", "", status, ""]
             continue
         out += [f"### {p['scenario']}, {p['backend']} backend, {_f(p['simulated_s'])} s simulated",
-                "", f"{_f(p['profiled_us_per_evaluation'])} us per evaluation under the profiler.", ""]
+                "",
+                f"{_f(p['profiled_us_per_evaluation'])} us per evaluation under the profiler.",
+                ""]
         out += _table(["function (own time)", "us / eval", "calls / eval", "share"],
-                      [[f"`{r['where']}`", _f(r["us_per_evaluation"]), _f(r["calls_per_evaluation"]),
-                        f"{100 * r['share']:.0f} %"] for r in p["rows"]])
+                      [[f"`{r['where']}`", _f(r["us_per_evaluation"]),
+                        _f(r["calls_per_evaluation"]), f"{100 * r['share']:.0f} %"]
+                       for r in p["rows"]])
     if not out:
         return []
     return ["## Where the time goes (cProfile)", "",
@@ -354,9 +364,10 @@ def render(results: dict) -> str:
     env, mode = results["env"], results["mode"]
     out = ["# Benchmarks", "",
            f"Generated by `python benchmarks/run.py{' --quick' if mode['quick'] else ''}` on "
-           f"{env['date']} in {_f(results['suite_s'])} s. Machine: {env['cpu']}, {env['cores']} cores; "
-           f"Python {env['python']}, numpy {env['numpy']}, mujoco {env['mujoco']}, pin {env['pin']}, "
-           f"bsk {env['bsk']}; OPENBLAS_CORETYPE={env['openblas_coretype']}.", ""]
+           f"{env['date']} in {_f(results['suite_s'])} s. "
+           f"Machine: {env['cpu']}, {env['cores']} cores; "
+           f"Python {env['python']}, numpy {env['numpy']}, mujoco {env['mujoco']}, "
+           f"pin {env['pin']}, bsk {env['bsk']}; OPENBLAS_CORETYPE={env['openblas_coretype']}.", ""]
     skipped = [(n, s["skipped"]) for n, s in results["scenarios"].items() if "skipped" in s]
     if skipped:
         out += ["Skipped scenarios:", ""] + [f"- `{n}`: {why}" for n, why in skipped] + [""]

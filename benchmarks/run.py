@@ -110,8 +110,8 @@ def scenario(name: str, info: dict, mode: dict) -> dict:
     """All configurations of one scenario, one process each, in a fixed order."""
     x = info["full"] * (mode["quick_factor"] if mode["quick"] else 1.0)
     x_short = x / 10.0  # the accuracy checkpoint: run(backend, x / 10)
-    base = {"scenario": name, "x": x, "x_short": x_short, "reps": mode["reps"], "heap": mode["heap"],
-            "min_reps": mode["min_reps"], "budget_s": mode["budget_s"]}
+    base = {"scenario": name, "x": x, "x_short": x_short, "reps": mode["reps"],
+            "heap": mode["heap"], "min_reps": mode["min_reps"], "budget_s": mode["budget_s"]}
     configs: dict = {}
 
     def do(key: str, spec: dict) -> None:

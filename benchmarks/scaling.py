@@ -1,7 +1,8 @@
 """Cost per derivative evaluation against the number of bodies.
 
 Two generated vehicles of N bodies (N = 4, 16, 64, 256): a chain (each body
-hinged to the previous one, hinge axes alternating between the two axes across the link) and a branching tree (body i hinged to body
+hinged to the previous one, hinge axes alternating between the two axes
+across the link) and a branching tree (body i hinged to body
 (i - 1) // 2, a binary tree), both with a free root, in a circular orbit at
 7000 km with point-mass gravity on every body (mbsim.effects.NBodyGravity in
 the scene's dynamics task). RK4 at 0.1 s. The bare backend (bare.py) runs

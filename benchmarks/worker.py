@@ -60,7 +60,8 @@ def job_probe(spec: dict) -> dict:
                 "param": param, "full": full, "periods": periods,
                 "integrator": integrator_label(integ, periods),
                 "method": type(integ).__name__, "adaptive": bool(getattr(integ, "adaptive", False)),
-                "rtol": float(getattr(integ, "rtol", 1e-6)), "atol": float(getattr(integ, "atol", 1e-9)),
+                "rtol": float(getattr(integ, "rtol", 1e-6)),
+                "atol": float(getattr(integ, "atol", 1e-9)),
                 "max_step": integ.max_step, "xml": scene.vehicle.source,
                 "layout": joint_layout(scene), "nbody": scene.vehicle.nbody - 1,
             }
@@ -98,7 +99,8 @@ def job_mbsim(spec: dict) -> dict:
     out["state_mid"] = end_state(short)
     out.update(evaluation_cost_us(short))
     if spec["heap"] and out["wall_s"] / 10 < HEAP_MAX_SHORT_RUN_S:
-        out["heap_mib"] = heap_peak_mib(lambda: run_example(module, spec["backend"], spec["x_short"]))
+        out["heap_mib"] = heap_peak_mib(
+            lambda: run_example(module, spec["backend"], spec["x_short"]))
     return out
 
 
@@ -114,7 +116,8 @@ def job_reference(spec: dict) -> dict:
     for loosen in range(4):
         label: list[str] = []
 
-        def tighten(setup: dict) -> None:
+        # loosen and label bound now: tighten runs inside this iteration only.
+        def tighten(setup: dict, loosen: int = loosen, label: list[str] = label) -> None:
             integ, text = reference_integrator(setup["scene"], setup["sim"], loosen)
             setup["scene"].set_integrator(integ)
             label[:] = [text]
@@ -210,7 +213,8 @@ def job_scaling(spec: dict) -> dict:
             scaling.build_mbsim(xml, n, spec["backend"])
             build_s = now() - start
             row = {"topology": topology, "n": n, "backend": spec["backend"], "build_s": build_s}
-            row["mbsim"] = scaling.time_mbsim(xml, n, spec["backend"], spec["reps"], spec["chunk_s"])
+            row["mbsim"] = scaling.time_mbsim(xml, n, spec["backend"], spec["reps"],
+                                              spec["chunk_s"])
             row["bare"] = scaling.time_bare(xml, spec["backend"], spec["reps"], spec["chunk_s"])
             rows.append(row)
     return {"rows": rows}

@@ -1,4 +1,5 @@
-"""Reaction-wheel attitude control on an articulated model (paper: Appendix B, Listings 4-7, Fig. 8).
+"""Reaction-wheel attitude control on an articulated model
+(paper: Appendix B, Listings 4-7, Fig. 8).
 
 A free bus carries three wheel bodies on hinges (``reaction_wheels.xml``).
 Point-mass Earth gravity acts on all four bodies in the scene's dynamics task.
