@@ -27,7 +27,9 @@ class OrbitalElements:
 
 def _rotation_PN(raan: float, i: float, argp: float) -> np.ndarray:
     """[NP]: perifocal (P: periapsis, in-plane normal, angular momentum) to N."""
-    cO, sO, ci, si, cw, sw = np.cos(raan), np.sin(raan), np.cos(i), np.sin(i), np.cos(argp), np.sin(argp)
+    cO, sO = np.cos(raan), np.sin(raan)
+    ci, si = np.cos(i), np.sin(i)
+    cw, sw = np.cos(argp), np.sin(argp)
     return np.array([
         [cO * cw - sO * sw * ci, -cO * sw - sO * cw * ci, sO * si],
         [sO * cw + cO * sw * ci, -sO * sw + cO * cw * ci, -cO * si],
@@ -64,8 +66,9 @@ def rv_to_elements(mu: float, r_N: np.ndarray, v_N: np.ndarray) -> OrbitalElemen
     i = float(np.arccos(np.clip(h[2] / np.linalg.norm(h), -1.0, 1.0)))
     node = np.cross([0.0, 0.0, 1.0], h)
     n = np.linalg.norm(node)
-    raan = float(np.arctan2(node[1], node[0]) % (2 * np.pi)) if n > 1e-12 * np.linalg.norm(h) else 0.0
-    node_hat = node / n if n > 1e-12 * np.linalg.norm(h) else np.array([1.0, 0.0, 0.0])
+    has_node = n > 1e-12 * np.linalg.norm(h)  # false for an equatorial orbit
+    raan = float(np.arctan2(node[1], node[0]) % (2 * np.pi)) if has_node else 0.0
+    node_hat = node / n if has_node else np.array([1.0, 0.0, 0.0])
     w_hat = h / np.linalg.norm(h)
 
     def angle(u: np.ndarray, w: np.ndarray) -> float:

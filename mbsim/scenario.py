@@ -26,7 +26,8 @@ def scenario_main(argv: Sequence[str] | None, *, name: str, doc: str | None,
     parser = argparse.ArgumentParser(prog=f"mbsim run {name}", description=doc,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--backend", default="mujoco", choices=["mujoco", "pinocchio"])
-    parser.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out/)")
+    parser.add_argument("--out", type=Path, default=Path("out"),
+                        help="output folder (default out/)")
     parser.add_argument("--quick", action="store_true", help=quick_help)
     args = parser.parse_args(argv)
     result = run(args.backend, quick if args.quick else full)

@@ -62,7 +62,8 @@ def _random_quat(rng: np.random.Generator) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def random_state(vehicle: VehicleDescription, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def random_state(vehicle: VehicleDescription,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A random ``(q (nq,), v (nv,))``: hinges and slides uniform inside their
     range when limited (else in [-pi, pi] rad / [-1, 1] m), unit quaternions,
     free bodies within 10 m of the origin, velocities N(0, 1)."""
@@ -106,7 +107,8 @@ def _evaluate(backend: MultibodyBackend, q, v, tau, wrench) -> dict[str, Any]:
     }
 
 
-def validate_model(source: str | os.PathLike, *, samples: int = 20, seed: int = 0) -> dict[str, Any]:
+def validate_model(source: str | os.PathLike, *, samples: int = 20,
+                   seed: int = 0) -> dict[str, Any]:
     """Compare the MuJoCo and Pinocchio backends on ``samples`` random states.
 
     Each sample draws a state (:func:`random_state`), generalized forces and
@@ -135,7 +137,9 @@ def validate_model(source: str | os.PathLike, *, samples: int = 20, seed: int = 
         reference.set_state(q, v)
         reference.forward_kinematics()
         tau = np.diag(reference.mass_matrix()) * rng.normal(size=vehicle.nv)
-        wrench = np.c_[mass[:, None] * rng.normal(size=(nf, 3)), inertia_scale[:, None] * rng.normal(size=(nf, 3))]
+        force = mass[:, None] * rng.normal(size=(nf, 3))  # forces first: the seeded sequence
+        torque = inertia_scale[:, None] * rng.normal(size=(nf, 3))
+        wrench = np.c_[force, torque]
         wrench[rng.random(nf) < 0.5] = 0.0
         a = _evaluate(other, q, v, tau, wrench)
         b = _evaluate(reference, q, v, tau, wrench)
@@ -151,7 +155,8 @@ def validate_model(source: str | os.PathLike, *, samples: int = 20, seed: int = 
         }
         for key, err in errors.items():
             worst[key] = max(worst[key], err)
-    passed = all(worst[k] <= REL_TOL for k in _RELATIVE) and all(worst[k] <= POS_TOL for k in _ABSOLUTE)
+    passed = (all(worst[k] <= REL_TOL for k in _RELATIVE)
+              and all(worst[k] <= POS_TOL for k in _ABSOLUTE))
     return {
         "model": str(source),
         "backends": [reference.name, other.name],
@@ -172,7 +177,8 @@ def format_report(result: dict[str, Any]) -> str:
     """A table of :func:`validate_model`'s result."""
     lines = [
         f"model    {result['model']}",
-        f"backends {' vs '.join(result['backends'])}: {result['samples']} random states (seed {result['seed']}), "
+        f"backends {' vs '.join(result['backends'])}: {result['samples']} random states "
+        f"(seed {result['seed']}), "
         f"nq={result['nq']} nv={result['nv']} bodies={result['nbody']} frames={result['nframes']}",
         "",
         f"{'quantity':<26}{'worst error':>13}{'tolerance':>12}  ok",
@@ -202,7 +208,8 @@ def describe_model(source: str | os.PathLike) -> str:
     ]
     for b in range(1, v.nbody):
         com = " ".join(f"{x:9.4f}" for x in B.com[b])
-        out.append(f"  {name(B.names, b):<24}{name(B.names, B.parent[b]):<20}{B.mass[b]:>12.6g}  {com}")
+        out.append(f"  {name(B.names, b):<24}{name(B.names, B.parent[b]):<20}"
+                   f"{B.mass[b]:>12.6g}  {com}")
     out += ["", f"joints{'':<20}{'type':<7}{'body':<20}axis / range"]
     for k in range(len(J.names)):
         jtype = J.type[k]
@@ -210,7 +217,10 @@ def describe_model(source: str | os.PathLike) -> str:
         if jtype in ("hinge", "slide"):
             detail = "axis " + " ".join(f"{x:.4g}" for x in J.axis[k])
             unit = "rad" if jtype == "hinge" else "m"
-            detail += f", range [{J.range[k, 0]:.6g}, {J.range[k, 1]:.6g}] {unit}" if J.limited[k] else ", unlimited"
+            if J.limited[k]:
+                detail += f", range [{J.range[k, 0]:.6g}, {J.range[k, 1]:.6g}] {unit}"
+            else:
+                detail += ", unlimited"
         if J.armature[k] or J.damping[k]:
             detail += f", armature {J.armature[k]:.4g}, damping {J.damping[k]:.4g}"
         out.append(f"  {name(J.names, k):<24}{jtype:<7}{name(B.names, J.body[k]):<20}{detail}")
@@ -231,5 +241,6 @@ def describe_model(source: str | os.PathLike) -> str:
         out += ["", "equalities"]
         for e in range(len(E.names)):
             state = "active" if E.active[e] else "inactive"
-            out.append(f"  {name(E.names, e):<24}{E.type[e]:<9}objects {E.obj1[e]}, {E.obj2[e]} ({state})")
+            out.append(f"  {name(E.names, e):<24}{E.type[e]:<9}"
+                       f"objects {E.obj1[e]}, {E.obj2[e]} ({state})")
     return "\n".join(out)

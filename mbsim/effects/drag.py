@@ -37,7 +37,8 @@ class CannonballDrag(Model):
     with :math:`\mathbf r = \mathbf r_{BN} - \mathbf r_{PN}` the position
     relative to the planet P and the velocity relative to the atmosphere
 
-    .. math:: \mathbf v_{rel} = \mathbf v_{BN} - \mathbf v_{PN} - \boldsymbol\omega_P \times \mathbf r
+    .. math:: \mathbf v_{rel} = \mathbf v_{BN} - \mathbf v_{PN}
+              - \boldsymbol\omega_P \times \mathbf r
 
     where :math:`\boldsymbol\omega_P = \omega_P \hat{\mathbf k}` when the
     atmosphere co-rotates with the planet (``co_rotating=True``), else zero.

@@ -47,9 +47,9 @@ class FuelTank(Model):
 
     def __init__(self, dry_mass: float, propellant_mass: float,
                  dry_com_B: ArrayLike = (0.0, 0.0, 0.0),
-                 dry_inertia_B: ArrayLike = np.zeros((3, 3)),
+                 dry_inertia_B: ArrayLike = ((0.0, 0.0, 0.0),) * 3,
                  tank_position_B: ArrayLike = (0.0, 0.0, 0.0),
-                 propellant_inertia_B: ArrayLike = np.zeros((3, 3)),
+                 propellant_inertia_B: ArrayLike = ((0.0, 0.0, 0.0),) * 3,
                  name: str | None = None) -> None:
         super().__init__(name)
         for label, value in (("dry_mass", dry_mass), ("propellant_mass", propellant_mass)):
@@ -59,7 +59,8 @@ class FuelTank(Model):
         self.dry_com_B = self._array("dry_com_B", dry_com_B, (3,))
         self.dry_inertia_B = self._array("dry_inertia_B", dry_inertia_B, (3, 3))
         self.tank_position_B = self._array("tank_position_B", tank_position_B, (3,))
-        self.propellant_inertia_B = self._array("propellant_inertia_B", propellant_inertia_B, (3, 3))
+        self.propellant_inertia_B = self._array("propellant_inertia_B", propellant_inertia_B,
+                                                (3, 3))
         self.propellant = self.register_state("propellant_mass", (), self.m_p0)
         self.mass_flow_in_msgs: list[InMsg] = []
         self.mass_properties_out_msg = MassPropertiesMsg(f"{self.name}.mass_properties_out_msg")
@@ -68,7 +69,8 @@ class FuelTank(Model):
     def _array(self, label: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
         arr = np.asarray(value, dtype=float)
         if arr.shape != shape or not np.all(np.isfinite(arr)):
-            raise ConfigurationError(f"{self.name}: {label} must be a finite array of shape {shape}")
+            raise ConfigurationError(
+                f"{self.name}: {label} must be a finite array of shape {shape}")
         return arr
 
     def add_consumer(self, mass_flow_msg: MassFlowMsg) -> None:

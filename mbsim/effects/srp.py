@@ -258,7 +258,8 @@ class SolarRadiationPressure(Model):
         if self.epoch_jd is not None:
             return occ + sun_position(self.epoch_jd + t / SECONDS_PER_DAY), occ
         if self.sun_position_N is None:
-            raise ConfigurationError(f"{self.name}: no Sun position (sun_state_in_msg was unlinked)")
+            raise ConfigurationError(
+                f"{self.name}: no Sun position (sun_state_in_msg was unlinked)")
         return self.sun_position_N, occ
 
     def update(self, t: float) -> None:
