@@ -23,6 +23,8 @@ def load_scenario(name: str) -> ModuleType:
         path = folder / f"{name}.py"
         if path.is_file():
             spec = importlib.util.spec_from_file_location(f"mbsim_example_{name}", path)
+            if spec is None or spec.loader is None:
+                raise ImportError(f"cannot load {path} as a Python module", path=str(path))
             module = importlib.util.module_from_spec(spec)
             spec.loader.exec_module(module)
             return module

@@ -242,12 +242,12 @@ class SolarRadiationPressure(Model):
             raise ConfigurationError(
                 f"{self.name}: no Sun position: link sun_state_in_msg, or give epoch_jd "
                 "(analytic ephemeris) or sun_position_N (constant) at construction")
-        for out in self.force_out_msgs:
-            out.payload.force_S[...] = 0.0
-            out.stamp(t)
-        for out in self.torque_out_msgs:
-            out.payload.torque_S[...] = 0.0
-            out.stamp(t)
+        for force_out in self.force_out_msgs:
+            force_out.payload.force_S[...] = 0.0
+            force_out.stamp(t)
+        for torque_out in self.torque_out_msgs:
+            torque_out.payload.torque_S[...] = 0.0
+            torque_out.stamp(t)
         self._version = -1
 
     def _sun_and_occulter(self, t: float) -> tuple[np.ndarray, np.ndarray]:

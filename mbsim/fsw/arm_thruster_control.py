@@ -35,8 +35,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -89,6 +89,13 @@ class ArmLayout:
     r_JB_B: np.ndarray
     dcm_BA0: np.ndarray
     r_OJ_A: np.ndarray
+
+    if TYPE_CHECKING:
+        # Set by __post_init__. Declared for the type checker only: at run time they
+        # are plain instance attributes, not dataclass fields (__init__, repr, eq, hash).
+        _J: Vec = field(init=False)  # r_JB_B
+        _cols: tuple[Vec, Vec, Vec] = field(init=False)  # columns of dcm_BA0
+        _boom: Vec = field(init=False)  # r_OJ_A
 
     @classmethod
     def of(cls, r_JB_B: ArrayLike, dcm_BA0: ArrayLike, r_OJ_A: ArrayLike,
@@ -271,6 +278,14 @@ def allocate_wrench(force_B: ArrayLike, torque_B: ArrayLike, r_O1_B: ArrayLike,
 
 class _Bound:
     """Payload views of a model's inputs, resolved once per wiring change."""
+
+    # Set by ArmJointControl._bind: views of the inputs' 0-d (or (3,)) payload arrays.
+    cmd: list[np.ndarray]
+    cmd_dot: list[np.ndarray]
+    q: list[np.ndarray]
+    qd: list[np.ndarray]
+    thrust: list[np.ndarray]
+    L_res: np.ndarray
 
     def __init__(self) -> None:
         self.version = -1
@@ -496,10 +511,11 @@ class ArmThrusterAllocation(Model):
             t3, t4 = pointing_angles(d_A)
             t3 += 2.0 * math.pi * round((theta[4 * k + 2] - t3) / (2.0 * math.pi))
             cmd += [self._base[2 * k], self._base[2 * k + 1], t3, t4]
-        prev, dt = self._cmd_prev, (None if self._t_prev is None else t - self._t_prev)
-        if prev is None or not dt > 0:
+        prev, t_prev = self._cmd_prev, self._t_prev
+        if prev is None or t_prev is None or not t - t_prev > 0:
             rate = [0.0] * N_JOINTS
         else:
+            dt = t - t_prev
             lim = self.max_joint_rate
             rate = [min(lim, max(-lim, (a - b) / dt)) for a, b in zip(cmd, prev)]
         self._cmd_prev, self._t_prev = cmd, t
