@@ -78,6 +78,7 @@ import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -222,7 +223,7 @@ def build(backend: str = "mujoco") -> dict:
     hub.set_position(R0_N)
     hub.set_attitude(SIGMA0)
 
-    recorders = {
+    recorders: dict[str, Any] = {  # a recorder, or a list of them, per quantity
         "hub": hub_origin.state_out_msg.recorder(),
         "thrust": [m.recorder() for m in alloc.thr_force_out_msgs],
         "joints": [j.state_out_msg.recorder() for j in joints],

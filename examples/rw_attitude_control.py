@@ -19,6 +19,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -103,7 +104,7 @@ def build(backend: str = "mujoco") -> dict:
     for joint, rpm in zip(wheel_joints, (100.0, 200.0, 300.0)):
         joint.set_velocity(rpm * RPM)
 
-    recorders = {
+    recorders: dict[str, Any] = {  # a recorder, or a list of them, per quantity
         "guidance": error.att_guid_out_msg.recorder(),
         "torques": [m.recorder() for m in torque_map.actuator_out_msgs],
         "speeds": [j.state_dot_out_msg.recorder() for j in wheel_joints],
