@@ -33,6 +33,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from mbsim.backends.fused import FusedScene
 from mbsim.compiled import scene_kernels as _k
 from mbsim.errors import UnsupportedFeatureError
 
@@ -140,22 +141,11 @@ class MultibodyBackend(abc.ABC):
         conventions; the MuJoCo and Pinocchio backends each have a kernel
         module), since a numpy call on a 3-vector costs more than a small
         vehicle's whole forward dynamics.
-    11. Optionally, ``compiled_scene(galilean, shift, publish, loads, com,
-        constraints)``: an object whose ``bundle(program, v, ydot, manifold,
-        state, tableau, work)`` packs the scene's kernel arguments once, and
-        whose ``derivative(bundle, t) -> checksum`` does one scene evaluation
-        (:meth:`scene_kinematics`, the dynamics-task program, :meth:`scene_dynamics`,
-        the joint constraints ``constraints`` = (active, rows, buffers, M^-1
-        work rows, force outputs) as ``Scene._apply_constraints``, ydot = [v,
-        qacc]) in as few calls as the backend allows, and
-        ``before_models(bundle, t)`` / ``after_models(bundle, t) -> checksum``
-        the same split around Python dynamics-task models. Optional on it:
-        ``propagate_rk(bundle, y, t0, h, n)`` (fixed Runge-Kutta steps),
-        ``publish(bundle, t)`` (a tick's kinematics and the system CoM into
-        ``com`` = (origin, origin_v, total mass (1,), CoM message slot)) and
-        ``run_ticks`` (the simulation loop), each one compiled call. None (the
-        default, or for a configuration the backend's kernels do not cover):
-        the scene composes the steps in Python.
+
+    These ten items are the whole contract: with them the scene composes each
+    evaluation in Python. A backend may add the optional fused fast path,
+    ``compiled_scene`` returning a :class:`mbsim.backends.fused.FusedScene`,
+    specified separately in :mod:`mbsim.backends.fused`.
     """
 
     name: ClassVar[str]
@@ -328,8 +318,10 @@ class MultibodyBackend(abc.ABC):
         return self.forward_dynamics(loads[-2], loads[-1])
 
     def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
-                       com: tuple, constraints: tuple) -> object | None:
-        """See contract item 11; None: not available on this backend."""
+                       com: tuple, constraints: tuple) -> FusedScene | None:
+        """The optional fused fast path for the scene's kernel arguments (see
+        :mod:`mbsim.backends.fused` for them); None: this backend has none, the
+        scene composes the service methods."""
         return None
 
     @abc.abstractmethod

@@ -176,9 +176,15 @@ class MujocoBackend(MultibodyBackend):
 
 
 class _CompiledScene:
-    """Contract item 11 on MuJoCo: ``_mujoco_kernels.derivative_bundle`` /
-    ``propagate_rk`` on one :class:`~mbsim.backends._mujoco_kernels.SceneBundle`
-    of the scene's, the program's and the integrator's arrays."""
+    """:class:`~mbsim.backends.fused.FusedScene` on MuJoCo, every method one
+    compiled call (``_mujoco_kernels.derivative_bundle``, ``propagate_bundle``,
+    ...) on one :class:`~mbsim.backends._mujoco_kernels.SceneBundle` of the
+    scene's, the program's and the integrator's arrays."""
+
+    # MuJoCo's C API is callable from compiled code: the whole loop compiles.
+    propagates_rk = True
+    publishes = True
+    runs_ticks = True
 
     def __init__(self, be: MujocoBackend, galilean: bool, shift: tuple, publish: tuple,
                  loads: tuple, com: tuple, constraints: tuple) -> None:

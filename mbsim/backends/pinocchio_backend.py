@@ -252,10 +252,16 @@ class PinocchioBackend(MultibodyBackend):
 
 
 class _CompiledScene:
-    """Contract item 11 on Pinocchio, evaluations only: three compiled calls
-    around ``pin.forwardKinematics`` and ``pin.aba`` (pin cannot be called from
-    compiled code), with every array in one
+    """:class:`~mbsim.backends.fused.FusedScene` on Pinocchio, evaluations only:
+    three compiled calls around ``pin.forwardKinematics`` and ``pin.aba`` (pin
+    cannot be called from compiled code), with every array in one
     :class:`~mbsim.backends._pinocchio_kernels.SceneBundle`."""
+
+    # Runge-Kutta steps loop in Python around the pin calls; a tick's outputs
+    # and the tick loop are left to the scene's Python path.
+    propagates_rk = True
+    publishes = False
+    runs_ticks = False
 
     def __init__(self, be: PinocchioBackend, galilean: bool, shift: tuple, publish: tuple,
                  loads: tuple, constraints: tuple) -> None:

@@ -1,0 +1,156 @@
+"""The optional fused fast path of a backend: a scene evaluation in compiled calls.
+
+A backend that only implements the service contract of
+:class:`~mbsim.backends.base.MultibodyBackend` (its numbered items) is complete:
+:class:`mbsim.scene.Scene` then composes every evaluation in Python from
+``scene_kinematics``, the dynamics-task models and ``scene_dynamics``. A
+backend may in addition return, from ``compiled_scene(galilean, shift,
+publish, loads, com, constraints)``, an object satisfying :class:`FusedScene`,
+which does the same work in as few compiled calls as the backend allows
+(``None``, the base class's answer, for a configuration its kernels do not
+cover). The results must be those of the composed path bit for bit.
+
+``compiled_scene``'s arguments are the scene's kernel argument tuples, arrays
+the scene keeps and the fused scene may keep views of:
+
+``galilean`` (bool)
+    the backend sees the state shifted to the co-moving origin
+    (``mbsim.compiled.scene_kernels.shift_to_origin(*shift)``);
+``shift``
+    ``(q (nq,), v (nv,), free_pos (k, 3), free_vel (k, 3), q_shifted (nq,),
+    v_shifted (nv,), origin (3,) m, origin_v (3,) m/s)``, the indices of each
+    free joint's position in q and velocity in v;
+``publish``
+    the arguments of ``mbsim.compiled.scene_kernels.publish_kinematics``
+    (before ``t``), which start with the backend's own ``frame_r_N``,
+    ``frame_v_N``, ``frame_dcm_NF`` and ``frame_omega_F``;
+``loads``
+    the arguments of ``mbsim.compiled.scene_kernels.assemble_loads``, ending
+    with ``tau`` (nv,) and the frame wrenches (nf, 6) it fills;
+``com``
+    ``(origin (3,), origin_v (3,), total mass (1,) kg, the CenterOfMassStateMsg
+    slot (8,) = [time, mass, r_CN_N, v_CN_N])``;
+``constraints``
+    ``(active, rows, buffers, M^-1 work rows (k, nv), force outputs)``: the
+    joint locks and stops of ``Scene._apply_constraints``, applied when
+    ``active`` is true.
+
+Which of the three optional methods an object has is said by its boolean
+class attributes ``propagates_rk``, ``publishes`` and ``runs_ticks``, so that
+callers read a flag instead of probing with ``hasattr``. The protocols
+:class:`PropagatesRk`, :class:`Publishes` and :class:`RunsTicks` state those
+methods; an object whose flag is true satisfies the matching protocol, one whose
+flag is false lacks the method.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["FusedScene", "PropagatesRk", "Publishes", "RunsTicks"]
+
+
+@runtime_checkable
+class FusedScene(Protocol):
+    """A scene evaluation fused into compiled calls (see the module docstring).
+
+    Every method takes the ``bundle`` returned by :meth:`bundle`, an opaque
+    backend object packing all arrays, and ``t`` the time in s. The
+    ``checksum`` they return is the sum of the state derivative ``ydot``: it is
+    non-finite exactly when a component is NaN or infinite, and the scene then
+    names the culprit in Python.
+    """
+
+    #: Whether the object has ``propagate_rk`` (:class:`PropagatesRk`).
+    propagates_rk: ClassVar[bool]
+    #: Whether the object has ``publish`` (:class:`Publishes`).
+    publishes: ClassVar[bool]
+    #: Whether the object has ``run_ticks`` (:class:`RunsTicks`).
+    runs_ticks: ClassVar[bool]
+
+    def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
+               state: np.ndarray, tableau: tuple, work: tuple) -> object:
+        """Pack the kernel arguments once, for every later call on them.
+
+        ``program``: the dynamics-task program, the arguments ``(ops, i_start,
+        ints, f_start, floats, arena, n)`` of
+        ``mbsim.compiled.interpreter.run_program`` (``mbsim.compiled.planner.NO_PROGRAM``
+        when the task's models run in Python between :meth:`before_models`
+        and :meth:`after_models`); ``v`` (nv,) the velocity view of ``state``;
+        ``ydot`` (n_t,) the derivative output; ``manifold`` ``(eu_y, eu_t,
+        rot_q, rot_v)`` int64 index arrays of :class:`mbsim.integrators.Manifold`;
+        ``state`` (n_y,) the scene's state vector, which ``shift[0:2]`` view;
+        ``tableau`` ``(A (s, s), B (s,), C (s,), lie_correction)`` and ``work``
+        ``(K (s, n_t), dy (n_t,), y_stage (n_y,), scratch (n_y,))`` of
+        :class:`mbsim.integrators.ExplicitRungeKutta` (placeholders when no
+        fixed-step integrator is prepared). An implementation may return the
+        same bundle while the arrays are the same objects.
+        """
+        ...
+
+    def derivative(self, bundle: object, t: float) -> float:
+        """One whole evaluation at ``state``: the kinematics (``scene_kinematics``),
+        the dynamics-task ``program``, the dynamics (``scene_dynamics``) and the
+        active joint constraints; writes ``ydot`` = [v, qacc] and returns its
+        checksum."""
+        ...
+
+    def before_models(self, bundle: object, t: float) -> None:
+        """The kinematics part of :meth:`derivative`, published for the
+        dynamics-task models that run in Python next."""
+        ...
+
+    def after_models(self, bundle: object, t: float) -> float:
+        """The rest of :meth:`derivative` after those models (the program is
+        ``NO_PROGRAM``): loads, dynamics, constraints, ``ydot``; returns the
+        checksum."""
+        ...
+
+
+@runtime_checkable
+class PropagatesRk(FusedScene, Protocol):
+    """A fused scene with ``propagates_rk = True``."""
+
+    def propagate_rk(self, bundle: object, y: np.ndarray, t0: float, h: float, n: int) -> int:
+        """``n`` fixed steps of size ``h`` (s) of the bundle's Runge-Kutta
+        ``tableau`` from ``(t0, y)``, ``y`` (n_y,) updated in place, as
+        ``ExplicitRungeKutta.step`` takes them (no ``accept_step`` between
+        steps). Returns -1, or the number of evaluations done when the last of
+        them was non-finite (its state left in ``state``)."""
+        ...
+
+
+@runtime_checkable
+class Publishes(FusedScene, Protocol):
+    """A fused scene with ``publishes = True``."""
+
+    def publish(self, bundle: object, t: float) -> None:
+        """A tick's outputs but the mass matrix: the kinematics at ``state``
+        (published as by ``scene_kinematics``), then the system CoM into
+        ``com``'s message slot (the total mass and the CoM position and
+        velocity plus the co-moving origin's)."""
+        ...
+
+
+@runtime_checkable
+class RunsTicks(FusedScene, Protocol):
+    """A fused scene with ``runs_ticks = True``."""
+
+    def run_ticks(self, bundle: object, y: np.ndarray, max_step: float, M: np.ndarray,
+                  M_slot: np.ndarray, scene_ns: int, until_ns: int, periods: np.ndarray,
+                  ticks: np.ndarray, firsts: np.ndarray, stops: np.ndarray,
+                  tasks: tuple) -> tuple[int, int, int, int]:
+        """``mbsim.simulation.Simulation.run`` for this scene and fully compiled
+        tasks, tick by tick up to ``until_ns`` (int ns): the scene propagated
+        from ``scene_ns`` (ns) to each tick in equal fixed steps of at most
+        ``max_step`` (s; <= 0: one step) on ``y`` (n_y,), the integrator's
+        copy of ``state``; its outputs published (:meth:`Publishes.publish`
+        and the mass matrix ``M`` (nv, nv) with its message slot ``M_slot``);
+        then each task k (int64 (k,) ``periods`` in ns, ``ticks`` advanced in
+        place) due at the tick runs ``run_program(*tasks, firsts[k], stops[k],
+        t)``. Returns ``(status, scene_ns, evaluations, steps)``: status 0
+        when done, else the evaluations of the interval ending at the next
+        tick after which one was non-finite (its state left in ``state``)."""
+        ...
