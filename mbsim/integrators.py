@@ -53,6 +53,14 @@ __all__ = [
 ]
 
 
+def _coverage(indices: np.ndarray, n: int) -> str:
+    """What keeps ``indices`` from covering 0..n-1 exactly once (first few of each)."""
+    counts = np.bincount(indices[(indices >= 0) & (indices < n)], minlength=n)
+    faults = {"missing": np.flatnonzero(counts == 0), "repeated": np.flatnonzero(counts > 1),
+              "out of range": np.unique(indices[(indices < 0) | (indices >= n)])}
+    return ", ".join(f"{kind} {idx[:5].tolist()}" for kind, idx in faults.items() if len(idx))
+
+
 @dataclass(frozen=True)
 class Manifold:
     """How a state ``y`` (n_y,) and its tangent ``dy`` (n_t,) correspond.
@@ -85,17 +93,26 @@ class Manifold:
 
     @classmethod
     def of(cls, n_y: int, n_t: int, eu_y: Any, eu_t: Any, rot_q: Any, rot_v: Any) -> Manifold:
-        """Check and build; raises ValueError naming the first inconsistency."""
+        """Check and build; a ConfigurationError (a ValueError) names the first
+        inconsistency: ``eu_y``/``eu_t`` (k,) pair Euclidean state and tangent
+        indices, ``rot_q``/``rot_v`` (b,) the first indices of each rotation's
+        quaternion (4 in y) and rate (3 in dy)."""
         arrays = [np.asarray(a, dtype=np.int64).reshape(-1) for a in (eu_y, eu_t, rot_q, rot_v)]
         eu_y, eu_t, rot_q, rot_v = arrays
         if len(eu_y) != len(eu_t) or len(rot_q) != len(rot_v):
-            raise ValueError("Manifold: eu_y/eu_t and rot_q/rot_v must pair up")
+            raise ConfigurationError(
+                f"Manifold: {len(eu_y)} eu_y for {len(eu_t)} eu_t, {len(rot_q)} rot_q for "
+                f"{len(rot_v)} rot_v; give each state index its tangent index")
         ys = np.concatenate([eu_y, (rot_q[:, None] + np.arange(4)).reshape(-1)])
         ts = np.concatenate([eu_t, (rot_v[:, None] + np.arange(3)).reshape(-1)])
         if sorted(ys.tolist()) != list(range(n_y)):
-            raise ValueError(f"Manifold: state indices do not cover 0..{n_y - 1} exactly once")
+            raise ConfigurationError(
+                f"Manifold: state indices do not cover 0..{n_y - 1} exactly once "
+                f"({_coverage(ys, n_y)}); list each in eu_y or in one rot_q quaternion")
         if sorted(ts.tolist()) != list(range(n_t)):
-            raise ValueError(f"Manifold: tangent indices do not cover 0..{n_t - 1} exactly once")
+            raise ConfigurationError(
+                f"Manifold: tangent indices do not cover 0..{n_t - 1} exactly once "
+                f"({_coverage(ts, n_t)}); list each in eu_t or in one rot_v rate")
         return cls(eu_y, eu_t, rot_q, rot_v)
 
     def step(self, y: np.ndarray, dy: np.ndarray, h: float, out: np.ndarray) -> None:

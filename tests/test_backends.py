@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from mbsim.backends import get_backend_class
-from mbsim.errors import UnknownNameError, VehicleFileError
+from mbsim.errors import ConfigurationError, UnknownNameError, VehicleFileError
 from mbsim.validate import describe_model, format_report, random_state, validate_model
 from mbsim.vehicle import load_mjcf, load_vehicle
 from trees import random_tree_xml
@@ -289,6 +289,19 @@ def test_unknown_backend_lists_available_names():
         get_backend_class("bullet")
     assert get_backend_class("pin") is get_backend_class("pinocchio")
     assert get_backend_class("pinocchio").name == "pinocchio"
+
+
+def test_backend_errors_are_mbsim_errors_naming_the_culprit():
+    with pytest.raises(ConfigurationError, match="'bullet'.*pass one of: mujoco, pinocchio"):
+        get_backend_class("bullet")
+    be = get_backend_class("mujoco")(load_vehicle(MODELS / "reaction_wheels.xml"))
+    with pytest.raises(ConfigurationError, match=r"frame 1: body id 9 not in \[0, 5\)"):
+        be.set_frames([1, 9], np.zeros((2, 3)), np.tile([1.0, 0, 0, 0], (2, 1)))
+    with pytest.raises(ConfigurationError, match="frame 0: quaternion .* norm 1"):
+        be.set_frames([1], np.zeros((1, 3)), np.zeros((1, 4)))
+    be.model.body_simple[2] = 1  # as MuJoCo compiles some bodies when not loaded by mbsim
+    with pytest.raises(ConfigurationError, match="'rw1' was compiled as 'simple'.*load_mjcf"):
+        be.set_body_mass_properties(2, 1.0, np.zeros(3), np.eye(3))
 
 
 def test_pinocchio_is_imported_only_when_selected():

@@ -8,6 +8,7 @@ import pytest
 from mbsim import (DOP853, RK4, RKF45, ConfigurationError, DynamicObject, IntegrationError, Model,
                    NonFiniteError)
 from mbsim import Simulation
+from mbsim.integrators import Manifold
 
 
 class Growth(Model):
@@ -143,6 +144,14 @@ def test_bad_tolerances_are_rejected():
         RKF45(rtol=-1.0)
     with pytest.raises(ConfigurationError, match="max_step"):
         RK4(max_step=0.0)
+
+
+def test_inconsistent_manifold_names_the_indices():
+    with pytest.raises(ConfigurationError, match=r"0\.\.6 exactly once \(missing \[6\], "
+                                                 r"repeated \[2\]\)"):
+        Manifold.of(7, 6, [0, 1, 2], [0, 1, 2], [2], [3])
+    with pytest.raises(ConfigurationError, match="2 eu_y for 3 eu_t"):
+        Manifold.of(3, 3, [0, 1], [0, 1, 2], [], [])
 
 
 def test_max_step_substeps_do_not_grow_from_float_intervals():

@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 
 from mbsim.backends.base import MultibodyBackend
+from mbsim.errors import ConfigurationError
 
 __all__ = ["MultibodyBackend", "get_backend_class", "available_backends"]
 
@@ -26,11 +27,12 @@ def available_backends() -> list[str]:
 
 
 def get_backend_class(name: str) -> type[MultibodyBackend]:
-    """The backend class registered as ``name`` ('mujoco', 'pinocchio' or 'pin')."""
+    """The backend class registered as ``name`` ('mujoco', 'pinocchio' or an
+    alias); a ConfigurationError (a ValueError) lists the names there are."""
     key = _ALIASES.get(name.lower(), name.lower())
     if key not in _REGISTRY:
-        raise ValueError(
-            f"unknown backend {name!r}; available: {', '.join(_REGISTRY)} "
+        raise ConfigurationError(
+            f"unknown backend {name!r}; pass one of: {', '.join(_REGISTRY)} "
             f"(aliases: {', '.join(f'{a}={k}' for a, k in _ALIASES.items())})"
         )
     module, cls = _REGISTRY[key]

@@ -35,7 +35,7 @@ import numpy as np
 
 from mbsim.backends.fused import FusedScene
 from mbsim.compiled import scene_kernels as _k
-from mbsim.errors import UnsupportedFeatureError
+from mbsim.errors import ConfigurationError, UnsupportedFeatureError
 
 from mbsim.vehicle import VehicleDescription
 
@@ -60,7 +60,9 @@ def quat_to_dcm(quat: np.ndarray) -> np.ndarray:
 def check_mass_properties(
     body: str, mass: float, com_B: np.ndarray, inertia_C_B: np.ndarray
 ) -> tuple[float, np.ndarray, np.ndarray]:
-    """Validated copies of a body's mass properties; ValueError names ``body``.
+    """Validated copies of a body's mass properties: mass (kg), CoM ``com_B``
+    (3,) m in the body frame, inertia ``inertia_C_B`` (3, 3) kg m^2 about the
+    CoM in body axes. A ConfigurationError (a ValueError) names ``body``.
 
     The inertia (3, 3) about the CoM must be symmetric positive definite and its
     principal moments must satisfy the triangle inequality (no moment exceeds
@@ -69,22 +71,28 @@ def check_mass_properties(
     com = np.array(com_B, dtype=float)
     inertia = np.array(inertia_C_B, dtype=float)
     if not (np.isfinite(mass) and mass > 0):
-        raise ValueError(f"body {body!r}: mass must be positive and finite, got {mass!r}")
+        raise ConfigurationError(
+            f"body {body!r}: mass must be positive and finite, got {mass!r}; give it in kg")
     if com.shape != (3,) or not np.all(np.isfinite(com)):
-        raise ValueError(f"body {body!r}: CoM must be 3 finite numbers, got {com_B!r}")
+        raise ConfigurationError(f"body {body!r}: CoM must be 3 finite numbers (m, body frame), "
+                                 f"got {com_B!r}")
     if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
-        raise ValueError(f"body {body!r}: inertia must be a finite 3x3 tensor, got {inertia_C_B!r}")
+        raise ConfigurationError(f"body {body!r}: inertia must be a finite 3x3 tensor (kg m^2, "
+                                 f"about the CoM in body axes), got {inertia_C_B!r}")
     scale = np.abs(inertia).max()
     if not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12 * scale):
-        raise ValueError(f"body {body!r}: inertia tensor is not symmetric")
+        raise ConfigurationError(f"body {body!r}: inertia tensor is not symmetric; give "
+                                 "I[i][j] == I[j][i] (products of inertia once each)")
     inertia = 0.5 * (inertia + inertia.T)
     moments = np.linalg.eigvalsh(inertia)
     if moments[0] <= 0:
-        raise ValueError(f"body {body!r}: inertia is not positive definite (principal moments {moments})")
+        raise ConfigurationError(f"body {body!r}: inertia is not positive definite (principal "
+                                 f"moments {moments}); every principal moment must be > 0")
     if moments[2] > (moments[0] + moments[1]) * (1 + 1e-12):
-        raise ValueError(
-            f"body {body!r}: principal moments {moments} violate the triangle inequality"
-        )
+        raise ConfigurationError(
+            f"body {body!r}: principal moments {moments} violate the triangle inequality (the "
+            "largest exceeds the sum of the other two), which no mass distribution does; "
+            "check the inertia's units and axes")
     return float(mass), com, inertia
 
 
@@ -195,11 +203,13 @@ class MultibodyBackend(abc.ABC):
         quat = np.array(quat_FB, dtype=float).reshape(nf, 4)
         bad = np.flatnonzero((body_ids < 0) | (body_ids >= self.nbody))
         if len(bad):
-            raise ValueError(f"frame {bad[0]}: body id {body_ids[bad[0]]} not in [0, {self.nbody})")
+            raise ConfigurationError(f"frame {bad[0]}: body id {body_ids[bad[0]]} not in "
+                                     f"[0, {self.nbody}); give a body of the vehicle (0: world)")
         norm = np.linalg.norm(quat, axis=1)
         bad = np.flatnonzero(~(norm > 0.5))
         if len(bad):
-            raise ValueError(f"frame {bad[0]}: quaternion {quat[bad[0]]} is not a unit quaternion")
+            raise ConfigurationError(f"frame {bad[0]}: quaternion {quat[bad[0]]} is not a unit "
+                                     "quaternion; give w, x, y, z of norm 1")
         self.frame_body = body_ids
         self.frame_pos_F_B = pos
         self.frame_dcm_BF = quat_to_dcm(quat / norm[:, None])
@@ -218,7 +228,8 @@ class MultibodyBackend(abc.ABC):
         """Change a body's mass (kg), CoM ``com_B`` (3,) in the body frame and
         inertia ``inertia_C_B`` (3, 3) about the CoM in body axes. Keeps the state."""
         if not 0 < body_id < self.nbody:
-            raise ValueError(f"body id {body_id} is not a movable body id in [1, {self.nbody})")
+            raise ConfigurationError(f"body id {body_id} is not a movable body id in "
+                                     f"[1, {self.nbody}); the world (0) has no mass properties")
         name = self.vehicle.bodies.names[body_id] or f"#{body_id}"
         mass, com, inertia = check_mass_properties(name, mass, com_B, inertia_C_B)
         self.body_mass[body_id] = mass

@@ -18,6 +18,7 @@ import numpy as np
 
 from mbsim.backends import _mujoco_kernels as _k
 from mbsim.backends.base import MultibodyBackend
+from mbsim.errors import ConfigurationError
 
 __all__ = ["MujocoBackend", "smooth_dynamics_model"]
 
@@ -155,7 +156,7 @@ class MujocoBackend(MultibodyBackend):
     def _mass_properties_changed(self, body_id: int) -> None:
         m, d, b = self.model, self.data, body_id
         if m.body_simple[b]:
-            raise ValueError(
+            raise ConfigurationError(
                 f"body {self.vehicle.bodies.names[b]!r} was compiled as 'simple'; "
                 "load the vehicle with mbsim.vehicle.load_mjcf to change its mass properties"
             )

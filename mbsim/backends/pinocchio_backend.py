@@ -46,6 +46,7 @@ import pinocchio as pin
 
 from mbsim.backends import _pinocchio_kernels as _k
 from mbsim.backends.base import MultibodyBackend, quat_to_dcm
+from mbsim.errors import UnsupportedFeatureError
 
 __all__ = ["PinocchioBackend"]
 
@@ -62,13 +63,17 @@ def _vector_view(items: list[np.ndarray], width: int, what: str) -> np.ndarray:
     addr = [int(x.ctypes.data) for x in items]
     stride = 8 * width
     if any(a != addr[0] + i * stride for i, a in enumerate(addr)):
-        raise RuntimeError(f"Pinocchio {pin.__version__}: {what} is not a contiguous vector of "
-                           f"{width} doubles per element; this backend cannot read it")
+        raise UnsupportedFeatureError(
+            f"Pinocchio {pin.__version__}: {what} is not a contiguous vector of {width} doubles "
+            "per element, so this backend cannot read it; use backend='mujoco', or the "
+            "Pinocchio it is tested with (4.1)")
     buf = (ctypes.c_double * (len(addr) * width)).from_address(addr[0])
     view = np.ctypeslib.as_array(buf).reshape(len(addr), width)
     first = np.asarray(items[0]).reshape(-1, order="F")
     if not np.array_equal(view[0, : first.size], first):
-        raise RuntimeError(f"Pinocchio {pin.__version__}: {what} element layout not understood")
+        raise UnsupportedFeatureError(
+            f"Pinocchio {pin.__version__}: {what} element layout not understood, so this backend "
+            "cannot read it; use backend='mujoco', or the Pinocchio it is tested with (4.1)")
     return view
 
 _UNIT_AXES = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
@@ -119,7 +124,9 @@ class PinocchioBackend(MultibodyBackend):
                     j, _joint_model(jtype, joints.axis[k]), placement, joints.names[k] or f"joint{k}"
                 )
                 if model.idx_qs[j] != joints.qpos_adr[k] or model.idx_vs[j] != joints.dof_adr[k]:
-                    raise RuntimeError(f"joint {joints.names[k]!r}: Pinocchio reordered the state")
+                    raise UnsupportedFeatureError(
+                        f"joint {joints.names[k]!r}: Pinocchio reordered the state, which this "
+                        "backend cannot map to mbsim's; use backend='mujoco'")
             self._body_joint[b] = j
             self._body_R_JB[b] = X.rotation
             self._body_p_JB[b] = X.translation
