@@ -9,8 +9,8 @@ import mujoco
 import numpy as np
 import pytest
 
-import mbsim.backends as backends
 from examples import rw_attitude_control as rw
+from mbsim import backends
 from mbsim.backends.base import MultibodyBackend
 from mbsim.backends.fused import FusedScene, PropagatesRk, Publishes, RunsTicks
 from mbsim.backends.mujoco_backend import MujocoBackend, smooth_dynamics_model
@@ -47,6 +47,7 @@ class ServiceOnlyBackend(MultibodyBackend):
 
     def _mass_properties_changed(self, body_id: int) -> None:
         m, d, b = self.model, self.data, body_id
+        # MuJoCo stores principal moments and the rotation (a quaternion) to their axes.
         moments, axes = np.linalg.eigh(self.body_inertia_C_B[b])
         if np.linalg.det(axes) < 0:
             axes[:, 0] = -axes[:, 0]
@@ -54,7 +55,7 @@ class ServiceOnlyBackend(MultibodyBackend):
         m.body_ipos[b] = self.body_com_B[b]
         m.body_inertia[b] = moments
         mujoco.mju_mat2Quat(m.body_iquat[b], axes.ravel())
-        m.body_sameframe[b] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+        m.body_sameframe[b] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE  # the CoM moved off
         qpos, qvel = d.qpos.copy(), d.qvel.copy()
         mujoco.mj_setConst(m, d)  # leaves d at qpos0
         d.qpos[:], d.qvel[:] = qpos, qvel
@@ -120,6 +121,7 @@ def service_only(monkeypatch: pytest.MonkeyPatch) -> str:
 
 def _rw_run(backend: str, duration: float) -> dict[str, np.ndarray]:
     setup = rw.build(backend)
+    assert setup["scene"].backend.name == backend
     setup["sim"].run(duration)
     guid, rec = setup["recorders"]["guidance"], setup["recorders"]
     return {"t": guid.times, "sigma_BR": guid.sigma_BR, "omega_BR_B": guid.omega_BR_B,
@@ -178,7 +180,7 @@ def test_service_only_backend_runs_the_rw_scenario_as_mujoco(service_only):
     np.testing.assert_array_equal(service["t"], reference["t"])
     for key in ("sigma_BR", "omega_BR_B", "u", "Omega"):
         assert _peak_relative(service[key], reference[key]) < 1e-12, key
-    # y: positions near 1e7 m, quaternion, rates: each component against its own peak
+    # the end state, orbit position (~1e7 m) included: each component against its size
     y_s, y_r = service["y"], reference["y"]
     assert np.all(np.abs(y_s - y_r) <= 1e-12 * np.maximum(np.abs(y_r), 1.0))
 

@@ -151,7 +151,8 @@ class MultibodyBackend(abc.ABC):
         vehicle's whole forward dynamics.
 
     These ten items are the whole contract: with them the scene composes each
-    evaluation in Python. A backend may add the optional fused fast path,
+    evaluation in Python (``tests/test_backend_contract.py`` runs a backend
+    that has nothing else). A backend may add the optional fused fast path,
     ``compiled_scene`` returning a :class:`mbsim.backends.fused.FusedScene`,
     specified separately in :mod:`mbsim.backends.fused`.
     """

@@ -45,33 +45,37 @@ flag is false lacks the method.
 
 from __future__ import annotations
 
-from typing import ClassVar, Protocol, runtime_checkable
+from typing import Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
 __all__ = ["FusedScene", "PropagatesRk", "Publishes", "RunsTicks"]
 
+#: The backend's own bundle type (opaque to the scene).
+BundleT = TypeVar("BundleT")
+
 
 @runtime_checkable
-class FusedScene(Protocol):
+class FusedScene(Protocol[BundleT]):
     """A scene evaluation fused into compiled calls (see the module docstring).
 
-    Every method takes the ``bundle`` returned by :meth:`bundle`, an opaque
-    backend object packing all arrays, and ``t`` the time in s. The
+    Every method takes the ``bundle`` returned by :meth:`bundle`, a backend
+    object (of type ``BundleT``) packing all arrays, and ``t`` the time in s. The
     ``checksum`` they return is the sum of the state derivative ``ydot``: it is
     non-finite exactly when a component is NaN or infinite, and the scene then
     names the culprit in Python.
     """
 
+    # Class attributes of the implementations, constant for the class.
     #: Whether the object has ``propagate_rk`` (:class:`PropagatesRk`).
-    propagates_rk: ClassVar[bool]
+    propagates_rk: bool
     #: Whether the object has ``publish`` (:class:`Publishes`).
-    publishes: ClassVar[bool]
+    publishes: bool
     #: Whether the object has ``run_ticks`` (:class:`RunsTicks`).
-    runs_ticks: ClassVar[bool]
+    runs_ticks: bool
 
     def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
-               state: np.ndarray, tableau: tuple, work: tuple) -> object:
+               state: np.ndarray, tableau: tuple, work: tuple) -> BundleT:
         """Pack the kernel arguments once, for every later call on them.
 
         ``program``: the dynamics-task program, the arguments ``(ops, i_start,
@@ -90,19 +94,19 @@ class FusedScene(Protocol):
         """
         ...
 
-    def derivative(self, bundle: object, t: float) -> float:
+    def derivative(self, bundle: BundleT, t: float) -> float:
         """One whole evaluation at ``state``: the kinematics (``scene_kinematics``),
         the dynamics-task ``program``, the dynamics (``scene_dynamics``) and the
         active joint constraints; writes ``ydot`` = [v, qacc] and returns its
         checksum."""
         ...
 
-    def before_models(self, bundle: object, t: float) -> None:
+    def before_models(self, bundle: BundleT, t: float) -> None:
         """The kinematics part of :meth:`derivative`, published for the
         dynamics-task models that run in Python next."""
         ...
 
-    def after_models(self, bundle: object, t: float) -> float:
+    def after_models(self, bundle: BundleT, t: float) -> float:
         """The rest of :meth:`derivative` after those models (the program is
         ``NO_PROGRAM``): loads, dynamics, constraints, ``ydot``; returns the
         checksum."""
@@ -110,10 +114,10 @@ class FusedScene(Protocol):
 
 
 @runtime_checkable
-class PropagatesRk(FusedScene, Protocol):
+class PropagatesRk(FusedScene[BundleT], Protocol):
     """A fused scene with ``propagates_rk = True``."""
 
-    def propagate_rk(self, bundle: object, y: np.ndarray, t0: float, h: float, n: int) -> int:
+    def propagate_rk(self, bundle: BundleT, y: np.ndarray, t0: float, h: float, n: int) -> int:
         """``n`` fixed steps of size ``h`` (s) of the bundle's Runge-Kutta
         ``tableau`` from ``(t0, y)``, ``y`` (n_y,) updated in place, as
         ``ExplicitRungeKutta.step`` takes them (no ``accept_step`` between
@@ -123,10 +127,10 @@ class PropagatesRk(FusedScene, Protocol):
 
 
 @runtime_checkable
-class Publishes(FusedScene, Protocol):
+class Publishes(FusedScene[BundleT], Protocol):
     """A fused scene with ``publishes = True``."""
 
-    def publish(self, bundle: object, t: float) -> None:
+    def publish(self, bundle: BundleT, t: float) -> None:
         """A tick's outputs but the mass matrix: the kinematics at ``state``
         (published as by ``scene_kinematics``), then the system CoM into
         ``com``'s message slot (the total mass and the CoM position and
@@ -135,10 +139,10 @@ class Publishes(FusedScene, Protocol):
 
 
 @runtime_checkable
-class RunsTicks(FusedScene, Protocol):
+class RunsTicks(FusedScene[BundleT], Protocol):
     """A fused scene with ``runs_ticks = True``."""
 
-    def run_ticks(self, bundle: object, y: np.ndarray, max_step: float, M: np.ndarray,
+    def run_ticks(self, bundle: BundleT, y: np.ndarray, max_step: float, M: np.ndarray,
                   M_slot: np.ndarray, scene_ns: int, until_ns: int, periods: np.ndarray,
                   ticks: np.ndarray, firsts: np.ndarray, stops: np.ndarray,
                   tasks: tuple) -> tuple[int, int, int, int]:
