@@ -33,8 +33,9 @@ from typing import ClassVar
 
 import numpy as np
 
+from mbsim.backends.fused import FusedScene
 from mbsim.compiled import scene_kernels as _k
-from mbsim.errors import UnsupportedFeatureError
+from mbsim.errors import ConfigurationError, UnsupportedFeatureError
 
 from mbsim.vehicle import VehicleDescription
 
@@ -59,7 +60,9 @@ def quat_to_dcm(quat: np.ndarray) -> np.ndarray:
 def check_mass_properties(
     body: str, mass: float, com_B: np.ndarray, inertia_C_B: np.ndarray
 ) -> tuple[float, np.ndarray, np.ndarray]:
-    """Validated copies of a body's mass properties; ValueError names ``body``.
+    """Validated copies of a body's mass properties: mass (kg), CoM ``com_B``
+    (3,) m in the body frame, inertia ``inertia_C_B`` (3, 3) kg m^2 about the
+    CoM in body axes. A ConfigurationError (a ValueError) names ``body``.
 
     The inertia (3, 3) about the CoM must be symmetric positive definite and its
     principal moments must satisfy the triangle inequality (no moment exceeds
@@ -68,22 +71,28 @@ def check_mass_properties(
     com = np.array(com_B, dtype=float)
     inertia = np.array(inertia_C_B, dtype=float)
     if not (np.isfinite(mass) and mass > 0):
-        raise ValueError(f"body {body!r}: mass must be positive and finite, got {mass!r}")
+        raise ConfigurationError(
+            f"body {body!r}: mass must be positive and finite, got {mass!r}; give it in kg")
     if com.shape != (3,) or not np.all(np.isfinite(com)):
-        raise ValueError(f"body {body!r}: CoM must be 3 finite numbers, got {com_B!r}")
+        raise ConfigurationError(f"body {body!r}: CoM must be 3 finite numbers (m, body frame), "
+                                 f"got {com_B!r}")
     if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
-        raise ValueError(f"body {body!r}: inertia must be a finite 3x3 tensor, got {inertia_C_B!r}")
+        raise ConfigurationError(f"body {body!r}: inertia must be a finite 3x3 tensor (kg m^2, "
+                                 f"about the CoM in body axes), got {inertia_C_B!r}")
     scale = np.abs(inertia).max()
     if not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12 * scale):
-        raise ValueError(f"body {body!r}: inertia tensor is not symmetric")
+        raise ConfigurationError(f"body {body!r}: inertia tensor is not symmetric; give "
+                                 "I[i][j] == I[j][i] (products of inertia once each)")
     inertia = 0.5 * (inertia + inertia.T)
     moments = np.linalg.eigvalsh(inertia)
     if moments[0] <= 0:
-        raise ValueError(f"body {body!r}: inertia is not positive definite (principal moments {moments})")
+        raise ConfigurationError(f"body {body!r}: inertia is not positive definite (principal "
+                                 f"moments {moments}); every principal moment must be > 0")
     if moments[2] > (moments[0] + moments[1]) * (1 + 1e-12):
-        raise ValueError(
-            f"body {body!r}: principal moments {moments} violate the triangle inequality"
-        )
+        raise ConfigurationError(
+            f"body {body!r}: principal moments {moments} violate the triangle inequality (the "
+            "largest exceeds the sum of the other two), which no mass distribution does; "
+            "check the inertia's units and axes")
     return float(mass), com, inertia
 
 
@@ -140,22 +149,12 @@ class MultibodyBackend(abc.ABC):
         conventions; the MuJoCo and Pinocchio backends each have a kernel
         module), since a numpy call on a 3-vector costs more than a small
         vehicle's whole forward dynamics.
-    11. Optionally, ``compiled_scene(galilean, shift, publish, loads, com,
-        constraints)``: an object whose ``bundle(program, v, ydot, manifold,
-        state, tableau, work)`` packs the scene's kernel arguments once, and
-        whose ``derivative(bundle, t) -> checksum`` does one scene evaluation
-        (:meth:`scene_kinematics`, the dynamics-task program, :meth:`scene_dynamics`,
-        the joint constraints ``constraints`` = (active, rows, buffers, M^-1
-        work rows, force outputs) as ``Scene._apply_constraints``, ydot = [v,
-        qacc]) in as few calls as the backend allows, and
-        ``before_models(bundle, t)`` / ``after_models(bundle, t) -> checksum``
-        the same split around Python dynamics-task models. Optional on it:
-        ``propagate_rk(bundle, y, t0, h, n)`` (fixed Runge-Kutta steps),
-        ``publish(bundle, t)`` (a tick's kinematics and the system CoM into
-        ``com`` = (origin, origin_v, total mass (1,), CoM message slot)) and
-        ``run_ticks`` (the simulation loop), each one compiled call. None (the
-        default, or for a configuration the backend's kernels do not cover):
-        the scene composes the steps in Python.
+
+    These ten items are the whole contract: with them the scene composes each
+    evaluation in Python (``tests/test_backend_contract.py`` runs a backend
+    that has nothing else). A backend may add the optional fused fast path,
+    ``compiled_scene`` returning a :class:`mbsim.backends.fused.FusedScene`,
+    specified separately in :mod:`mbsim.backends.fused`.
     """
 
     name: ClassVar[str]
@@ -205,11 +204,13 @@ class MultibodyBackend(abc.ABC):
         quat = np.array(quat_FB, dtype=float).reshape(nf, 4)
         bad = np.flatnonzero((body_ids < 0) | (body_ids >= self.nbody))
         if len(bad):
-            raise ValueError(f"frame {bad[0]}: body id {body_ids[bad[0]]} not in [0, {self.nbody})")
+            raise ConfigurationError(f"frame {bad[0]}: body id {body_ids[bad[0]]} not in "
+                                     f"[0, {self.nbody}); give a body of the vehicle (0: world)")
         norm = np.linalg.norm(quat, axis=1)
         bad = np.flatnonzero(~(norm > 0.5))
         if len(bad):
-            raise ValueError(f"frame {bad[0]}: quaternion {quat[bad[0]]} is not a unit quaternion")
+            raise ConfigurationError(f"frame {bad[0]}: quaternion {quat[bad[0]]} is not a unit "
+                                     "quaternion; give w, x, y, z of norm 1")
         self.frame_body = body_ids
         self.frame_pos_F_B = pos
         self.frame_dcm_BF = quat_to_dcm(quat / norm[:, None])
@@ -228,7 +229,8 @@ class MultibodyBackend(abc.ABC):
         """Change a body's mass (kg), CoM ``com_B`` (3,) in the body frame and
         inertia ``inertia_C_B`` (3, 3) about the CoM in body axes. Keeps the state."""
         if not 0 < body_id < self.nbody:
-            raise ValueError(f"body id {body_id} is not a movable body id in [1, {self.nbody})")
+            raise ConfigurationError(f"body id {body_id} is not a movable body id in "
+                                     f"[1, {self.nbody}); the world (0) has no mass properties")
         name = self.vehicle.bodies.names[body_id] or f"#{body_id}"
         mass, com, inertia = check_mass_properties(name, mass, com_B, inertia_C_B)
         self.body_mass[body_id] = mass
@@ -328,8 +330,10 @@ class MultibodyBackend(abc.ABC):
         return self.forward_dynamics(loads[-2], loads[-1])
 
     def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
-                       com: tuple, constraints: tuple) -> object | None:
-        """See contract item 11; None: not available on this backend."""
+                       com: tuple, constraints: tuple) -> FusedScene | None:
+        """The optional fused fast path for the scene's kernel arguments (see
+        :mod:`mbsim.backends.fused` for them); None: this backend has none, the
+        scene composes the service methods."""
         return None
 
     @abc.abstractmethod

@@ -18,6 +18,7 @@ import numpy as np
 
 from mbsim.backends import _mujoco_kernels as _k
 from mbsim.backends.base import MultibodyBackend
+from mbsim.errors import ConfigurationError
 
 __all__ = ["MujocoBackend", "smooth_dynamics_model"]
 
@@ -155,7 +156,7 @@ class MujocoBackend(MultibodyBackend):
     def _mass_properties_changed(self, body_id: int) -> None:
         m, d, b = self.model, self.data, body_id
         if m.body_simple[b]:
-            raise ValueError(
+            raise ConfigurationError(
                 f"body {self.vehicle.bodies.names[b]!r} was compiled as 'simple'; "
                 "load the vehicle with mbsim.vehicle.load_mjcf to change its mass properties"
             )
@@ -176,9 +177,15 @@ class MujocoBackend(MultibodyBackend):
 
 
 class _CompiledScene:
-    """Contract item 11 on MuJoCo: ``_mujoco_kernels.derivative_bundle`` /
-    ``propagate_rk`` on one :class:`~mbsim.backends._mujoco_kernels.SceneBundle`
-    of the scene's, the program's and the integrator's arrays."""
+    """:class:`~mbsim.backends.fused.FusedScene` on MuJoCo, every method one
+    compiled call (``_mujoco_kernels.derivative_bundle``, ``propagate_bundle``,
+    ...) on one :class:`~mbsim.backends._mujoco_kernels.SceneBundle` of the
+    scene's, the program's and the integrator's arrays."""
+
+    # MuJoCo's C API is callable from compiled code: the whole loop compiles.
+    propagates_rk = True
+    publishes = True
+    runs_ticks = True
 
     def __init__(self, be: MujocoBackend, galilean: bool, shift: tuple, publish: tuple,
                  loads: tuple, com: tuple, constraints: tuple) -> None:
