@@ -31,7 +31,7 @@ import numpy as np
 from mbsim.compiled.planner import ModelSequence, combine
 from mbsim.dynamic_object import NS_PER_S, DynamicObject
 from mbsim.errors import CheckpointError, ConfigurationError, NonFiniteError, unknown_name
-from mbsim.messages import Message, Recorder
+from mbsim.messages import Message, Recorder, wiring_version
 from mbsim.model import Model
 
 __all__ = ["Simulation", "Task", "seconds_to_ns"]
@@ -178,17 +178,19 @@ class Simulation:
         for obj in dynamic:
             obj._dynamics_sequence.invalidate()
         bar = self._progress_bar(until_ns)
-        # The first ticks run in Python (they check every compiled program's
-        # inputs); once everything is compiled, the rest is one compiled call.
-        # Tried at the first three ticks, then every 16th (an input may be
-        # written late), unless a progress bar wants Python's ticks.
+        # Ticks run in Python until every program has passed its input check
+        # (mbsim.compiled.planner, rule 3); from then on the rest of the run is
+        # one compiled call where the scene can run it. The compiled loop is
+        # tried again only when a plan changed since the last try (a program
+        # passed its check, or something was rewired), not at every tick. A
+        # progress bar wants Python's ticks.
         compilable = bar is None and len(dynamic) == 1
-        n_tick = 0
+        tried: tuple[int, ...] | None = None
         while True:
-            if compilable and (n_tick < 3 or n_tick % 16 == 0):
+            if compilable and tried != (plans := self._plan_changes(dynamic[0])):
                 if self._run_compiled(dynamic[0], until_ns):
                     break
-            n_tick += 1
+                tried = plans
             t_ns = min(task.next_ns for task in tasks)
             if t_ns > until_ns:
                 break
@@ -208,6 +210,12 @@ class Simulation:
             self.time_ns = t_ns
         if bar is not None:
             bar.close()
+
+    def _plan_changes(self, obj: DynamicObject) -> tuple[int, ...]:
+        """What the compiled loop's eligibility depends on: the wiring and every
+        sequence's plan (a counter each, see ``ModelSequence.changes``)."""
+        return (wiring_version(), obj._dynamics_sequence.changes,
+                *(task.sequence.changes for task in self.tasks))
 
     def _run_compiled(self, obj: DynamicObject, until_ns: int) -> bool:
         """Run to ``until_ns`` in one compiled call if every task is one compiled
