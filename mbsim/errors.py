@@ -81,3 +81,9 @@ def unknown_name(kind: str, name: str, available: Iterable[str]) -> UnknownNameE
     else:
         hint = f"no {kind} exists"
     return UnknownNameError(f"unknown {kind} {name!r}; {hint}")
+
+
+def unknown_field(msg_name: str, name: str, fields: Iterable[object]) -> str:
+    """The text of an error about a field ``name`` that a message type lacks: its fields."""
+    names = ", ".join(f.name for f in fields)
+    return f"{msg_name} has no field {name!r}; its fields are: {names}"

@@ -2,7 +2,7 @@
 
 A message type is a subclass of :class:`Message` that lists its :class:`Field` s.
 Every message owns one contiguous float64 slot ``[time, field values...]`` carved
-out of a shared :class:`_Arena`. Payload fields are numpy *views* into that slot,
+out of the shared arena (:mod:`mbsim.arena`). Payload fields are numpy *views* into that slot,
 so
 
 * writing is a copy into preallocated memory (no allocation per call);
@@ -23,11 +23,13 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass
-from typing import Any, ClassVar, Iterable, Sequence
+from typing import Any, ClassVar, Iterable
 
 import numpy as np
 
-from mbsim.errors import MessageError, NotWrittenError, UnlinkedInputError
+from mbsim.arena import _ARENA, ArenaSlot, bump_wiring, wiring_version
+from mbsim.errors import MessageError, NotWrittenError, UnlinkedInputError, unknown_field
+from mbsim.recorder import Recorder
 
 __all__ = [
     "Field",
@@ -47,7 +49,9 @@ __all__ = [
     "CenterOfMassStateMsg",
     "ActivationMsg",
     "mass_matrix_msg_type",
+    "ArenaSlot",
     "wiring_version",
+    "bump_wiring",
 ]
 
 
@@ -65,59 +69,6 @@ class Field:
     @property
     def size(self) -> int:
         return math.prod(self.shape)
-
-
-class _Arena:
-    """Blocks of float64 from which message slots are carved.
-
-    Slots of messages that are garbage collected go to a free list per size and
-    are reused, so Monte-Carlo scripts that build thousands of simulations do not
-    grow memory without bound.
-    """
-
-    BLOCK_SIZE = 1 << 16
-
-    def __init__(self) -> None:
-        self.blocks: list[np.ndarray] = []
-        self._current = -1  # the block small slots are carved from
-        self._used = 0  # floats used in that block
-        self._free: dict[int, list[tuple[int, int]]] = {}
-
-    def allocate(self, size: int) -> tuple[int, int]:
-        free = self._free.get(size)
-        if free:
-            return free.pop()
-        if size > self.BLOCK_SIZE:  # a block of its own; small slots go on elsewhere
-            self.blocks.append(np.full(size, np.nan))
-            return len(self.blocks) - 1, 0
-        if self._current < 0 or self._used + size > self.BLOCK_SIZE:
-            self.blocks.append(np.full(self.BLOCK_SIZE, np.nan))
-            self._current, self._used = len(self.blocks) - 1, 0
-        offset = self._used
-        self._used += size
-        return self._current, offset
-
-    def release(self, block: int, offset: int, size: int) -> None:
-        self.blocks[block][offset : offset + size] = np.nan
-        self._free.setdefault(size, []).append((block, offset))
-
-
-_ARENA = _Arena()
-
-# Bumped on every subscribe/unsubscribe. Consumers that precompute gather plans
-# (the scene) compare it once per integration interval, not per evaluation.
-_wiring = [0]
-
-
-def wiring_version() -> int:
-    """A counter that changes whenever any input is (re)linked or unlinked."""
-    return _wiring[0]
-
-
-def bump_wiring() -> None:
-    """Change :func:`wiring_version`: plans that address messages or state
-    vectors (compiled programs, gather plans) are rebuilt before their next use."""
-    _wiring[0] += 1
 
 
 class Payload:
@@ -148,12 +99,12 @@ class Payload:
         try:
             return self._arrays[name]
         except KeyError:
-            raise AttributeError(_unknown_field(self._msg_name, name, self._fields)) from None
+            raise AttributeError(unknown_field(self._msg_name, name, self._fields)) from None
 
     def __setattr__(self, name: str, value: Any) -> None:
         array = self._arrays.get(name)
         if array is None:
-            raise AttributeError(_unknown_field(self._msg_name, name, self._fields))
+            raise AttributeError(unknown_field(self._msg_name, name, self._fields))
         what = f"{self._label}.{name}"
         value = _as_float_array(value, what)
         if value.shape != array.shape and not (value.size == array.size == 1):
@@ -173,11 +124,6 @@ def _as_float_array(value: Any, what: str) -> np.ndarray:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError) as exc:
         raise MessageError(f"{what}: expected numbers, got {value!r} ({exc})") from None
-
-
-def _unknown_field(msg_name: str, name: str, fields: Sequence[Field]) -> str:
-    names = ", ".join(f.name for f in fields)
-    return f"{msg_name} has no field {name!r}; its fields are: {names}"
 
 
 class Message:
@@ -254,7 +200,7 @@ class Message:
         for f in self.fields:
             if f.name == key:
                 return f
-        raise MessageError(_unknown_field(self.name, key, self.fields))
+        raise MessageError(unknown_field(self.name, key, self.fields))
 
     def _checked_value(self, f: Field, value: Any) -> np.ndarray:
         value = _as_float_array(value, f"{self.name}.{f.name}")
@@ -299,20 +245,6 @@ class Message:
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name!r} t={self.time}>"
-
-
-class ArenaSlot:
-    """Floats a model owns in the message arena: state that its compiled update
-    (:mod:`mbsim.compiled`) keeps between calls, such as the last update time.
-
-    ``values`` is a (size,) view, initially ``fill``.
-    """
-
-    def __init__(self, size: int, fill: float = math.nan) -> None:
-        self._block_id, self._offset = _ARENA.allocate(size)
-        self.values = _ARENA.blocks[self._block_id][self._offset : self._offset + size]
-        self.values[:] = fill
-        weakref.finalize(self, _ARENA.release, self._block_id, self._offset, size)
 
 
 class InMsg:
@@ -360,13 +292,13 @@ class InMsg:
                 f"cannot subscribe it to {msg.name!r} ({type(msg).__name__})")
         self._source = msg
         self._checked = False
-        _wiring[0] += 1
+        bump_wiring()
 
     def unsubscribe(self) -> None:
         """Unlink; an optional input reads its default again."""
         self._source = None
         self._checked = False
-        _wiring[0] += 1
+        bump_wiring()
 
     def is_linked(self) -> bool:
         return self._source is not None
@@ -506,7 +438,7 @@ class KernelSlots:
     write time ``array[times[g][i]]``. In practice every message lives in one
     arena block and ``array`` *is* that block: kernels read and write the
     messages themselves, with no copy. When the groups span several blocks
-    (more than ``_Arena.BLOCK_SIZE`` floats of messages exist), ``array`` is a
+    (more than one arena block of messages exists), ``array`` is a
     private staging array instead: :meth:`pull` copies the ``inputs`` in before
     a kernel runs, :meth:`push` copies the ``outputs`` out after it. Either way
     :meth:`push` notifies the outputs' recorders.
@@ -564,123 +496,6 @@ class KernelSlots:
         for g, values, times in self._out_staged:
             t = self.array[times]
             g.scatter(self.array[values].reshape(g._shape), float(t[0]) if len(t) else 0.0)
-
-
-class Recorder:
-    """Records a message's time history.
-
-    After a run: ``rec.times`` (s, shape (n,)) and every field as an attribute with
-    a leading time axis, e.g. ``rec.r_BN_N`` of shape (n, 3). Storage grows by
-    doubling, so memory is proportional to what is recorded.
-
-    Sampling: a recorder that is not in a task records every write of the
-    message. Added to a task, it takes one sample per task tick.
-    """
-
-    def __init__(self, msg: Message, max_samples: int | None = None) -> None:
-        self.msg = msg
-        self.name = f"recorder of {msg.name}"
-        self.max_samples = max_samples
-        self._data = np.empty((16, msg._size))
-        # The sample count, in the arena so that a compiled update can advance it.
-        self._count = ArenaSlot(1, fill=0.0)
-        self._sampled = False
-        msg._recorders.append(self)
-        _wiring[0] += 1  # precomputed write plans must learn about the recorder
-
-    # Called by Simulation.add_model_to_task: switch from per-write to per-tick.
-    def _attach_to_task(self) -> None:
-        if not self._sampled:
-            self._sampled = True
-            self.msg._recorders.remove(self)
-            _wiring[0] += 1
-
-    @property
-    def _n(self) -> int:
-        return int(self._count.values[0])
-
-    @_n.setter
-    def _n(self, n: int) -> None:
-        self._count.values[0] = n
-
-    def reset(self, t: float) -> None:
-        pass
-
-    def update(self, t: float) -> None:
-        self._append(self.msg.buffer, t)
-
-    def reserve(self, n: int) -> None:
-        """Make room for ``n`` more samples (``Simulation.run`` reserves a run's ticks,
-        so that the compiled update never finds its storage full)."""
-        need = self._n + n if self.max_samples is None else min(self._n + n, self.max_samples)
-        if need > len(self._data):
-            self._resize(max(need, 2 * len(self._data)))
-
-    def _resize(self, rows: int) -> None:
-        data = np.empty((rows, self.msg._size))
-        data[: self._n] = self._data[: self._n]
-        self._data = data
-        _wiring[0] += 1  # compiled updates hold the storage's address: rebuild them
-
-    def compiled_update(self) -> Any:
-        """A sampled recorder's update (see :mod:`mbsim.compiled`); None per write."""
-        if not self._sampled:
-            return None
-        from mbsim.compiled.interpreter import OP_RECORD
-        from mbsim.compiled.planner import CompiledUpdate
-
-        cu = CompiledUpdate(OP_RECORD, self)
-        cu.ints.append(cu.slot_offset(self.msg))
-        cu.int(self.msg._size, self._data.ctypes.data, len(self._data))
-        cu.slot(self._count)
-        cu.int(-1 if self.max_samples is None else self.max_samples)
-        cu.keep.append(self._data)
-        return cu
-
-    def _on_write(self, msg: Message) -> None:
-        self._append(msg.buffer, msg.buffer[0])
-
-    def _append(self, buffer: np.ndarray, t: float) -> None:
-        if self.max_samples is not None and self._n >= self.max_samples:
-            return
-        if self._n == len(self._data):
-            self._resize(2 * len(self._data))
-        row = self._data[self._n]
-        row[:] = buffer
-        row[0] = t
-        self._n += 1
-
-    def clear(self) -> None:
-        self._n = 0
-
-    def __len__(self) -> int:
-        return self._n
-
-    @property
-    def times(self) -> np.ndarray:
-        """Sample times (s), shape (n,)."""
-        return self._data[: self._n, 0].copy()
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        if name.startswith("_"):
-            raise AttributeError(name)
-        msg = self.__dict__["msg"]
-        offsets = type(msg)._offsets
-        if name not in offsets:
-            raise AttributeError(_unknown_field(type(msg).__name__, name, msg.fields))
-        f = msg._field(name)
-        start = offsets[name]
-        return self._data[: self._n, start : start + f.size].reshape(self._n, *f.shape).copy()
-
-    def state_dict(self) -> dict[str, Any]:
-        return {"data": self._data[: self._n].copy()}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        data = state["data"]
-        self._n = 0
-        self._resize(max(16, 2 * len(data)))
-        self._data[: len(data)] = data
-        self._n = len(data)
 
 
 # ---------------------------------------------------------------------------

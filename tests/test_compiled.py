@@ -1,5 +1,7 @@
-"""Compiled model updates (mbsim.compiled): each kernel computes what its model's
-Python update computes, and a sequence runs models in the Python order."""
+"""Compiled model updates (mbsim.compiled): a library model's update runs its own
+kernel, so the fused program gives its results bit for bit; a sequence runs
+models in the Python order. What the kernels compute is pinned by the closed
+forms of tests/test_fsw_*.py."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ import mbsim.compiled as compiled
 from mbsim.compiled.planner import ModelSequence
 from mbsim.effects.gravity import NBodyGravity
 from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
-from mbsim.errors import NotWrittenError
+from mbsim.errors import NotWrittenError, UnlinkedInputError
 from mbsim.fsw import (AttitudeTrackingError, InertialPointing, MrpFeedback, RwMotorTorque,
                        SimpleNav)
 from mbsim.fsw.adapters import ScalarJointStatesToRWSpeed
@@ -29,25 +31,23 @@ def _outputs(model: Model) -> list[np.ndarray]:
     return [m.buffer.copy() for m in model.output_messages()]
 
 
-def _python_and_compiled(model: Model, write_inputs: Callable[[], None]) -> tuple[list, list]:
-    """Outputs of the Python update and of the compiled one, from the same inputs."""
+def _own_and_fused(model: Model, write_inputs: Callable[[], None]) -> tuple[list, list]:
+    """Outputs of the model's own update and of a fused program, from the same inputs."""
     write_inputs()
     model.update(2.5)
-    python = _outputs(model)
+    own = _outputs(model)
     for m in model.output_messages():
         m.buffer[1:] = np.nan  # the kernel must write every output value
     assert model.compiled_update() is not None
     seq = ModelSequence([model])
     seq.run(2.5)
-    assert seq.programs and seq.calls == seq.programs, "the model ran in Python"
-    return python, _outputs(model)
+    assert seq.programs and seq.calls == seq.programs, "the model did not run fused"
+    return own, _outputs(model)
 
 
-def _assert_same(python: list, kernel: list, rtol: float = 0.0) -> None:
-    # The kernels use the Python formulas in the same order; the only freedom is
-    # numpy's summation order in 3x3 products (a few ulp).
-    for a, b in zip(python, kernel, strict=True):
-        np.testing.assert_allclose(b, a, rtol=rtol, atol=1e-15 * max(1.0, np.abs(a[1:]).max()))
+def _assert_same(own: list, fused: list) -> None:
+    for a, b in zip(own, fused, strict=True):
+        np.testing.assert_array_equal(b, a)
 
 
 def _msg(cls: type[Message], **values: Any) -> Message:
@@ -62,9 +62,9 @@ def test_simple_nav_copies_truth():
     nav.sc_state_in_msg.subscribe_to(truth)
     nav.reset(0.0)
     values = {k: RNG.normal(size=3) for k in ("r_BN_N", "v_BN_N", "omega_BN_B")}
-    python, kernel = _python_and_compiled(
+    own, fused = _own_and_fused(
         nav, lambda: truth.write(time=2.5, sigma_BN=[0.1, -0.2, 0.3], **values))
-    _assert_same(python, kernel)
+    _assert_same(own, fused)
 
 
 def test_noisy_simple_nav_stays_in_python():
@@ -74,8 +74,8 @@ def test_noisy_simple_nav_stays_in_python():
 
 def test_inertial_pointing():
     ref = InertialPointing(sigma_RN=[0.2, 0.1, -0.4])
-    python, kernel = _python_and_compiled(ref, lambda: None)
-    _assert_same(python, kernel)
+    own, fused = _own_and_fused(ref, lambda: None)
+    _assert_same(own, fused)
 
 
 @pytest.mark.parametrize("rates", [False, True])
@@ -93,8 +93,8 @@ def test_attitude_tracking_error(rates, offset, sigma_BN):
         w = RNG.normal(size=3) if rates else np.zeros(3)
         ref.write(time=2.5, sigma_RN=[-0.85, -0.35, -0.2], omega_RN_N=w, domega_RN_N=0.1 * w)
 
-    python, kernel = _python_and_compiled(err, write)
-    _assert_same(python, kernel, rtol=1e-14)
+    own, fused = _own_and_fused(err, write)
+    _assert_same(own, fused)
 
 
 def test_wheel_speed_adapter():
@@ -104,17 +104,19 @@ def test_wheel_speed_adapter():
         inp.subscribe_to(msg)
         msg.write(time=0.0, state=0.0)
     adapter.reset(0.0)
-    python, kernel = _python_and_compiled(
+    own, fused = _own_and_fused(
         adapter, lambda: [m.write(time=2.5, state=float(RNG.normal())) for m in joints])
-    _assert_same(python, kernel)
+    _assert_same(own, fused)
 
 
+@pytest.mark.parametrize("Ki", [-1.0, 2e-4])
 @pytest.mark.parametrize("law", [0, 1])
 @pytest.mark.parametrize("inertia_from_msg", [False, True])
 @pytest.mark.parametrize("wheels", [0, 3])
-def test_mrp_feedback(law, inertia_from_msg, wheels):
+def test_mrp_feedback(law, inertia_from_msg, wheels, Ki):
     inertia = np.array([[900.0, 5.0, -3.0], [5.0, 800.0, 2.0], [-3.0, 2.0, 600.0]])
-    ctrl = MrpFeedback(K=3.5, P=30.0, control_law_type=law, known_torque_B=[0.01, 0.0, -0.02],
+    ctrl = MrpFeedback(K=3.5, P=30.0, Ki=Ki, integral_limit=0.3, control_law_type=law,
+                       known_torque_B=[0.01, 0.0, -0.02],
                        I_sc_B=None if inertia_from_msg else inertia)
     guid = AttGuidMsg("guid")
     ctrl.guid_in_msg.subscribe_to(guid)
@@ -137,14 +139,72 @@ def test_mrp_feedback(law, inertia_from_msg, wheels):
         if speeds is not None:
             speeds.write(time=2.5, wheel_speeds=100 * RNG.normal(size=3))
 
-    python, kernel = _python_and_compiled(ctrl, write)
-    _assert_same(python, kernel, rtol=1e-13)
+    write()
+    ctrl.update(1.0)  # the update at 2.5 s integrates over 1.5 s (the fused one over 0 s)
+    own, fused = _own_and_fused(ctrl, write)
+    _assert_same(own, fused)
     assert ctrl.state_dict()["t_prior"] == 2.5  # the kernel keeps the update time too
+    if Ki > 0:  # the integral wound up to its limit on some axis
+        assert np.all(ctrl.int_sigma != 0.0) and np.abs(ctrl.int_sigma).max() == 0.3
 
 
-def test_mrp_feedback_with_integral_stays_in_python():
-    ctrl = MrpFeedback(K=3.5, P=30.0, Ki=0.01, I_sc_B=np.eye(3))
-    assert ctrl.compiled_update() is None
+def _dynamics_run(monkeypatch: pytest.MonkeyPatch, enabled: bool, model: Model) -> list:
+    """The outputs and state of ``model`` in a dynamic object's dynamics task after 2 s."""
+    from mbsim import RK4, DynamicObject, Simulation
+
+    monkeypatch.setattr(compiled, "enabled", enabled)
+    obj = DynamicObject("obj", integrator=RK4())
+    obj.add_model_to_dynamics_task(model)
+    sim = Simulation(progress=False)
+    sim.add_task("dyn", 0.1)
+    sim.add_model_to_task("dyn", obj)
+    sim.run(2.0)
+    assert bool(obj._dynamics_sequence.programs) == enabled  # fused, or run alone
+    return _outputs(model) + [obj.y.copy()]
+
+
+def test_continuous_integrals_fused_and_alone_are_one_kernel(monkeypatch):
+    """MrpFeedback (Ki > 0, conditional integration at the limit) and JointPID
+    with their integrals in a dynamics task: fused and alone, bit for bit."""
+    from mbsim.fsw import JointPID
+
+    guid = _msg(AttGuidMsg, sigma_BR=[0.3, -0.1, 0.05], omega_BR_B=[0.01, 0.0, -0.02],
+                omega_RN_B=[0.0, 0.001, 0.0], domega_RN_B=[0.0, 0.0, 0.0])
+    one, zero = _msg(ScalarJointStateMsg, state=1.0), _msg(ScalarJointStateMsg, state=0.0)
+    runs = []
+    for enabled in (True, False):
+        ctrl = MrpFeedback(K=3.5, P=30.0, Ki=0.01, integral_limit=1.5, I_sc_B=np.eye(3),
+                           continuous_integral=True)
+        ctrl.guid_in_msg.subscribe_to(guid)
+        pid = JointPID(K_p=0.5, K_i=1.0, continuous_integral=True)
+        for inp, msg in ((pid.desired_in_msg, one), (pid.desired_dot_in_msg, zero),
+                         (pid.measured_in_msg, zero), (pid.measured_dot_in_msg, zero)):
+            inp.subscribe_to(msg)
+        runs.append(_dynamics_run(monkeypatch, enabled, ctrl) + _dynamics_run(
+            monkeypatch, enabled, pid))
+        assert ctrl.int_sigma[0] == 1.5 and pid.integral == pytest.approx(2.0, rel=1e-14)
+    _assert_same(runs[1], runs[0])
+
+
+def test_joint_pid_discrete_integral_is_compiled():
+    from mbsim.fsw import JointPID
+
+    pid = JointPID(K_p=2.0, K_d=0.5, K_i=0.3, max_output=1.0)
+    msgs = [ScalarJointStateMsg(f"m{i}") for i in range(4)]
+    for inp, msg in zip((pid.desired_in_msg, pid.desired_dot_in_msg, pid.measured_in_msg,
+                         pid.measured_dot_in_msg), msgs):
+        inp.subscribe_to(msg)
+    pid.reset(0.0)
+
+    def write() -> None:
+        for msg in msgs:
+            msg.write(time=2.5, state=float(RNG.normal(scale=0.1)))
+
+    write()
+    pid.update(1.0)
+    own, fused = _own_and_fused(pid, write)
+    _assert_same(own, fused)
+    assert pid.integral != 0.0 and pid.state_dict()["t_prev"] == 2.5
 
 
 def test_rw_motor_torque_saturates_like_python():
@@ -152,10 +212,10 @@ def test_rw_motor_torque_saturates_like_python():
     torque = RwMotorTorque(Gs, u_max=[0.2, 0.2, 0.05, 0.2])
     cmd = CmdTorqueBodyMsg("cmd")
     torque.veh_control_in_msg.subscribe_to(cmd)
-    python, kernel = _python_and_compiled(
+    own, fused = _own_and_fused(
         torque, lambda: cmd.write(time=2.5, torque_request_B=[0.3, -0.05, 0.1]))
-    _assert_same(python, kernel, rtol=1e-15)
-    assert np.abs(kernel[-1][1:]).max() == 0.2  # a wheel is saturated
+    _assert_same(own, fused)
+    assert np.abs(fused[-1][1:]).max() == 0.2  # a wheel is saturated
 
 
 def test_point_mass_gravity_in_the_dynamics_task():
@@ -222,20 +282,70 @@ def test_sequence_keeps_order_around_python_models_and_checks_inputs():
         assert last.rw_motor_torque_out_msg.time == t
 
 
-def test_disabled_runs_python(monkeypatch):
+def test_disabled_fuses_nothing(monkeypatch):
     monkeypatch.setattr(compiled, "enabled", False)
     seq = ModelSequence([InertialPointing()])
     seq.build()
     assert not seq.programs
 
 
-def test_per_write_recorder_keeps_model_in_python():
-    ref = InertialPointing()
-    rec = ref.att_ref_out_msg.recorder()
-    seq = ModelSequence([ref])
-    seq.run(0.0)
-    seq.run(1.0)
-    assert not seq.programs and list(rec.times) == [0.0, 1.0]
+def test_per_write_recorders_run_alone():
+    """A recorder on an output keeps its writer alone (its own update notifies
+    the recorder); the per-write recorder samples with the OP_RECORD kernel."""
+    Gs = np.eye(3)
+    torque = RwMotorTorque(Gs, u_max=0.1)
+    cmd = CmdTorqueBodyMsg("cmd")
+    torque.veh_control_in_msg.subscribe_to(cmd)
+    rec = torque.rw_motor_torque_out_msg.recorder(max_samples=20)
+    seq = ModelSequence([torque])
+    for k in range(40):  # past the recorder's first storage (16 rows), up to max_samples
+        cmd.write(time=0.5 * k, torque_request_B=[0.01 * k, -0.02, 0.2])
+        seq.run(0.5 * k)
+    assert not seq.programs and len(rec) == 20
+    np.testing.assert_array_equal(rec.times, 0.5 * np.arange(20))
+    # u_s = -L_r (Gs = identity), clipped to +-0.1 N m.
+    np.testing.assert_array_equal(rec.motor_torque, np.column_stack(
+        [np.maximum(-0.01 * np.arange(20), -0.1), np.full(20, 0.02), np.full(20, -0.1)]))
+
+
+def test_direct_update_names_an_input_never_written():
+    err = AttitudeTrackingError(name="err")
+    nav, ref = NavAttMsg("nav"), AttRefMsg("ref")
+    err.att_ref_in_msg.subscribe_to(ref)
+    with pytest.raises(UnlinkedInputError, match="err.att_nav_in_msg"):
+        err.update(0.0)
+    err.att_nav_in_msg.subscribe_to(nav)
+    ref.write(time=0.0, sigma_RN=[0.1, 0.0, 0.0])
+    with pytest.raises(NotWrittenError, match="err.att_nav_in_msg reads 'nav'"):
+        err.update(0.0)
+    assert np.isnan(err.att_guid_out_msg.time)  # the kernel did not run
+    nav.write(time=0.0, sigma_BN=[0.1, 0.0, 0.0])
+    err.update(1.0)
+    np.testing.assert_array_equal(err.att_guid_out_msg.payload.sigma_BR, 0.0)
+
+
+def test_update_over_several_arena_blocks_is_staged(monkeypatch):
+    """Messages of one update in different arena blocks: the update runs its
+    kernel on a staging array, with the results of one block."""
+    from mbsim.messages import _ARENA
+
+    def run() -> np.ndarray:
+        torque = RwMotorTorque(np.eye(3), u_max=0.15)
+        cmd = _msg(CmdTorqueBodyMsg, torque_request_B=[0.3, -0.05, 0.1])
+        torque.veh_control_in_msg.subscribe_to(cmd)
+        torque.update(1.0)
+        blocks = {m._block_id for m in (cmd, *torque.output_messages())}
+        return np.concatenate([m.buffer for m in torque.output_messages()]), len(blocks)
+
+    one, n_blocks = run()
+    assert n_blocks == 1
+    monkeypatch.setattr(_ARENA, "BLOCK_SIZE", 6)  # a few messages per block
+    monkeypatch.setattr(_ARENA, "_current", -1)
+    monkeypatch.setattr(_ARENA, "_used", 0)
+    monkeypatch.setattr(_ARENA, "_free", {})
+    staged, n_blocks = run()
+    assert n_blocks > 1
+    np.testing.assert_array_equal(staged, one)
 
 
 @pytest.mark.parametrize("derivative", [0, 1, 2])

@@ -150,3 +150,25 @@ def test_a_message_larger_than_an_arena_block_does_not_overlap_others():
         msg.write(time=2.0, state=float(i))
     assert np.all(big.payload.values == 7.0) and big.time == 1.0
     assert [float(m.payload.state) for m in small] == list(range(50))
+
+
+def test_arena_reuses_slots_block_by_block():
+    """Freed slots are reused in the current block first, so the slots of one
+    simulation lie in one block (compiled programs fuse only such models); a
+    block at least half free is taken up again when the current one is full."""
+    from mbsim.arena import _Arena
+
+    arena = _Arena()
+    arena.BLOCK_SIZE = 100
+    first = [arena.allocate(10) for _ in range(10)]  # block 0, full
+    second = [arena.allocate(10) for _ in range(3)]  # block 1
+    for block, offset in first[:6]:
+        arena.release(block, offset, 10)
+    more = [arena.allocate(10) for _ in range(7)]  # block 1 goes on, to its end
+    assert {b for b, _ in first} == {0} and {b for b, _ in second + more} == {1}
+    again = [arena.allocate(10) for _ in range(6)]  # block 0's six freed slots
+    assert sorted(again) == sorted(first[:6]) and len(arena.blocks) == 2
+    assert arena.allocate(10)[0] == 2  # no block is half free: a new one
+    big = arena.allocate(150)  # larger than a block: a block of its own, reused
+    arena.release(*big, 150)
+    assert arena.allocate(150) == big and len(arena.blocks) == 4

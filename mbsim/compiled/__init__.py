@@ -15,8 +15,9 @@ The backends' own compiled paths live beside them (``mbsim.backends``).
 
 from __future__ import annotations
 
-#: False runs every model's Python ``update`` and every scene evaluation in
-#: Python (to compare, or to debug step by step); takes effect at the next
+#: False fuses nothing: every model runs its own ``update`` (a library model
+#: its own kernel, alone: the same arithmetic) and every scene evaluation runs
+#: in Python (to compare, or to debug step by step); takes effect at the next
 #: ``Simulation.run``.
 enabled = True
 

@@ -5,8 +5,14 @@ a :class:`mbsim.compiled.CompiledUpdate` (an opcode below, integer arena
 offsets, float parameters); :class:`mbsim.compiled.ModelSequence` strings the
 updates of consecutive such models into one program that :func:`run_program`
 executes in one compiled call, instead of one Python call (and ~10 numpy calls)
-per model. The kernels compute what the models' Python ``update`` computes, by
-the same formulas in the same order (tested against them to round-off).
+per model. These kernels are the models' only implementation: a library
+model's Python ``update`` runs its own kernel alone
+(:class:`mbsim.compiled.planner.OwnUpdate`), and the profiles' Python
+evaluation calls :func:`trapezoid_value` / :func:`cubic_value`.
+
+Under ``NUMBA_DISABLE_JIT=1`` every kernel runs as Python (for a debugger);
+storage outside the arena is then viewed through ctypes instead of a pointer
+intrinsic (:func:`_floats_at`).
 
 Layout of one model's data, by opcode (``I``: its int64 offsets into the
 arena, ``F``: its float64 parameters; a message field is addressed by the
@@ -21,22 +27,27 @@ arena offset of its first element, a message's write time by its slot start):
 * ``OP_ATTITUDE_ERROR``: ``I`` = sigma_BN, omega_BN_B, sigma_R0N, omega_RN_N,
   domega_RN_N, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, guid time;
   ``F = sigma_R0R`` (3).
-* ``OP_MRP_FEEDBACK`` (no integral term): ``I`` = sigma_BR, omega_BR_B,
-  omega_RN_B, domega_RN_B, inertia (9, row-major; -1: ``F[7:16]``), n_rw,
-  Gs_B (3 x n_rw, row-major), Js, wheel speeds, availability (-1: none),
-  torque out, its time, integral-feedback out, its time, last-update-time slot;
-  ``F = [K, P, Ki, law type, known torque (3), I_sc_B (9, if given)]``.
+* ``OP_MRP_FEEDBACK``: ``I`` = sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B,
+  inertia (9, row-major; -1: ``F[8:17]``), n_rw, Gs_B (3 x n_rw, row-major),
+  Js, wheel speeds, availability (-1: none), torque out, its time,
+  integral-feedback out, its time, last-update-time slot, int_sigma's
+  address (3 float64: the model's, or the dynamic object's state),
+  its rate's address, continuous (1: the rate is written, 0: int_sigma is
+  advanced by the time since the last update); ``F = [K, P, Ki, law type,
+  known torque (3), integral limit, I_sc_B (9, if given)]``.
 * ``OP_RW_MOTOR_TORQUE``: ``I = [n, L_r, u (n), u time, (input, time) * n]``,
   ``F = [torque_map (n x 3, row-major), u_max (n)]``.
 * ``OP_TRAPEZOID``: ``I = [derivative, out, time]``, ``F = [initial, final,
   sign, a_max, t_start, t_end, t1, t2, d_accel, v_peak]``
-  (``mbsim.fsw.profiles.TrapezoidalProfile._scalar``).
+  (:func:`trapezoid_value`).
 * ``OP_CUBIC``: ``I = [derivative, out, time]``, ``F = [initial, final,
-  t_start, duration]`` (``CubicProfile._scalar``).
-* ``OP_JOINT_PID`` (continuous integral): ``I = [desired, desired_dot,
-  measured, measured_dot, u, time, integral address, rate address]`` (the
-  integral's value and rate are in the dynamic object's state vectors),
-  ``F = [K_p, K_d, K_i, max_output (inf: none)]``.
+  t_start, duration]`` (:func:`cubic_value`).
+* ``OP_JOINT_PID``: ``I = [desired, desired_dot, measured, measured_dot, u,
+  time, integral address, rate address, previous address]``; continuous
+  (previous address 0): the integral and its rate are the dynamic object's
+  state; discrete: the integral is the model's, advanced by the trapezoidal
+  rule from the 2 float64 ``[t_prev (NaN: none), e_prev]`` at the previous
+  address; ``F = [K_p, K_d, K_i, max_output (inf: none)]``.
 * ``OP_RECORD``: ``I = [slot, size, address, capacity, count, max_samples]``:
   the message slot (size floats) copied into row ``arena[count]`` of the
   recorder's (capacity, size) float64 storage at ``address``, its time
@@ -45,16 +56,19 @@ arena offset of its first element, a message's write time by its slot start):
 
 from __future__ import annotations
 
+import ctypes
+
+import numba
 import numpy as np
 from numba import carray, types
 from numba.extending import intrinsic
 
-from mbsim.compiled.jit import jit
+from mbsim.compiled.jit import jit, jit_inline
 from mbsim.compiled.scene_kernels import add_mrp3, point_mass_forces
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR", "OP_MRP_FEEDBACK",
            "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC", "OP_JOINT_PID",
-           "run_program"]
+           "run_program", "trapezoid_value", "cubic_value", "profile_values"]
 
 OP_NOTHING = 0  # a model whose update does nothing (a dynamic object: it propagates instead)
 OP_SET_COPY = 1
@@ -130,17 +144,53 @@ def _attitude_error(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -
 
 
 @jit
+def _clamp(v: float, limit: float) -> float:
+    """``v`` clipped to [-limit, limit]; NaN passes, as np.clip leaves it."""
+    if v > limit:
+        return limit
+    if v < -limit:
+        return -limit
+    return v
+
+
+@jit
 def _mrp_feedback(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
     sBR, wBR, wRN, dwRN, inertia, n_rw = I[0], I[1], I[2], I[3], I[4], I[5]
     Gs, Js, speeds, avail = I[6], I[7], I[8], I[9]
-    out, out_t, fb, fb_t = I[10], I[11], I[12], I[13]
-    K, P, Ki, law = F[0], F[1], F[2], F[3]
-    J = F[7:16] if inertia < 0 else arena[inertia : inertia + 9]
-    Ki_z = Ki * 0.0  # no integral term: z = 0 (Ki_z keeps the sign Python gives it)
+    out, out_t, fb, fb_t, t_prior = I[10], I[11], I[12], I[13], I[14]
+    continuous = I[17] != 0
+    K, P, Ki, law, limit = F[0], F[1], F[2], F[3], F[7]
+    J = F[8:17] if inertia < 0 else arena[inertia : inertia + 9]
+    x = _floats_at(I[15], 3)  # int_sigma, unclamped (N m s)
     w0, w1, w2 = arena[wBR] + arena[wRN], arena[wBR + 1] + arena[wRN + 1], arena[wBR + 2] + arena[wRN + 2]
-    L0 = K * arena[sBR] + P * arena[wBR] + P * Ki_z
-    L1 = K * arena[sBR + 1] + P * arena[wBR + 1] + P * Ki_z
-    L2 = K * arena[sBR + 2] + P * arena[wBR + 2] + P * Ki_z
+    # The time since the previous update; the first update adds nothing.
+    dt = 0.0 if np.isnan(arena[t_prior]) else t - arena[t_prior]
+    arena[t_prior] = t
+    if Ki > 0.0:
+        if continuous:
+            # Its rate K sigma_BR, frozen per axis at the limit while pushing outward.
+            dx = _floats_at(I[16], 3)
+            for i in range(3):
+                rate = K * arena[sBR + i]
+                if abs(x[i]) >= limit and rate * x[i] > 0.0:
+                    rate = 0.0
+                dx[i] = rate
+        else:
+            # Basilisk's rectangle rule, clamped in place.
+            for i in range(3):
+                x[i] = _clamp(x[i] + (K * dt) * arena[sBR + i], limit)
+        b0, b1, b2 = arena[wBR], arena[wBR + 1], arena[wBR + 2]
+        Ki_z0 = Ki * (_clamp(x[0], limit) + (J[0] * b0 + J[1] * b1 + J[2] * b2))
+        Ki_z1 = Ki * (_clamp(x[1], limit) + (J[3] * b0 + J[4] * b1 + J[5] * b2))
+        Ki_z2 = Ki * (_clamp(x[2], limit) + (J[6] * b0 + J[7] * b1 + J[8] * b2))
+    else:
+        if continuous:  # no integral term: the state stays where it is
+            dx = _floats_at(I[16], 3)
+            dx[0], dx[1], dx[2] = 0.0, 0.0, 0.0
+        Ki_z0 = Ki_z1 = Ki_z2 = Ki * 0.0  # z = 0 (Ki * 0 keeps the sign of Ki, as before)
+    L0 = K * arena[sBR] + P * arena[wBR] + P * Ki_z0
+    L1 = K * arena[sBR + 1] + P * arena[wBR + 1] + P * Ki_z1
+    L2 = K * arena[sBR + 2] + P * arena[wBR + 2] + P * Ki_z2
     h0 = J[0] * w0 + J[1] * w1 + J[2] * w2  # the bus's momentum, then the wheels'
     h1 = J[3] * w0 + J[4] * w1 + J[5] * w2
     h2 = J[6] * w0 + J[7] * w1 + J[8] * w2
@@ -157,7 +207,7 @@ def _mrp_feedback(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> 
         h0, h1, h2 = h0 + g0, h1 + g1, h2 + g2
     r0, r1, r2 = arena[wRN], arena[wRN + 1], arena[wRN + 2]
     if law == 0.0:
-        u0, u1, u2 = r0 + Ki_z, r1 + Ki_z, r2 + Ki_z
+        u0, u1, u2 = r0 + Ki_z0, r1 + Ki_z1, r2 + Ki_z2
     else:
         u0, u1, u2 = w0, w1, w2
     L0 -= u1 * h2 - u2 * h1
@@ -170,11 +220,9 @@ def _mrp_feedback(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> 
     L1 = (L1 + (J[3] * c0 + J[4] * c1 + J[5] * c2)) + F[5]
     L2 = (L2 + (J[6] * c0 + J[7] * c1 + J[8] * c2)) + F[6]
     arena[out], arena[out + 1], arena[out + 2] = -L0, -L1, -L2
-    fb_value = Ki_z * -P
-    arena[fb], arena[fb + 1], arena[fb + 2] = fb_value, fb_value, fb_value
+    arena[fb], arena[fb + 1], arena[fb + 2] = Ki_z0 * -P, Ki_z1 * -P, Ki_z2 * -P
     arena[out_t] = t
     arena[fb_t] = t
-    arena[I[14]] = t  # the model's last update time
 
 
 @jit
@@ -193,12 +241,24 @@ def _rw_motor_torque(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) 
     arena[I[3]] = t
 
 
-@intrinsic
-def _float_pointer(typingctx, address):  # noqa: ANN001 (numba intrinsic signature)
-    """int64 address -> float64* (the storage of a recorder, outside the arena)."""
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
-    return types.CPointer(types.float64)(types.int64), codegen
+if numba.config.DISABLE_JIT:
+    # NUMBA_DISABLE_JIT=1 runs the kernels as Python (to debug them step by
+    # step), where an intrinsic cannot run: the same view through ctypes.
+    def _floats_at(address: int, n: int) -> np.ndarray:
+        """The n float64 at ``address`` (storage outside the arena), as a (n,) view."""
+        return np.ctypeslib.as_array((ctypes.c_double * n).from_address(address))
+else:
+    @intrinsic
+    def _float_pointer(typingctx, address):  # noqa: ANN001 (numba intrinsic signature)
+        """int64 address -> float64*."""
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+        return types.CPointer(types.float64)(types.int64), codegen
+
+    @jit_inline
+    def _floats_at(address: int, n: int) -> np.ndarray:
+        """The n float64 at ``address`` (storage outside the arena), as a (n,) view."""
+        return carray(_float_pointer(address), (n,))
 
 
 @jit
@@ -207,66 +267,81 @@ def _record(I: np.ndarray, arena: np.ndarray, t: float) -> None:
     n = int(arena[count])
     if n >= capacity or (limit >= 0 and n >= limit):
         return
-    rows = carray(_float_pointer(I[2]), (capacity, size))
+    rows = _floats_at(I[2], capacity * size)  # (capacity, size), row-major
     for j in range(size):
-        rows[n, j] = arena[slot + j]
-    rows[n, 0] = t
+        rows[n * size + j] = arena[slot + j]
+    rows[n * size] = t
     arena[count] = n + 1
 
 
 @jit
-def _trapezoid(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+def trapezoid_value(F: np.ndarray, derivative: int, t: float) -> float:
+    """A trapezoidal profile's position (0), rate (1) or acceleration (2) at ``t`` (s);
+    ``F`` as ``OP_TRAPEZOID`` lays it out (``mbsim.fsw.profiles.TrapezoidalProfile``)."""
     initial, final, s, a, t_start, t_end, t1, t2, d_accel, v_peak = (
         F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7], F[8], F[9])
-    derivative = I[0]
     if t < t_start or t >= t_end:
         if derivative:
-            x = 0.0
-        else:
-            x = initial if t < t_start else final
-    elif t < t1:
+            return 0.0
+        return initial if t < t_start else final
+    if t < t1:
         tau = t - t_start
-        x = initial + s * 0.5 * a * tau * tau if derivative == 0 else (
-            s * a * tau if derivative == 1 else s * a)
-    elif t < t2:
-        x = initial + s * (d_accel + v_peak * (t - t1)) if derivative == 0 else (
-            s * v_peak if derivative == 1 else 0.0)
-    else:
-        rem = t_end - t
-        x = final - s * 0.5 * a * rem * rem if derivative == 0 else (
-            s * a * rem if derivative == 1 else -s * a)
-    arena[I[1]] = x
-    arena[I[2]] = t
+        if derivative == 0:
+            return initial + s * 0.5 * a * tau * tau
+        return s * a * tau if derivative == 1 else s * a
+    if t < t2:
+        if derivative == 0:
+            return initial + s * (d_accel + v_peak * (t - t1))
+        return s * v_peak if derivative == 1 else 0.0
+    # Written from the end, so that the profile lands on final at t_end without rounding.
+    rem = t_end - t
+    if derivative == 0:
+        return final - s * 0.5 * a * rem * rem
+    return s * a * rem if derivative == 1 else -s * a
 
 
 @jit
-def _cubic(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+def cubic_value(F: np.ndarray, derivative: int, t: float) -> float:
+    """A cubic profile's position (0), rate (1) or acceleration (2) at ``t`` (s);
+    ``F`` as ``OP_CUBIC`` lays it out (``mbsim.fsw.profiles.CubicProfile``)."""
     initial, final, t_start, T = F[0], F[1], F[2], F[3]
-    derivative = I[0]
     if t < t_start or t >= t_start + T:
         if derivative:
-            x = 0.0
+            return 0.0
+        return initial if t < t_start else final
+    d = final - initial
+    s = (t - t_start) / T
+    if derivative == 0:
+        return initial + d * s * s * (3.0 - 2.0 * s)
+    if derivative == 1:
+        return 6.0 * d * s * (1.0 - s) / T
+    return 6.0 * d * (1.0 - 2.0 * s) / (T * T)
+
+
+@jit
+def profile_values(op: int, F: np.ndarray, derivative: int, times: np.ndarray,
+                   out: np.ndarray) -> None:
+    """``out[i]`` = the profile of opcode ``op`` (``OP_TRAPEZOID``, ``OP_CUBIC``) at
+    ``times[i]`` (s): the scalar evaluation, element by element."""
+    for i in range(times.size):
+        if op == OP_TRAPEZOID:
+            out[i] = trapezoid_value(F, derivative, times[i])
         else:
-            x = initial if t < t_start else final
-    else:
-        d = final - initial
-        s = (t - t_start) / T
-        if derivative == 0:
-            x = initial + d * s * s * (3.0 - 2.0 * s)
-        elif derivative == 1:
-            x = 6.0 * d * s * (1.0 - s) / T
-        else:
-            x = 6.0 * d * (1.0 - 2.0 * s) / (T * T)
-    arena[I[1]] = x
-    arena[I[2]] = t
+            out[i] = cubic_value(F, derivative, times[i])
 
 
 @jit
 def _joint_pid(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
     e = arena[I[0]] - arena[I[2]]
     e_dot = arena[I[1]] - arena[I[3]]
-    integral = carray(_float_pointer(I[6]), (1,))
-    carray(_float_pointer(I[7]), (1,))[0] = e
+    integral = _floats_at(I[6], 1)
+    if I[8] == 0:  # continuous: the integrator integrates the rate e
+        _floats_at(I[7], 1)[0] = e
+    else:  # discrete: the trapezoidal rule over the time since the previous update
+        prev = _floats_at(I[8], 2)
+        if not np.isnan(prev[0]):
+            integral[0] += 0.5 * (e + prev[1]) * (t - prev[0])
+        prev[0], prev[1] = t, e
     u = F[0] * e + F[1] * e_dot + F[2] * integral[0]
     limit = F[3]
     if u < -limit:  # NaN passes unclamped, as Python's min/max leave it
@@ -303,9 +378,11 @@ def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start:
         elif op == OP_RECORD:
             _record(I, arena, t)
         elif op == OP_TRAPEZOID:
-            _trapezoid(I, F, arena, t)
+            arena[I[1]] = trapezoid_value(F, I[0], t)
+            arena[I[2]] = t
         elif op == OP_CUBIC:
-            _cubic(I, F, arena, t)
+            arena[I[1]] = cubic_value(F, I[0], t)
+            arena[I[2]] = t
         elif op == OP_JOINT_PID:
             _joint_pid(I, F, arena, t)
         elif op != OP_NOTHING:

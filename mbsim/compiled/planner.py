@@ -20,15 +20,23 @@ Rules (for implementers of ``Model.compiled_update``):
    between runs take effect; a parameter changed *during* a run by another
    model is not seen until the next run.
 2. All state the kernel changes lives in messages or model-owned
-   :class:`~mbsim.messages.ArenaSlot` s (the arena), or is a continuous state
-   of a dynamic object (addressed by pointer into its state vectors, which are
-   only reallocated at reset); a model with other internal state returns None.
-3. Until every input a program reads has been written, a model whose input
-   was not runs its Python ``update`` instead, so that reading it raises the
-   usual error naming the input (a kernel would read NaN).
+   :class:`~mbsim.arena.ArenaSlot` s (the arena), or in float64 arrays it
+   addresses by pointer, kept alive in ``CompiledUpdate.keep``: a dynamic
+   object's state vectors (only reallocated at reset, which rebuilds every
+   program), a model's own discrete state or a recorder's storage (reallocated
+   only with :func:`~mbsim.arena.bump_wiring`). Arena slots are for the few
+   floats a kernel reads through the arena; the arena's free lists are shared
+   by every simulation, so each extra slot is one more chance that a model's
+   slots end up in different blocks (it then runs alone, staged).
+3. Before a program first runs a model, every input it reads must have been
+   written: otherwise the usual :class:`~mbsim.errors.NotWrittenError` naming
+   the input is raised (a kernel would read NaN).
 
-A model whose output message has a per-write recorder, or whose messages lie
-in another arena block, runs in Python (a kernel notifies no recorder).
+A library model's Python ``update`` is its own compiled update run alone
+(:class:`OwnUpdate`), so its arithmetic exists once, in its kernel; the
+planner only decides what runs fused. A model whose output message has a
+per-write recorder, or whose messages lie in another arena block, runs alone
+(:class:`OwnUpdate` notifies the recorders, and stages the blocks).
 """
 
 from __future__ import annotations
@@ -38,10 +46,18 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 import mbsim.compiled
+from mbsim.arena import _ARENA, ArenaSlot, wiring_version
 from mbsim.compiled import interpreter as _mk
-from mbsim.messages import _ARENA, ArenaSlot, InMsg, Message, wiring_version
+from mbsim.errors import ConfigurationError, UnlinkedInputError
 
-__all__ = ["CompiledUpdate", "ModelSequence", "set_copy_update", "combine", "NO_PROGRAM"]
+__all__ = ["CompiledUpdate", "ModelSequence", "OwnUpdate", "set_copy_update", "combine",
+           "NO_PROGRAM"]
+
+# The planner sits below mbsim.messages (which re-exports the recorder, which
+# runs on this module), so it knows messages and inputs by their roles, not
+# their classes: a message or slot has ``_block_id``, ``_offset`` and
+# ``buffer``; an input (InMsg) has ``source``, ``check()`` and
+# ``require_written()``.
 
 class CompiledUpdate:
     """A model's update as one kernel of :mod:`mbsim.compiled.interpreter`.
@@ -56,49 +72,61 @@ class CompiledUpdate:
         model: The model (for error messages).
     """
 
+    #: While :class:`OwnUpdate` builds a staged program (the messages of one
+    #: update lie in several arena blocks): id(message or slot) -> its offset in
+    #: the staging array, which the offsets then refer to instead of the arena.
+    _staging: dict[int, int] | None = None
+
     def __init__(self, op: int, model: Any) -> None:
         self.op = op
         self.model = model
         self.ints: list[int] = []
         self.params: list[float] = []
-        self.messages: list[Message | ArenaSlot] = []  # everything addressed in the arena
-        self.outputs: list[Message] = []
+        self.messages: list[Any] = []  # messages and slots addressed in the arena
+        self.inputs: list[Any] = []  # the inputs (InMsg) read, for rule 3
+        self.outputs: list[Any] = []
         self.keep: list[Any] = []  # arrays the kernel addresses by pointer: kept alive
 
-    def _msg(self, msg: Message | InMsg) -> Message:
-        src = msg.source if isinstance(msg, InMsg) else msg
-        if src is None:  # unlinked required input: the Python update raises about it
-            raise _Unlinked
-        self.messages.append(src)
-        return src
+    def _base(self, obj: Any) -> int:
+        """Offset of a message's or slot's first float in the array the kernel addresses."""
+        self.messages.append(obj)
+        staging = CompiledUpdate._staging
+        return obj._offset if staging is None else staging[id(obj)]
 
-    def field_offset(self, msg: Message | InMsg, name: str) -> int:
-        """Arena offset of field ``name``'s first element of ``msg`` (or an input's source)."""
-        src = self._msg(msg)
-        return src._offset + type(src)._offsets[name]
+    def _msg(self, msg: Any) -> tuple[Any, int]:
+        """The message (an input's source) and the offset of its slot."""
+        if hasattr(msg, "require_written"):  # an input: read through its source
+            msg.check()  # an unlinked required input: UnlinkedInputError naming it
+            self.inputs.append(msg)
+            msg = msg.source
+        return msg, self._base(msg)
 
-    def slot_offset(self, msg: Message) -> int:
-        """Arena offset of the slot (write time, then the fields) of a message read."""
-        return self._msg(msg)._offset
+    def field_offset(self, msg: Any, name: str) -> int:
+        """Offset of field ``name``'s first element of ``msg`` (or an input's source)."""
+        src, base = self._msg(msg)
+        return base + type(src)._offsets[name]
 
-    def time_offset(self, msg: Message) -> int:
-        """Arena offset of the write time of ``msg``, an output of the model."""
-        src = self._msg(msg)
+    def slot_offset(self, msg: Any) -> int:
+        """Offset of the slot (write time, then the fields) of a message read."""
+        return self._msg(msg)[1]
+
+    def time_offset(self, msg: Any) -> int:
+        """Offset of the write time of ``msg``, an output of the model."""
+        src, base = self._msg(msg)
         self.outputs.append(src)
-        return src._offset
+        return base
 
-    def field(self, msg: Message | InMsg, name: str) -> CompiledUpdate:
+    def field(self, msg: Any, name: str) -> CompiledUpdate:
         self.ints.append(self.field_offset(msg, name))
         return self
 
-    def stamp(self, msg: Message) -> CompiledUpdate:
+    def stamp(self, msg: Any) -> CompiledUpdate:
         self.ints.append(self.time_offset(msg))
         return self
 
     def slot(self, slot: ArenaSlot) -> CompiledUpdate:
-        """The arena offset of a model-owned :class:`~mbsim.messages.ArenaSlot`."""
-        self.messages.append(slot)
-        self.ints.append(slot._offset)
+        """The offset of a model-owned :class:`~mbsim.arena.ArenaSlot`."""
+        self.ints.append(self._base(slot))
         return self
 
     def int(self, *values: int) -> CompiledUpdate:
@@ -118,6 +146,11 @@ class CompiledUpdate:
             return ANY_BLOCK
         return blocks.pop() if len(blocks) == 1 else None
 
+    def require_written(self) -> None:
+        """Rule 3: NotWrittenError naming the first input read that was never written."""
+        for inp in self.inputs:
+            inp.require_written()
+
 
 ANY_BLOCK = -1  # an update that addresses no arena slot fits a program of any block
 
@@ -131,15 +164,14 @@ def _join(a: int | None, b: int | None) -> int | None:
     return None
 
 
-class _Unlinked(Exception):
-    pass
-
-
 class _Program:
-    """Consecutive compiled updates as the arrays of :func:`mbsim.compiled.interpreter.run_program`."""
+    """Consecutive compiled updates as the arrays of :func:`mbsim.compiled.interpreter.run_program`.
+
+    ``arena`` is the array their offsets address: an arena block, or a staging array.
+    """
 
     def __init__(self, models: list[Any], updates: list[CompiledUpdate], block: int,
-                 changes: list[int] | None = None) -> None:
+                 changes: list[int] | None = None, arena: np.ndarray | None = None) -> None:
         self._changes = changes if changes is not None else [0]  # the owner's counter
         self.models = models
         self.updates = updates
@@ -149,41 +181,118 @@ class _Program:
         self.f_start = np.cumsum([0] + [len(u.params) for u in updates]).astype(np.int64)
         self.ints = np.array([i for u in updates for i in u.ints] or [0], dtype=np.int64)
         self.floats = np.array([f for u in updates for f in u.params] or [0.0])
-        self.arena = _ARENA.blocks[block] if block != ANY_BLOCK else np.zeros(1)
+        if arena is None:
+            arena = _ARENA.blocks[block] if block != ANY_BLOCK else np.zeros(1)
+        self.arena = arena
         self.keep = [a for u in updates for a in u.keep]
         self.version = wiring_version()
         self.args = (self.ops, self.i_start, self.ints, self.f_start, self.floats, self.arena)
         self.n = len(updates)
         self.run_args = self.args + (self.n,)
-        self._inputs = [[m for m in u.messages
-                         if isinstance(m, Message) and not any(m is o for o in u.outputs)]
-                        for u in updates]
         self._checked = False
 
     def __call__(self, t: float) -> None:
         if self.version != wiring_version():
             # Rewired (or a recorder's storage moved) by a model earlier in this
-            # same call: the offsets may be stale, so run Python this once.
+            # same call: the offsets may be stale, so each model runs alone this
+            # once, on a program of the new wiring.
             for model in self.models:
                 model.update(t)
             return
         if self._checked:
             _mk.run_program(*self.args, 0, self.n, t)
             return
-        # Rule 3, model by model (an earlier model may write a later one's input):
-        # a model with an input never written runs in Python, whose read raises
-        # NotWrittenError naming the input (or, if its update does not read it,
-        # does the work).
-        checked = True
-        for k, (model, inputs) in enumerate(zip(self.models, self._inputs)):
-            if all(m.is_written() for m in inputs):
-                _mk.run_program(*self.args, k, k + 1, t)
-            else:
-                model.update(t)
-                checked = False
-        self._checked = checked
-        if checked:
-            self._changes[0] += 1
+        # Rule 3, model by model: an earlier model may write a later one's input.
+        for k, update in enumerate(self.updates):
+            update.require_written()
+            _mk.run_program(*self.args, k, k + 1, t)
+        self._checked = True
+        self._changes[0] += 1
+
+
+# Bumped by every ModelSequence.build (every Simulation.run): programs of
+# OwnUpdate are rebuilt too, so parameters changed between runs apply to models
+# that run alone as they do to fused ones.
+_builds = [0]
+
+
+class OwnUpdate:
+    """A model's Python ``update``: its own compiled update run as a one-model program.
+
+    The model's arithmetic then exists once, in its kernel, whether the model
+    runs fused with others or alone (``mbsim.compiled.enabled = False``, a
+    per-write recorder on an output, a direct ``update`` call). The program
+    is built at the first call and again after a change of the wiring, a
+    :class:`ModelSequence` build (every ``Simulation.run``) or
+    :meth:`invalidate` (the model's ``reset``): parameters are read then, as
+    rule 1 says. Its first run checks the inputs (rule 3). When the messages
+    lie in several arena blocks it runs on a staging array: every slot is
+    copied in before the kernel and back after it. Then it notifies the
+    per-write recorders of the outputs.
+
+    Args:
+        model: A model whose ``compiled_update()`` never returns None.
+    """
+
+    def __init__(self, model: Any) -> None:
+        self.model = model
+        self._version = self._build = -1
+        self._program: _Program | None = None
+        self._staged: list[tuple[np.ndarray, slice]] = []
+        self._recorded: list[Any] = []
+
+    def invalidate(self) -> None:
+        """Read the parameters again at the next call."""
+        self._version = -1
+
+    def __call__(self, t: float) -> None:
+        if self._version != wiring_version() or self._build != _builds[0]:
+            self._rebuild()
+        if self._staged:
+            staging = self._program.arena
+            for buffer, where in self._staged:
+                staging[where] = buffer
+            self._program(t)
+            for buffer, where in self._staged:
+                buffer[:] = staging[where]
+        else:
+            self._program(t)
+        for msg in self._recorded:
+            for rec in msg._recorders:
+                rec._on_write(msg)
+
+    def _rebuild(self) -> None:
+        update = self._compiled()
+        block = update.block()
+        self._staged = []
+        if block is None:
+            # Offsets into a private array holding every slot addressed, each once.
+            layout: dict[int, int] = {}
+            for obj in update.messages:
+                if id(obj) not in layout:
+                    layout[id(obj)] = sum(len(b) for b, _ in self._staged)
+                    self._staged.append((obj.buffer, slice(layout[id(obj)],
+                                                           layout[id(obj)] + len(obj.buffer))))
+            CompiledUpdate._staging = layout
+            try:
+                update = self._compiled()
+            finally:
+                CompiledUpdate._staging = None
+            arena = np.zeros(max(1, sum(len(b) for b, _ in self._staged)))
+            self._program = _Program([self.model], [update], ANY_BLOCK, arena=arena)
+        else:
+            self._program = _Program([self.model], [update], block)
+        self._recorded = [m for m in update.outputs if m._recorders]
+        self._version, self._build = self._program.version, _builds[0]
+
+    def _compiled(self) -> CompiledUpdate:
+        update = self.model.compiled_update()
+        if update is None:
+            raise ConfigurationError(
+                f"{getattr(self.model, 'name', self.model)}: its update runs its compiled "
+                f"update, but compiled_update() returned None; return a CompiledUpdate for "
+                f"every configuration the model accepts")
+        return update
 
 
 class ModelSequence:
@@ -212,9 +321,10 @@ class ModelSequence:
         self._changes[0] += 1
 
     def build(self) -> None:
-        """Split the models into compiled programs and Python updates."""
+        """Split the models into compiled programs and models run alone."""
         self._wiring = wiring_version()
         self._changes[0] += 1
+        _builds[0] += 1
         self.calls, self.programs = [], []
         run: list[tuple[Any, CompiledUpdate]] = []
         block: int | None = ANY_BLOCK
@@ -269,23 +379,24 @@ NO_PROGRAM = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
 
 
 def _compiled_update(model: Any) -> CompiledUpdate | None:
+    """The update to fuse, or None: the model runs alone (its ``update``)."""
     make = getattr(model, "compiled_update", None)
     if make is None or not mbsim.compiled.enabled:
         return None
     try:
         update = make()
-    except _Unlinked:
-        return None
+    except UnlinkedInputError:
+        return None  # its update raises the same error when it runs
     if update is None:
         return None
     if any(m._recorders for m in update.outputs):
-        return None  # per-write recorders are notified by Python writes only
+        return None  # per-write recorders: its OwnUpdate notifies them
     return update
 
 
-def set_copy_update(model: Any, sets: Sequence[tuple[Message, str, Any]] = (),
+def set_copy_update(model: Any, sets: Sequence[tuple[Any, str, Any]] = (),
                     copies: Sequence[tuple[Any, ...]] = (),
-                    stamps: Sequence[Message] = ()) -> CompiledUpdate:
+                    stamps: Sequence[Any] = ()) -> CompiledUpdate:
     """An ``OP_SET_COPY`` update: fields set to constants ``(msg, field, values)``,
     fields copied ``(source, field, destination, field[, first element])`` (the
     source field's size), then the ``stamps`` messages stamped."""

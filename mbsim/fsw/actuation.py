@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mbsim.compiled.interpreter import OP_RW_MOTOR_TORQUE
-from mbsim.compiled.planner import CompiledUpdate
+from mbsim.compiled.planner import CompiledUpdate, OwnUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import ArrayMotorTorqueMsg, CmdTorqueBodyMsg
@@ -87,19 +87,13 @@ class RwMotorTorque(Model):
                                   for i in range(n)]
         self.rw_motor_torque_out_msg = ArrayMotorTorqueMsg.of(n)(
             f"{self.name}.rw_motor_torque_out_msg")
-        self._u = self.rw_motor_torque_out_msg.payload.motor_torque
-        self._wheel_inputs = [m.payload.input for m in self.actuator_out_msgs]
+        self._own = OwnUpdate(self)  # update runs the kernel, OP_RW_MOTOR_TORQUE
+
+    def reset(self, t: float) -> None:
+        self._own.invalidate()
 
     def update(self, t: float) -> None:
-        Lr = self.veh_control_in_msg.read().torque_request_B
-        u = self._u
-        np.dot(self.torque_map, Lr, out=u)
-        np.clip(u, -self.u_max, self.u_max, out=u)
-        for value, wheel_input, msg in zip(u, self._wheel_inputs, self.actuator_out_msgs,
-                                           strict=True):
-            wheel_input[()] = value
-            msg.stamp(t)
-        self.rw_motor_torque_out_msg.stamp(t)
+        self._own(t)
 
     def compiled_update(self) -> CompiledUpdate:
         out = self.rw_motor_torque_out_msg

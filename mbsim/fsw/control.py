@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mbsim.compiled.interpreter import OP_JOINT_PID, OP_MRP_FEEDBACK
-from mbsim.compiled.planner import CompiledUpdate
+from mbsim.compiled.planner import CompiledUpdate, OwnUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import (
@@ -39,7 +39,8 @@ from mbsim.fsw.messages import (
     RWSpeedMsg,
     VehicleConfigMsg,
 )
-from mbsim.messages import ArenaSlot, InMsg, ScalarJointStateMsg, SingleActuatorMsg, wiring_version
+from mbsim.arena import ArenaSlot
+from mbsim.messages import InMsg, ScalarJointStateMsg, SingleActuatorMsg
 from mbsim.model import ContinuousState, Model
 
 __all__ = ["MrpFeedback", "JointPID"]
@@ -155,11 +156,15 @@ class MrpFeedback(Model):
         if continuous_integral is not False:
             self._state = self.register_state("int_sigma", 3)
         self._continuous = False
-        # int_sigma and its rate: the continuous state's views, or own arrays (discrete).
-        self._x: np.ndarray = np.zeros(3)
-        self._dx: np.ndarray = np.zeros(3)
+        # int_sigma (unclamped) in discrete mode, addressed by the kernel like
+        # the state's views (int_sigma and its rate) that replace both at reset
+        # in continuous mode.
+        self._discrete = np.zeros(3)
+        self._x: np.ndarray = self._discrete
+        self._dx: np.ndarray = self._discrete  # no rate in discrete mode: never written
         self._t_prior = ArenaSlot(1)  # time of the last update (s); NaN before the first
         self._n_rw = 0
+        self._own = OwnUpdate(self)  # update runs the kernel, OP_MRP_FEEDBACK
 
     @property
     def int_sigma(self) -> np.ndarray:
@@ -190,51 +195,16 @@ class MrpFeedback(Model):
         if bound is not None:
             self._x, self._dx = bound.value, bound.derivative
         else:
-            self._x, self._dx = np.zeros(3), np.zeros(3)
+            self._x = self._dx = self._discrete
+            self._x[:] = 0.0
         self._t_prior.values[0] = math.nan
+        self._own.invalidate()
 
     def update(self, t: float) -> None:
-        guid = self.guid_in_msg.read()
-        sigma_BR, omega_BR_B = guid.sigma_BR, guid.omega_BR_B
-        omega_RN_B, domega_RN_B = guid.omega_RN_B, guid.domega_RN_B
-        inertia = self.I_sc_B if self.I_sc_B is not None else self.veh_config_in_msg.read().I_sc_B
-        K, P, Ki = self.K, self.P, self.Ki
-        omega_BN_B = omega_BR_B + omega_RN_B
+        self._own(t)
 
-        t_prior = self._t_prior.values
-        dt = 0.0 if math.isnan(t_prior[0]) else t - t_prior[0]
-        t_prior[0] = t
-        if Ki > 0:
-            int_sigma = self._integrate(sigma_BR, dt)
-            z = int_sigma + inertia @ omega_BR_B
-        else:
-            self._dx[:] = 0.0
-            z = np.zeros(3)
-        Ki_z = Ki * z
-
-        Lr = K * sigma_BR + P * omega_BR_B + P * Ki_z
-        momentum = inertia @ omega_BN_B
-        if self._n_rw:
-            rw = self.rw_params_in_msg.read()
-            h_s = rw.Js * (omega_BN_B @ rw.Gs_B + self.rw_speeds_in_msg.read().wheel_speeds)
-            if self.rw_avail_in_msg.is_linked():
-                h_s[self.rw_avail_in_msg.read().wheel_availability != 0] = 0.0
-            momentum += rw.Gs_B @ h_s
-        w = omega_RN_B + Ki_z if self.control_law_type == 0 else omega_BN_B
-        Lr -= _cross(w, momentum)
-        Lr += inertia @ (_cross(omega_BN_B, omega_RN_B) - domega_RN_B)
-        Lr += self.known_torque_B
-
-        np.negative(Lr, out=self.cmd_torque_out_msg.payload.torque_request_B)
-        np.multiply(Ki_z, -P, out=self.int_feedback_torque_out_msg.payload.torque_request_B)
-        self.cmd_torque_out_msg.stamp(t)
-        self.int_feedback_torque_out_msg.stamp(t)
-
-    def compiled_update(self) -> CompiledUpdate | None:
-        """Without the integral term (Ki <= 0, and no integral state in a dynamics
-        task, whose rate the Python update zeroes); otherwise None (Python)."""
-        if self.Ki > 0 or self._continuous:
-            return None
+    def compiled_update(self) -> CompiledUpdate:
+        """The update, in every mode (see :mod:`mbsim.compiled`)."""
         guid, veh = self.guid_in_msg, self.veh_config_in_msg
         cu = CompiledUpdate(OP_MRP_FEEDBACK, self)
         for name in ("sigma_BR", "omega_BR_B", "omega_RN_B", "domega_RN_B"):
@@ -257,23 +227,15 @@ class MrpFeedback(Model):
         cmd, fb = self.cmd_torque_out_msg, self.int_feedback_torque_out_msg
         cu.field(cmd, "torque_request_B").stamp(cmd)
         cu.field(fb, "torque_request_B").stamp(fb).slot(self._t_prior)
-        cu.floats(self.K, self.P, self.Ki, self.control_law_type, self.known_torque_B)
+        # int_sigma and its rate by address: the model's own array, or the dynamic
+        # object's state vectors (rebound only at reset, which rebuilds programs).
+        cu.int(self._x.ctypes.data, self._dx.ctypes.data, int(self._continuous))
+        cu.keep.extend((self._x, self._dx))
+        cu.floats(self.K, self.P, self.Ki, self.control_law_type, self.known_torque_B,
+                  self.integral_limit)
         if self.I_sc_B is not None:
             cu.floats(self.I_sc_B)
         return cu
-
-    def _integrate(self, sigma_BR: np.ndarray, dt: float) -> np.ndarray:
-        """Advance (discrete) or differentiate (continuous) int_sigma; return it clamped."""
-        limit, x = self.integral_limit, self._x
-        if self._continuous:
-            rate = self.K * sigma_BR
-            # Conditional integration: an axis at its limit stops winding up further.
-            rate[(np.abs(x) >= limit) & (rate * x > 0)] = 0.0
-            self._dx[:] = rate
-            return np.clip(x, -limit, limit)
-        x += (self.K * dt) * sigma_BR
-        np.clip(x, -limit, limit, out=x)
-        return x.copy()
 
     def state_dict(self) -> dict[str, Any]:
         # In continuous mode int_sigma is part of the dynamic object's state instead.
@@ -286,13 +248,6 @@ class MrpFeedback(Model):
             self._x[:] = state["int_sigma"]
         t_prior = state["t_prior"]
         self._t_prior.values[0] = math.nan if t_prior is None else t_prior
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for two 3-vectors; np.cross costs ~20 us per call in numpy 2, this ~2 us."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _wheel_count(inp: InMsg) -> int:
@@ -351,19 +306,20 @@ class JointPID(Model):
         self.measured_dot_in_msg = InMsg(ScalarJointStateMsg, owner=self,
                                          name="measured_dot_in_msg")
         self.output_out_msg = SingleActuatorMsg(f"{self.name}.output_out_msg")
-        self._u = self.output_out_msg.payload.input
 
         self._state: ContinuousState | None = None
         if continuous_integral is not False:
             self._state = self.register_state("integral", ())
         self._continuous = False
-        # The integral and its rate: the continuous state's views, or own arrays (discrete).
-        self._x: np.ndarray = np.zeros(())
-        self._dx: np.ndarray = np.zeros(())
-        self._t_prev: float | None = None
-        self._e_prev = 0.0
-        self._wiring = -1
-        self._inputs: tuple[np.ndarray, ...] = ()
+        # Discrete mode: the integral (rad s or m s), then the previous update's
+        # time (s; NaN: none yet) and error, addressed by the kernel like the
+        # state's views (the integral and its rate) that replace the integral
+        # at reset in continuous mode.
+        self._discrete = np.array([0.0, math.nan, 0.0])
+        self._prev = self._discrete[1:]
+        self._x: np.ndarray = self._discrete[0:1].reshape(())
+        self._dx: np.ndarray = self._x  # no rate in discrete mode: never written
+        self._own = OwnUpdate(self)  # update runs the kernel, OP_JOINT_PID
 
     @property
     def integral(self) -> float:
@@ -376,60 +332,38 @@ class JointPID(Model):
         if bound is not None:
             self._x, self._dx = bound.value, bound.derivative
         else:
-            self._x, self._dx = np.zeros(()), np.zeros(())
-        self._t_prev = None
-        self._e_prev = 0.0
-        self._wiring = -1
-
-    def _bind_inputs(self) -> None:
-        # The payloads are views of the writers' arrays: resolve them once per wiring.
-        self._inputs = (self.desired_in_msg.read().state, self.desired_dot_in_msg.read().state,
-                        self.measured_in_msg.read().state, self.measured_dot_in_msg.read().state)
-        self._wiring = wiring_version()
+            self._x = self._dx = self._discrete[0:1].reshape(())
+            self._x[()] = 0.0
+        self._prev[:] = (math.nan, 0.0)
+        self._own.invalidate()
 
     def update(self, t: float) -> None:
-        if self._wiring != wiring_version():
-            self._bind_inputs()
-        desired, desired_dot, measured, measured_dot = self._inputs
-        e = float(desired) - float(measured)
-        e_dot = float(desired_dot) - float(measured_dot)
-        if self._continuous:
-            self._dx[()] = e
-        else:
-            if self._t_prev is not None:
-                self._x[()] += 0.5 * (e + self._e_prev) * (t - self._t_prev)
-            self._t_prev, self._e_prev = t, e
-        u = self.K_p * e + self.K_d * e_dot + self.K_i * float(self._x)
-        if self.max_output is not None:
-            u = min(max(u, -self.max_output), self.max_output)
-        self._u[()] = u
-        self.output_out_msg.stamp(t)
+        self._own(t)
 
-    def compiled_update(self) -> CompiledUpdate | None:
-        """In a dynamics task (the integral a continuous state); the discrete
-        integral of a fixed-rate task keeps Python state, and runs in Python."""
-        if not self._continuous:
-            return None
+    def compiled_update(self) -> CompiledUpdate:
+        """The update, in either mode (see :mod:`mbsim.compiled`)."""
         cu = CompiledUpdate(OP_JOINT_PID, self)
         for inp in (self.desired_in_msg, self.desired_dot_in_msg, self.measured_in_msg,
                     self.measured_dot_in_msg):
             cu.field(inp, "state")
         out = self.output_out_msg
         cu.field(out, "input").stamp(out)
-        # The state vector's views (the dynamic object rebinds them only at reset,
-        # which rebuilds every program): addressed by pointer, kept alive.
-        cu.int(self._x.ctypes.data, self._dx.ctypes.data)
-        cu.keep.extend((self._x, self._dx))
+        # The integral and its rate by address: the model's own array, or the dynamic
+        # object's state vectors (rebound only at reset, which rebuilds programs).
+        cu.int(self._x.ctypes.data, self._dx.ctypes.data,
+               0 if self._continuous else self._prev.ctypes.data)
+        cu.keep.extend((self._x, self._dx, self._prev))
         return cu.floats(self.K_p, self.K_d, self.K_i,
                          math.inf if self.max_output is None else self.max_output)
 
     def state_dict(self) -> dict[str, Any]:
         # In continuous mode the integral is part of the dynamic object's state instead.
+        t_prev, e_prev = self._prev.tolist()
         return {"integral": None if self._continuous else float(self._x),
-                "t_prev": self._t_prev, "e_prev": self._e_prev}
+                "t_prev": None if math.isnan(t_prev) else t_prev, "e_prev": e_prev}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if state["integral"] is not None:
             self._x[()] = state["integral"]
-        self._t_prev = state["t_prev"]
-        self._e_prev = state["e_prev"]
+        t_prev = state["t_prev"]
+        self._prev[:] = (math.nan if t_prev is None else t_prev, state["e_prev"])

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import numpy as np
 from numpy.typing import ArrayLike
 
+from mbsim.attitude import mrp_shadow
 from mbsim.compiled.interpreter import OP_ATTITUDE_ERROR
-from mbsim.attitude import add_mrp, mrp_shadow, mrp_to_dcm, sub_mrp
-from mbsim.compiled.planner import CompiledUpdate, set_copy_update
+from mbsim.compiled.planner import CompiledUpdate, OwnUpdate, set_copy_update
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import AttGuidMsg, AttRefMsg, NavAttMsg
 from mbsim.messages import InMsg
@@ -76,25 +75,13 @@ class AttitudeTrackingError(Model):
         self.att_nav_in_msg = InMsg(NavAttMsg, owner=self, name="att_nav_in_msg")
         self.att_ref_in_msg = InMsg(AttRefMsg, owner=self, name="att_ref_in_msg")
         self.att_guid_out_msg = AttGuidMsg(f"{self.name}.att_guid_out_msg")
+        self._own = OwnUpdate(self)  # update runs the kernel, OP_ATTITUDE_ERROR
+
+    def reset(self, t: float) -> None:
+        self._own.invalidate()
 
     def update(self, t: float) -> None:
-        nav = self.att_nav_in_msg.read()
-        ref = self.att_ref_in_msg.read()
-        guid = self.att_guid_out_msg.payload
-        # Composing with a zero offset is the identity; skipping it saves a third of the cost.
-        offset = self.sigma_R0R.any()
-        sigma_RN = add_mrp(ref.sigma_RN, -self.sigma_R0R) if offset else ref.sigma_RN
-        guid.sigma_BR[:] = sub_mrp(nav.sigma_BN, sigma_RN)
-        if ref.omega_RN_N.any() or ref.domega_RN_N.any():
-            dcm_BN = mrp_to_dcm(nav.sigma_BN)
-            np.dot(dcm_BN, ref.omega_RN_N, out=guid.omega_RN_B)
-            np.dot(dcm_BN, ref.domega_RN_N, out=guid.domega_RN_B)
-        else:
-            # An inertially fixed reference (the common case) needs no [BN].
-            guid.omega_RN_B[:] = 0.0
-            guid.domega_RN_B[:] = 0.0
-        np.subtract(nav.omega_BN_B, guid.omega_RN_B, out=guid.omega_BR_B)
-        self.att_guid_out_msg.stamp(t)
+        self._own(t)
 
     def compiled_update(self) -> CompiledUpdate:
         nav, ref, out = self.att_nav_in_msg, self.att_ref_in_msg, self.att_guid_out_msg

@@ -21,7 +21,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mbsim.compiled.interpreter import OP_CUBIC, OP_TRAPEZOID
+from mbsim.compiled.interpreter import (OP_CUBIC, OP_TRAPEZOID, cubic_value, profile_values,
+                                         trapezoid_value)
 from mbsim.compiled.planner import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
@@ -86,7 +87,33 @@ class Profile(ABC):
         """The evaluation for an array of times."""
 
 
-class TrapezoidalProfile(Profile):
+class _KernelProfile(Profile):
+    """A library profile: evaluated by its kernel of :mod:`mbsim.compiled.interpreter`
+    alone, for one time, for an array of times and in a compiled program.
+
+    Subclasses set ``_op`` and, once constructed (the profile does not change
+    after), ``_params``: the kernel's parameters.
+    """
+
+    _op: int
+    _params: np.ndarray
+
+    def _scalar(self, t: float, derivative: int) -> float:
+        value = trapezoid_value if self._op == OP_TRAPEZOID else cubic_value
+        return value(self._params, derivative, t)
+
+    def _array(self, t: np.ndarray, derivative: int) -> np.ndarray:
+        times = np.ascontiguousarray(t, dtype=float)
+        out = np.empty(times.shape)
+        profile_values(self._op, self._params, derivative, times.reshape(-1), out.reshape(-1))
+        return out
+
+    def _kernel(self) -> tuple[int, np.ndarray]:
+        """Opcode and parameters of this profile's compiled evaluation."""
+        return self._op, self._params
+
+
+class TrapezoidalProfile(_KernelProfile):
     r"""Trapezoidal velocity profile: constant acceleration, coast, constant deceleration.
 
     With ``d = |final - initial|``, ``v = v_max``, ``a = a_max``:
@@ -130,47 +157,12 @@ class TrapezoidalProfile(Profile):
         self._d_accel = 0.5 * self.a_max * self.t_accel**2
         self._t1 = self.t_start + self.t_accel       # end of acceleration
         self._t2 = self.t_end - self.t_accel         # start of deceleration
-
-    def _scalar(self, t: float, derivative: int) -> float:
-        s, a = self._sign, self.a_max
-        if t < self.t_start or t >= self.t_end:
-            if derivative:
-                return 0.0
-            return self.initial if t < self.t_start else self.final
-        if t < self._t1:
-            tau = t - self.t_start
-            return (self.initial + s * 0.5 * a * tau * tau, s * a * tau, s * a)[derivative]
-        if t < self._t2:
-            return (self.initial + s * (self._d_accel + self.v_peak * (t - self._t1)),
-                    s * self.v_peak, 0.0)[derivative]
-        rem = self.t_end - t
-        return (self.final - s * 0.5 * a * rem * rem, s * a * rem, -s * a)[derivative]
-
-    def _kernel(self) -> tuple[int, list[float]]:
-        """Opcode and parameters of this profile's compiled evaluation."""
-        return OP_TRAPEZOID, [self.initial, self.final, self._sign, self.a_max, self.t_start,
-                              self.t_end, self._t1, self._t2, self._d_accel, self.v_peak]
-
-    def _array(self, t: np.ndarray, derivative: int) -> np.ndarray:
-        s, a = self._sign, self.a_max
-        conditions = [t < self.t_start, t < self._t1, t < self._t2, t < self.t_end]
-        tau = t - self.t_start
-        rem = self.t_end - t
-        if derivative == 0:
-            choices = [np.full_like(t, self.initial),
-                       self.initial + s * 0.5 * a * tau * tau,
-                       self.initial + s * (self._d_accel + self.v_peak * (t - self._t1)),
-                       self.final - s * 0.5 * a * rem * rem]
-            return np.select(conditions, choices, default=self.final)
-        if derivative == 1:
-            choices = [np.zeros_like(t), s * a * tau, np.full_like(t, s * self.v_peak), s * a * rem]
-        else:
-            choices = [np.zeros_like(t), np.full_like(t, s * a), np.zeros_like(t),
-                       np.full_like(t, -s * a)]
-        return np.select(conditions, choices, default=0.0)
+        self._op = OP_TRAPEZOID
+        self._params = np.array([self.initial, self.final, self._sign, self.a_max, self.t_start,
+                                 self.t_end, self._t1, self._t2, self._d_accel, self.v_peak])
 
 
-class CubicProfile(Profile):
+class CubicProfile(_KernelProfile):
     r"""Cubic polynomial from rest to rest over ``duration`` (s).
 
     With ``s = (t - t_start) / T`` and ``d = final - initial``::
@@ -190,37 +182,8 @@ class CubicProfile(Profile):
         self.final = _checks.scalar(owner, "final", final)
         self.duration = _checks.scalar(owner, "duration", duration, positive=True)
         self.t_start = _checks.scalar(owner, "t_start", t_start)
-
-    def _scalar(self, t: float, derivative: int) -> float:
-        if t < self.t_start or t >= self.t_end:
-            if derivative:
-                return 0.0
-            return self.initial if t < self.t_start else self.final
-        T, d = self.duration, self.final - self.initial
-        s = (t - self.t_start) / T
-        if derivative == 0:
-            return self.initial + d * s * s * (3.0 - 2.0 * s)
-        if derivative == 1:
-            return 6.0 * d * s * (1.0 - s) / T
-        return 6.0 * d * (1.0 - 2.0 * s) / (T * T)
-
-    def _kernel(self) -> tuple[int, list[float]]:
-        """Opcode and parameters of this profile's compiled evaluation."""
-        return OP_CUBIC, [self.initial, self.final, self.t_start, self.duration]
-
-    def _array(self, t: np.ndarray, derivative: int) -> np.ndarray:
-        T, d = self.duration, self.final - self.initial
-        s = (t - self.t_start) / T
-        inside = (t >= self.t_start) & (t < self.t_end)
-        if derivative == 0:
-            moving = self.initial + d * s * s * (3.0 - 2.0 * s)
-            held = np.where(t < self.t_start, self.initial, self.final)
-            return np.where(inside, moving, held)
-        if derivative == 1:
-            moving = 6.0 * d * s * (1.0 - s) / T
-        else:
-            moving = 6.0 * d * (1.0 - 2.0 * s) / (T * T)
-        return np.where(inside, moving, 0.0)
+        self._op = OP_CUBIC
+        self._params = np.array([self.initial, self.final, self.t_start, self.duration])
 
 
 class ProfileInterpolator(Model):
