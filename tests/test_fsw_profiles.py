@@ -95,6 +95,30 @@ def test_scalar_and_array_paths_agree():
             np.testing.assert_array_equal(p.evaluate(t, k), [p.evaluate(x, k) for x in t])
 
 
+@pytest.mark.parametrize("profile", [
+    TrapezoidalProfile(np.pi, 0.0, V_MAX, A_MAX, t_start=3.0),  # trapezoid, moving down
+    TrapezoidalProfile(0.3, 0.4, 1.0, 2.0, t_start=1.0),  # triangle
+])
+def test_trapezoid_rate_integrates_to_the_distance(profile):
+    """integral of x' over the motion = final - initial, and of x'' = 0. Per phase
+    the rate is linear (the acceleration constant), so the midpoint rule is exact:
+    only rounding remains, ~1e-16 relative per phase."""
+    p = profile
+    edges = np.array([p.t_start, p._t1, p._t2, p.t_end])
+    widths, mids = np.diff(edges), (edges[:-1] + edges[1:]) / 2
+    area = np.sum(widths * p.velocity(mids))
+    assert area == pytest.approx(p.final - p.initial, rel=1e-13)
+    assert np.sum(widths * p.acceleration(mids)) == pytest.approx(0.0, abs=1e-15 * p.v_peak)
+
+
+def test_cubic_rate_integrates_to_the_distance():
+    """The rate is quadratic in t: Simpson's rule over [t_start, t_end] is exact."""
+    p = CubicProfile(0.5, -2.0, 7.0, 1.0)
+    rates = p.velocity(np.array([p.t_start, p.t_start + p.duration / 2, p.t_end]))
+    area = p.duration / 6 * (rates[0] + 4 * rates[1] + rates[2])
+    assert area == pytest.approx(p.final - p.initial, rel=1e-15)
+
+
 def test_cubic_profile():
     x0, x1, T, ts = 0.5, -2.0, 7.0, 1.0
     p = CubicProfile(x0, x1, T, ts)

@@ -246,7 +246,7 @@ if numba.config.DISABLE_JIT:
     # step), where an intrinsic cannot run: the same view through ctypes.
     def _floats_at(address: int, n: int) -> np.ndarray:
         """The n float64 at ``address`` (storage outside the arena), as a (n,) view."""
-        return np.ctypeslib.as_array((ctypes.c_double * n).from_address(address))
+        return np.ctypeslib.as_array((ctypes.c_double * int(n)).from_address(int(address)))
 else:
     @intrinsic
     def _float_pointer(typingctx, address):  # noqa: ANN001 (numba intrinsic signature)
