@@ -16,7 +16,7 @@ import weakref
 
 import numpy as np
 
-__all__ = ["ArenaSlot", "wiring_version", "bump_wiring"]
+__all__ = ["ArenaSlot", "bump_wiring", "wiring_version"]
 
 
 class _Arena:

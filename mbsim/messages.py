@@ -2,8 +2,8 @@
 
 A message type is a subclass of :class:`Message` that lists its :class:`Field` s.
 Every message owns one contiguous float64 slot ``[time, field values...]`` carved
-out of the shared arena (:mod:`mbsim.arena`). Payload fields are numpy *views* into that slot,
-so
+out of the shared arena (:mod:`mbsim.arena`). Payload fields are numpy *views*
+into that slot, so
 
 * writing is a copy into preallocated memory (no allocation per call);
 * a subscribed input's payload *is* the writer's payload (reading costs nothing);
@@ -28,30 +28,35 @@ from typing import Any, ClassVar, Iterable
 import numpy as np
 
 from mbsim.arena import _ARENA, ArenaSlot, bump_wiring, wiring_version
-from mbsim.errors import MessageError, NotWrittenError, UnlinkedInputError, unknown_field
+from mbsim.errors import (
+    MessageError,
+    NotWrittenError,
+    UnlinkedInputError,
+    unknown_field,
+)
 from mbsim.recorder import Recorder
 
 __all__ = [
+    "ActivationMsg",
+    "ArenaSlot",
+    "CenterOfMassStateMsg",
     "Field",
-    "Message",
-    "Payload",
-    "InMsg",
-    "MessageGroup",
-    "Recorder",
+    "ForceAtSiteMsg",
     "FrameStateMsg",
+    "InMsg",
+    "InertialForceAtSiteMsg",
+    "JointConstraintForceMsg",
+    "MassPropertiesMsg",
+    "Message",
+    "MessageGroup",
+    "Payload",
+    "Recorder",
     "ScalarJointStateMsg",
     "SingleActuatorMsg",
-    "ForceAtSiteMsg",
-    "InertialForceAtSiteMsg",
     "TorqueAtSiteMsg",
-    "MassPropertiesMsg",
-    "JointConstraintForceMsg",
-    "CenterOfMassStateMsg",
-    "ActivationMsg",
-    "mass_matrix_msg_type",
-    "ArenaSlot",
-    "wiring_version",
     "bump_wiring",
+    "mass_matrix_msg_type",
+    "wiring_version",
 ]
 
 

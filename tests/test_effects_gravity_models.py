@@ -101,6 +101,65 @@ def test_j2_closed_form_textbook(points: np.ndarray) -> None:
     np.testing.assert_allclose(a, expected, rtol=1e-10, atol=1e-16)
 
 
+def test_j2_at_the_equator_and_the_pole() -> None:
+    """On the equator J2 adds 3/2 J2 (R/r)^2 of mu/r^2, radially; at the pole it
+    takes off 3 J2 (R/r)^2, along the pole: the closed forms, to rounding."""
+    zonal = ZonalHarmonicsGravityModel(MU_EARTH, R_EARTH, [J2_EARTH])
+    r = 7.0e6
+    q2 = (R_EARTH / r) ** 2
+    g = MU_EARTH / r**2
+    a = zonal.acceleration(np.array([[r, 0.0, 0.0], [0.0, 0.0, r], [0.0, 0.0, -r]]))
+    np.testing.assert_allclose(a[0], [-g * (1 + 1.5 * J2_EARTH * q2), 0.0, 0.0], rtol=1e-15)
+    np.testing.assert_allclose(a[1], [0.0, 0.0, -g * (1 - 3 * J2_EARTH * q2)], rtol=1e-15)
+    np.testing.assert_allclose(a[2], -a[1], rtol=1e-15)
+
+
+def test_zonal_gravity_on_a_scene_is_compiled_and_its_update_is_the_kernel(monkeypatch) -> None:
+    """NBodyGravity with one zonal source: one compiled call in the dynamics task,
+    the force on every target m a_J2(r) (Vallado eq. 8-30 plus the point mass),
+    and the same forces bit for bit when nothing is fused (its update calls the
+    same kernel)."""
+    from pathlib import Path
+
+    import mbsim.compiled as compiled
+    from mbsim import RK4, Scene, Simulation
+    from mbsim.effects.gravity import NBodyGravity
+
+    def run(enabled: bool) -> tuple[list[np.ndarray], NBodyGravity]:
+        monkeypatch.setattr(compiled, "enabled", enabled)
+        sim = Simulation(progress=False)
+        sim.add_task("t", 1.0)
+        scene = Scene.from_file(Path(compiled.__file__).parents[1] / "vehicles"
+                                / "reaction_wheels.xml", integrator=RK4())
+        sim.add_model_to_task("t", scene)
+        grav = NBodyGravity("g")
+        grav.add_gravity_source("earth", ZonalHarmonicsGravityModel(J=[J2_EARTH]),
+                                is_central_body=True)
+        for name in ("bus", "rw1", "rw2", "rw3"):
+            grav.add_gravity_target(name, scene.get_body(name))
+        scene.add_model_to_dynamics_task(grav)
+        scene.get_body("bus").set_position([5.0e6, -1.0e6, 4.5e6])
+        scene.get_body("bus").set_velocity([0.0, 5.5e3, 0.0])
+        sim.run(3.0)
+        assert (scene._dynamics_sequence.program_args() is not None) == enabled
+        return [m.buffer.copy() for m in grav.force_out_msgs] + [scene.y.copy()], grav
+
+    fused, grav = run(True)
+    for inp, mass, force in zip(grav.target_state_in_msgs, grav.target_mass_in_msgs,
+                                grav.force_out_msgs):
+        x, y, z = r = inp.read().r_BN_N
+        rn = np.linalg.norm(r)
+        c = -1.5 * J2_EARTH * MU_EARTH * R_EARTH**2 / rn**5
+        a = -MU_EARTH * r / rn**3 + c * np.array([x * (1 - 5 * z**2 / rn**2),
+                                                  y * (1 - 5 * z**2 / rn**2),
+                                                  z * (3 - 5 * z**2 / rn**2)])
+        np.testing.assert_allclose(force.read().force_N, mass.read().mass * a, rtol=1e-13)
+        assert force.time == 3.0
+    alone, _ = run(False)
+    for a, b in zip(fused, alone, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 class _Orbit(Model):
     """A point mass whose position and velocity are model-owned continuous states."""
 

@@ -24,6 +24,8 @@ arena offset of its first element, a message's write time by its slot start):
   F[f0:f0+size]``, then the copies, then every listed message stamped.
 * ``OP_POINT_MASS_GRAVITY``: ``I = [n, r * n, m * n, force * n, time * n]``,
   ``F = [mu]`` (:func:`mbsim.compiled.scene_kernels.point_mass_forces`).
+* ``OP_ZONAL_GRAVITY``: ``I`` as ``OP_POINT_MASS_GRAVITY``, ``F = [mu, R, J2,
+  J3, J4, pole (3)]`` (:func:`mbsim.compiled.scene_kernels.zonal_forces`).
 * ``OP_ATTITUDE_ERROR``: ``I`` = sigma_BN, omega_BN_B, sigma_R0N, omega_RN_N,
   domega_RN_N, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, guid time;
   ``F = sigma_R0R`` (3).
@@ -64,11 +66,11 @@ from numba import carray, types
 from numba.extending import intrinsic
 
 from mbsim.compiled.jit import jit, jit_inline
-from mbsim.compiled.scene_kernels import add_mrp3, point_mass_forces
+from mbsim.compiled.scene_kernels import add_mrp3, point_mass_forces, zonal_forces
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR", "OP_MRP_FEEDBACK",
            "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC", "OP_JOINT_PID",
-           "run_program", "trapezoid_value", "cubic_value", "profile_values"]
+           "OP_ZONAL_GRAVITY", "run_program", "trapezoid_value", "cubic_value", "profile_values"]
 
 OP_NOTHING = 0  # a model whose update does nothing (a dynamic object: it propagates instead)
 OP_SET_COPY = 1
@@ -80,6 +82,7 @@ OP_RECORD = 6
 OP_TRAPEZOID = 7
 OP_CUBIC = 8
 OP_JOINT_PID = 9
+OP_ZONAL_GRAVITY = 10
 
 @jit
 def _set_copy(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
@@ -106,6 +109,13 @@ def _point_mass_gravity(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: floa
     n = I[0]
     point_mass_forces(F[0], arena, I[1 : 1 + n], I[1 + n : 1 + 2 * n],
                       I[1 + 2 * n : 1 + 3 * n], I[1 + 3 * n : 1 + 4 * n], t)
+
+
+@jit
+def _zonal_gravity(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    n = I[0]
+    zonal_forces(F, arena, I[1 : 1 + n], I[1 + n : 1 + 2 * n], I[1 + 2 * n : 1 + 3 * n],
+                 I[1 + 3 * n : 1 + 4 * n], t)
 
 
 @jit
@@ -385,5 +395,7 @@ def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start:
             arena[I[2]] = t
         elif op == OP_JOINT_PID:
             _joint_pid(I, F, arena, t)
+        elif op == OP_ZONAL_GRAVITY:
+            _zonal_gravity(I, F, arena, t)
         elif op != OP_NOTHING:
             raise ValueError("mbsim: unknown model kernel opcode (stale compiled code?)")

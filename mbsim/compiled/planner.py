@@ -50,8 +50,14 @@ from mbsim.arena import _ARENA, ArenaSlot, wiring_version
 from mbsim.compiled import interpreter as _mk
 from mbsim.errors import ConfigurationError, UnlinkedInputError
 
-__all__ = ["CompiledUpdate", "ModelSequence", "OwnUpdate", "set_copy_update", "combine",
-           "NO_PROGRAM"]
+__all__ = [
+    "NO_PROGRAM",
+    "CompiledUpdate",
+    "ModelSequence",
+    "OwnUpdate",
+    "combine",
+    "set_copy_update",
+]
 
 # The planner sits below mbsim.messages (which re-exports the recorder, which
 # runs on this module), so it knows messages and inputs by their roles, not

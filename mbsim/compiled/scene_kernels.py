@@ -567,6 +567,62 @@ def point_mass_forces(mu: float, arena: np.ndarray, r_starts: np.ndarray,
 
 
 @jit
+def zonal_acceleration(F: np.ndarray, x: float, y: float, z: float,
+                       point_mass: bool) -> tuple[float, float, float]:
+    """Zonal-harmonics gravity (m/s^2) at r = (x, y, z) (m) from the source's
+    centre; ``F = [mu, R, J2, J3, J4, pole (3, unit)]``
+    (:class:`mbsim.effects.gravity_models.ZonalHarmonicsGravityModel`), the
+    point-mass term included if ``point_mass``. A zero J3 or J4 adds nothing."""
+    mu, R, J2, J3, J4, k0, k1, k2 = F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7]
+    r2 = x * x + y * y + z * z
+    rn = math.sqrt(r2)
+    h0, h1, h2 = x / rn, y / rn, z / rn
+    u = h0 * k0 + h1 * k1 + h2 * k2  # sine of the latitude
+    u2 = u * u
+    q = R / rn
+    q2 = q * q
+    # Coefficients of r_hat and of the pole, summed over the harmonics.
+    c_r = J2 * q2 * (15.0 * u2 - 3.0) / 2.0
+    c_k = -J2 * q2 * 3.0 * u
+    if J3 != 0.0:
+        q3 = q2 * q
+        c_r = c_r + J3 * q3 * (35.0 * u2 * u - 15.0 * u) / 2.0
+        c_k = c_k - J3 * q3 * (15.0 * u2 - 3.0) / 2.0
+    if J4 != 0.0:
+        q4 = q2 * q2
+        c_r = c_r + J4 * q4 * (315.0 * u2 * u2 - 210.0 * u2 + 15.0) / 8.0
+        c_k = c_k - J4 * q4 * (35.0 * u2 * u - 15.0 * u) / 2.0
+    if point_mass:
+        c_r = c_r - 1.0
+    g = mu / r2
+    a_r, a_k = g * c_r, g * c_k
+    return a_r * h0 + a_k * k0, a_r * h1 + a_k * k1, a_r * h2 + a_k * k2
+
+
+@jit
+def zonal_accelerations(F: np.ndarray, r: np.ndarray, out: np.ndarray, point_mass: bool) -> None:
+    """``out[i]`` = :func:`zonal_acceleration` at ``r[i]``; r, out (n, 3)."""
+    for i in range(r.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = zonal_acceleration(F, r[i, 0], r[i, 1], r[i, 2],
+                                                             point_mass)
+
+
+@jit
+def zonal_forces(F: np.ndarray, arena: np.ndarray, r_starts: np.ndarray, m_starts: np.ndarray,
+                 f_starts: np.ndarray, f_times: np.ndarray, t: float) -> None:
+    """Zonal-harmonics gravity on n targets, message to message (the layout of
+    :func:`point_mass_forces`): force = a(r) m, :func:`zonal_acceleration`
+    with its point-mass term."""
+    for i in range(r_starts.size):
+        s = r_starts[i]
+        ax, ay, az = zonal_acceleration(F, arena[s], arena[s + 1], arena[s + 2], True)
+        m = arena[m_starts[i]]
+        o = f_starts[i]
+        arena[o], arena[o + 1], arena[o + 2] = ax * m, ay * m, az * m
+        arena[f_times[i]] = t
+
+
+@jit
 def finish_scene_derivative(v: np.ndarray, qacc: np.ndarray, ydot: np.ndarray) -> float:
     """ydot[:nv] = v, ydot[nv:2nv] = qacc; returns sum(ydot), the evaluation's
     non-finite checksum (a NaN or inf anywhere makes it non-finite)."""

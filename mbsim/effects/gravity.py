@@ -28,11 +28,11 @@ from typing import Callable
 
 import numpy as np
 
-from mbsim.compiled.scene_kernels import point_mass_forces
-from mbsim.compiled.interpreter import OP_POINT_MASS_GRAVITY
+from mbsim.compiled.interpreter import OP_POINT_MASS_GRAVITY, OP_ZONAL_GRAVITY
 from mbsim.compiled.planner import CompiledUpdate
+from mbsim.compiled.scene_kernels import point_mass_forces, zonal_forces
+from mbsim.effects.gravity_models import PointMassGravityModel, ZonalHarmonicsGravityModel
 from mbsim.errors import ConfigurationError
-from mbsim.effects.gravity_models import PointMassGravityModel
 from mbsim.messages import (FrameStateMsg, InertialForceAtSiteMsg, InMsg, KernelSlots,
                             MassPropertiesMsg, MessageGroup)
 from mbsim.model import Model
@@ -108,17 +108,19 @@ class NBodyGravity(Model):
         self._force = MessageGroup("force_N", self.force_out_msgs)
         self._F_N = np.zeros((len(self.force_out_msgs), 3))
         # Listing 5's case, one point-mass central body, is one compiled call
-        # from the target messages to the force messages.
+        # from the target messages to the force messages; so is one zonal body.
         only = self._sources[0].model if len(self._sources) == 1 else None
         self._point_mass = only if type(only) is PointMassGravityModel else None
+        self._zonal = only if type(only) is ZonalHarmonicsGravityModel else None
         self._slots = s = KernelSlots({"r": self._r, "mass": self._mass}, {"force": self._force})
         self._point_args = (s.starts["r"], s.starts["mass"], s.starts["force"], s.times["force"])
 
     def compiled_update(self) -> CompiledUpdate | None:
-        """The one-point-mass case (Listing 5); other sources run in Python."""
-        if self._point_mass is None or not self.force_out_msgs:
+        """One point-mass (Listing 5) or zonal source; several sources run in Python."""
+        if (self._point_mass is None and self._zonal is None) or not self.force_out_msgs:
             return None
-        cu = CompiledUpdate(OP_POINT_MASS_GRAVITY, self).int(len(self.force_out_msgs))
+        op = OP_POINT_MASS_GRAVITY if self._point_mass is not None else OP_ZONAL_GRAVITY
+        cu = CompiledUpdate(op, self).int(len(self.force_out_msgs))
         for inp in self.target_state_in_msgs:
             cu.field(inp, "r_BN_N")
         for inp in self.target_mass_in_msgs:
@@ -127,7 +129,9 @@ class NBodyGravity(Model):
             cu.field(msg, "force_N")
         for msg in self.force_out_msgs:
             cu.stamp(msg)
-        return cu.floats(self._point_mass.mu)
+        if self._point_mass is not None:
+            return cu.floats(self._point_mass.mu)
+        return cu.floats(self._zonal.kernel_params())
 
     def acceleration(self, t: float, r_PN_N: np.ndarray) -> np.ndarray:
         """Gravitational acceleration (m/s^2) in N at points r_PN_N (n, 3)."""
@@ -146,11 +150,14 @@ class NBodyGravity(Model):
     def update(self, t: float) -> None:
         if not self.force_out_msgs:
             return
-        if self._point_mass is not None:
+        if self._point_mass is not None or self._zonal is not None:
             slots = self._slots
             if slots.needs_pull:
                 slots.pull()
-            point_mass_forces(self._point_mass.mu, slots.array, *self._point_args, t)
+            if self._point_mass is not None:
+                point_mass_forces(self._point_mass.mu, slots.array, *self._point_args, t)
+            else:
+                zonal_forces(self._zonal.kernel_params(), slots.array, *self._point_args, t)
             if slots.needs_push:
                 slots.push()
             return

@@ -19,6 +19,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mbsim.compiled.scene_kernels import zonal_accelerations
 from mbsim.errors import ConfigurationError
 
 __all__ = [
@@ -235,32 +236,16 @@ class ZonalHarmonicsGravityModel(GravityModel):
         """
         return self._acceleration(r_PS_N, point_mass=False)
 
+    def kernel_params(self) -> FloatArray:
+        """``[mu, R, J2, J3, J4, pole_N (3)]``: the parameters of its compiled
+        evaluation (:func:`mbsim.compiled.scene_kernels.zonal_acceleration`)."""
+        return np.array([self.mu, self.radius, *self.J, *self.pole_N])
+
     def _acceleration(self, r_PS_N: ArrayLike, point_mass: bool) -> FloatArray:
-        r = _points(r_PS_N)
-        k = self.pole_N
-        J2, J3, J4 = self.J
-        r2 = np.einsum("ij,ij->i", r, r)
-        rn = np.sqrt(r2)
-        r_hat = r / rn[:, None]
-        u = r_hat @ k
-        u2 = u * u
-        q = self.radius / rn  # R / r
-        q2 = q * q
-        # Coefficients of r_hat and of k per point, summed over the harmonics.
-        c_r = J2 * q2 * (15.0 * u2 - 3.0) / 2.0
-        c_k = -J2 * q2 * 3.0 * u
-        if J3 != 0.0:
-            q3 = q2 * q
-            c_r = c_r + J3 * q3 * (35.0 * u2 * u - 15.0 * u) / 2.0
-            c_k = c_k - J3 * q3 * (15.0 * u2 - 3.0) / 2.0
-        if J4 != 0.0:
-            q4 = q2 * q2
-            c_r = c_r + J4 * q4 * (315.0 * u2 * u2 - 210.0 * u2 + 15.0) / 8.0
-            c_k = c_k - J4 * q4 * (35.0 * u2 * u - 15.0 * u) / 2.0
-        if point_mass:
-            c_r = c_r - 1.0
-        g = self.mu / r2
-        return (g * c_r)[:, None] * r_hat + (g * c_k)[:, None] * k
+        r = np.ascontiguousarray(_points(r_PS_N))
+        out = np.empty(r.shape)
+        zonal_accelerations(self.kernel_params(), r, out, point_mass)
+        return out
 
     def harmonic_potential(self, r_PS_N: ArrayLike) -> FloatArray:
         """The zonal part of the potential alone (m^2/s^2), shape (n,)."""

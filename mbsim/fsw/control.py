@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mbsim.arena import ArenaSlot
 from mbsim.compiled.interpreter import OP_JOINT_PID, OP_MRP_FEEDBACK
 from mbsim.compiled.planner import CompiledUpdate, OwnUpdate
 from mbsim.errors import ConfigurationError
@@ -39,11 +40,10 @@ from mbsim.fsw.messages import (
     RWSpeedMsg,
     VehicleConfigMsg,
 )
-from mbsim.arena import ArenaSlot
 from mbsim.messages import InMsg, ScalarJointStateMsg, SingleActuatorMsg
 from mbsim.model import ContinuousState, Model
 
-__all__ = ["MrpFeedback", "JointPID"]
+__all__ = ["JointPID", "MrpFeedback"]
 
 
 def _check_flag(owner: str, value: bool | None) -> bool | None:

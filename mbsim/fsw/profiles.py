@@ -21,8 +21,13 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mbsim.compiled.interpreter import (OP_CUBIC, OP_TRAPEZOID, cubic_value, profile_values,
-                                         trapezoid_value)
+from mbsim.compiled.interpreter import (
+    OP_CUBIC,
+    OP_TRAPEZOID,
+    cubic_value,
+    profile_values,
+    trapezoid_value,
+)
 from mbsim.compiled.planner import CompiledUpdate
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
@@ -31,12 +36,12 @@ from mbsim.messages import Message, ScalarJointStateMsg
 from mbsim.model import Model
 
 __all__ = [
-    "Profile",
-    "TrapezoidalProfile",
     "CubicProfile",
+    "Profile",
     "ProfileInterpolator",
-    "generate_profiles",
     "TableInterpolator",
+    "TrapezoidalProfile",
+    "generate_profiles",
 ]
 
 
