@@ -77,7 +77,8 @@ class Model:
        built by the same script.
     6. Optionally ``compiled_update()``: the update as a compiled kernel call,
        for library models whose update is fixed arithmetic on messages (see
-       :mod:`mbsim.compiled` for its rules). User models need not have one.
+       :mod:`mbsim.compiled.planner` for its rules); their ``update`` then runs
+       that kernel (``OwnUpdate``). User models need not have one.
     """
 
     def __init__(self, name: str | None = None) -> None:

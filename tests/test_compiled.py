@@ -261,7 +261,7 @@ class _Doubler(Model):
 
 def test_sequence_keeps_order_around_python_models_and_checks_inputs():
     """compiled -> Python -> compiled: each sees its predecessor's output of the
-    same call; an input never written raises the Python model's NotWrittenError."""
+    same call; an input never written raises the usual NotWrittenError naming it."""
     Gs = np.eye(3)
     first, last = RwMotorTorque(Gs, name="first"), RwMotorTorque(Gs, name="last")
     doubler = _Doubler()

@@ -7,27 +7,27 @@ more than the dynamics. A model may therefore also describe its update as a
 offsets of the message fields it reads and writes and its parameters.
 :class:`ModelSequence` runs a list of models in order (a task, or a scene's
 dynamics task) and executes each run of consecutive compiled models as one
-program, in one call; other models (user models, models in a configuration
-their kernel does not cover) run their Python ``update`` in between, so the
-order, and with it the result, is that of the Python models.
+program, in one call; other models (user models, models that must run
+alone) run their ``update`` in between, so the order, and with it the
+result, is that of the models run one by one.
 
 Rules (for implementers of ``Model.compiled_update``):
 
 1. ``compiled_update()`` returns a :class:`CompiledUpdate` computing exactly
-   what ``update`` computes, or None where it cannot (the model then runs in
-   Python). It is called when the sequence is built: at the start of every
-   ``Simulation.run`` and whenever the wiring changes, so parameter changes
-   between runs take effect; a parameter changed *during* a run by another
-   model is not seen until the next run.
+   what ``update`` computes (a library model's ``update`` runs it, through
+   :class:`OwnUpdate`), or None where it cannot (the model then runs its
+   Python ``update``). It is called when the sequence is built: at the start
+   of every ``Simulation.run`` and whenever the wiring changes, so parameter
+   changes between runs take effect; a parameter changed *during* a run by
+   another model is not seen until the next run.
 2. All state the kernel changes lives in messages or model-owned
    :class:`~mbsim.arena.ArenaSlot` s (the arena), or in float64 arrays it
    addresses by pointer, kept alive in ``CompiledUpdate.keep``: a dynamic
    object's state vectors (only reallocated at reset, which rebuilds every
    program), a model's own discrete state or a recorder's storage (reallocated
-   only with :func:`~mbsim.arena.bump_wiring`). Arena slots are for the few
-   floats a kernel reads through the arena; the arena's free lists are shared
-   by every simulation, so each extra slot is one more chance that a model's
-   slots end up in different blocks (it then runs alone, staged).
+   only with :func:`~mbsim.arena.bump_wiring`). Arena slots are for floats
+   the kernel addresses by offset, like message fields (and staged with them
+   when a model's slots span arena blocks); pointer-addressed state is not.
 3. Before a program first runs a model, every input it reads must have been
    written: otherwise the usual :class:`~mbsim.errors.NotWrittenError` naming
    the input is raised (a kernel would read NaN).
