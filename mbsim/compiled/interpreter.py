@@ -155,7 +155,8 @@ def _attitude_error(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -
 
 @jit
 def _clamp(v: float, limit: float) -> float:
-    """``v`` clipped to [-limit, limit]; NaN passes, as np.clip leaves it."""
+    """``v`` clipped to [-limit, limit] (limit >= 0, inf: none); NaN passes, as
+    np.clip leaves it, so that the non-finite guard sees it."""
     if v > limit:
         return limit
     if v < -limit:
@@ -240,11 +241,7 @@ def _rw_motor_torque(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) 
     n, Lr, u = I[0], I[1], I[2]
     for r in range(n):
         v = F[3 * r] * arena[Lr] + F[3 * r + 1] * arena[Lr + 1] + F[3 * r + 2] * arena[Lr + 2]
-        hi = F[3 * n + r]
-        if v > hi:  # NaN passes unclamped, as np.clip leaves it
-            v = hi
-        elif v < -hi:
-            v = -hi
+        v = _clamp(v, F[3 * n + r])
         arena[u + r] = v
         arena[I[4 + 2 * r]] = v
         arena[I[5 + 2 * r]] = t
@@ -352,13 +349,7 @@ def _joint_pid(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> Non
         if not np.isnan(prev[0]):
             integral[0] += 0.5 * (e + prev[1]) * (t - prev[0])
         prev[0], prev[1] = t, e
-    u = F[0] * e + F[1] * e_dot + F[2] * integral[0]
-    limit = F[3]
-    if u < -limit:  # NaN passes unclamped, as Python's min/max leave it
-        u = -limit
-    elif u > limit:
-        u = limit
-    arena[I[4]] = u
+    arena[I[4]] = _clamp(F[0] * e + F[1] * e_dot + F[2] * integral[0], F[3])
     arena[I[5]] = t
 
 

@@ -274,18 +274,19 @@ class OwnUpdate:
         if block is None:
             # Offsets into a private array holding every slot addressed, each once.
             layout: dict[int, int] = {}
+            size = 0
             for obj in update.messages:
                 if id(obj) not in layout:
-                    layout[id(obj)] = sum(len(b) for b, _ in self._staged)
-                    self._staged.append((obj.buffer, slice(layout[id(obj)],
-                                                           layout[id(obj)] + len(obj.buffer))))
+                    layout[id(obj)] = size
+                    self._staged.append((obj.buffer, slice(size, size + len(obj.buffer))))
+                    size += len(obj.buffer)
             CompiledUpdate._staging = layout
             try:
                 update = self._compiled()
             finally:
                 CompiledUpdate._staging = None
-            arena = np.zeros(max(1, sum(len(b) for b, _ in self._staged)))
-            self._program = _Program([self.model], [update], ANY_BLOCK, arena=arena)
+            self._program = _Program([self.model], [update], ANY_BLOCK,
+                                     arena=np.zeros(max(1, size)))
         else:
             self._program = _Program([self.model], [update], block)
         self._recorded = [m for m in update.outputs if m._recorders]
