@@ -65,6 +65,14 @@ class UnsupportedFeatureError(MbsimError, NotImplementedError):
     """The selected backend (or mbsim) does not implement something the vehicle asks for."""
 
 
+class SlowPathWarning(UserWarning):
+    """A library model, or a scene evaluation, runs outside mbsim's compiled path.
+
+    The results are the same; only the speed differs. The message says which
+    and why; ``Simulation.describe()`` lists what runs where.
+    """
+
+
 class CheckpointError(ConfigurationError):
     """A checkpoint cannot be read, or does not fit the simulation it is loaded into."""
 

@@ -67,9 +67,11 @@ def test_simple_nav_copies_truth():
     _assert_same(own, fused)
 
 
-def test_noisy_simple_nav_stays_in_python():
+def test_noisy_simple_nav_stays_in_python_and_says_why():
     nav = SimpleNav(position_noise=1.0, seed=1, name="nav")
-    assert nav.compiled_update() is None
+    nav.sc_state_in_msg.subscribe_to(FrameStateMsg("truth"))
+    [(model, reason)] = ModelSequence([nav]).placements()
+    assert model is nav and "noise" in reason
 
 
 def test_inertial_pointing():
@@ -371,7 +373,25 @@ def test_user_profile_stays_in_python():
         def _scalar(self, t: float, derivative: int) -> float:
             return super()._scalar(t - 1.0, derivative)
 
-    assert ProfileInterpolator(Shifted(0.0, 1.0, 0.1, 0.1)).compiled_update() is None
+    profile = ProfileInterpolator(Shifted(0.0, 1.0, 0.1, 0.1))
+    [(_, reason)] = ModelSequence([profile]).placements()
+    assert "Shifted" in reason
+
+
+def test_placements_name_fused_and_python_models():
+    """A sequence says which models it fuses ("") and why the others run alone."""
+    class UserModel(Model):
+        def update(self, t: float) -> None:
+            pass
+
+    user = UserModel("user")
+    ref = InertialPointing(sigma_RN=[0.2, 0.1, -0.4], name="pointing")
+    recorded = InertialPointing(sigma_RN=[0.0, 0.1, 0.0], name="recorded")
+    recorded.att_ref_out_msg.recorder()  # per write: its model runs alone to notify it
+    placements = dict((m.name, r) for m, r in ModelSequence([ref, user, recorded]).placements())
+    assert placements["pointing"] == ""
+    assert "no compiled_update" in placements["user"]
+    assert "records every write" in placements["recorded"]
 
 
 def test_joint_pid_in_a_dynamics_task_is_compiled_and_exact():

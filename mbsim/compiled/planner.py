@@ -41,6 +41,7 @@ per-write recorder, or whose messages lie in another arena block, runs alone
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
@@ -64,6 +65,15 @@ __all__ = [
 # their classes: a message or slot has ``_block_id``, ``_offset`` and
 # ``buffer``; an input (InMsg) has ``source``, ``check()`` and
 # ``require_written()``.
+
+@dataclass(frozen=True)
+class PythonOnly:
+    """What ``compiled_update()`` returns for a configuration its kernels do not
+    cover: the model then runs its Python ``update``, and ``reason`` says why
+    (:meth:`ModelSequence.placements`, ``Simulation.describe()``)."""
+
+    reason: str
+
 
 class CompiledUpdate:
     """A model's update as one kernel of :mod:`mbsim.compiled.interpreter`.
@@ -294,7 +304,7 @@ class OwnUpdate:
 
     def _compiled(self) -> CompiledUpdate:
         update = self.model.compiled_update()
-        if update is None:
+        if not isinstance(update, CompiledUpdate):
             raise ConfigurationError(
                 f"{getattr(self.model, 'name', self.model)}: its update runs its compiled "
                 f"update, but compiled_update() returned None; return a CompiledUpdate for "
@@ -315,6 +325,7 @@ class ModelSequence:
         self._changes = [0]
         self.calls: list[Callable[[float], None]] = []
         self.programs: list[_Program] = []
+        self._placements: list[tuple[Any, str]] = []
 
     @property
     def changes(self) -> int:
@@ -332,12 +343,14 @@ class ModelSequence:
         self._wiring = wiring_version()
         self._changes[0] += 1
         _builds[0] += 1
-        self.calls, self.programs = [], []
+        self.calls, self.programs, self._placements = [], [], []
         run: list[tuple[Any, CompiledUpdate]] = []
         block: int | None = ANY_BLOCK
         for model in self.models:
-            update = _compiled_update(model)
+            update, reason = _compiled_update(model)
             ublock = update.block() if update is not None else None
+            if update is not None and ublock is None:
+                reason = "its messages lie in several arena blocks (it runs alone, staged)"
             if ublock is not None and _join(block, ublock) is not None:
                 run.append((model, update))
                 block = _join(block, ublock)
@@ -348,6 +361,7 @@ class ModelSequence:
                 run, block = [(model, update)], ublock
             else:
                 self.calls.append(model.update)
+                self._placements.append((model, reason))
         self._close(run, block)
 
     def _close(self, run: list[tuple[Any, CompiledUpdate]], block: int | None) -> None:
@@ -356,6 +370,15 @@ class ModelSequence:
         program = _Program([m for m, _ in run], [u for _, u in run], block, self._changes)
         self.programs.append(program)
         self.calls.append(program)
+        self._placements += [(m, "") for m, _ in run]
+
+    def placements(self) -> list[tuple[Any, str]]:
+        """Each model in order, with ``""`` if it runs in a fused compiled program,
+        else why it runs on its own (a Python model, or a configuration that its
+        kernels do not cover)."""
+        if self._wiring != wiring_version():
+            self.build()
+        return list(self._placements)
 
     def run(self, t: float) -> None:
         """Update every model at time ``t`` (s)."""
@@ -385,20 +408,26 @@ NO_PROGRAM = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
                np.zeros(1), 0)
 
 
-def _compiled_update(model: Any) -> CompiledUpdate | None:
-    """The update to fuse, or None: the model runs alone (its ``update``)."""
+def _compiled_update(model: Any) -> tuple[CompiledUpdate | None, str]:
+    """The update to fuse, or None and why the model runs alone (its ``update``)."""
     make = getattr(model, "compiled_update", None)
-    if make is None or not mbsim.compiled.enabled:
-        return None
+    if make is None:
+        return None, "a Python model (it has no compiled_update)"
+    if not mbsim.compiled.enabled:
+        return None, "mbsim.compiled.enabled is False (each model runs its kernel alone)"
     try:
         update = make()
-    except UnlinkedInputError:
-        return None  # its update raises the same error when it runs
+    except UnlinkedInputError as exc:
+        return None, f"unlinked input ({exc})"  # its update raises the same error when it runs
+    if isinstance(update, PythonOnly):
+        return None, update.reason
     if update is None:
-        return None
-    if any(m._recorders for m in update.outputs):
-        return None  # per-write recorders: its OwnUpdate notifies them
-    return update
+        return None, "its compiled_update() returned None"
+    recorded = [m.name for m in update.outputs if m._recorders]
+    if recorded:
+        # Per-write recorders: its OwnUpdate notifies them.
+        return None, f"a recorder records every write of {', '.join(recorded)}"
+    return update, ""
 
 
 def set_copy_update(model: Any, sets: Sequence[tuple[Any, str, Any]] = (),

@@ -29,7 +29,7 @@ from typing import Callable
 import numpy as np
 
 from mbsim.compiled.interpreter import OP_POINT_MASS_GRAVITY, OP_ZONAL_GRAVITY
-from mbsim.compiled.planner import CompiledUpdate
+from mbsim.compiled.planner import CompiledUpdate, PythonOnly
 from mbsim.compiled.scene_kernels import point_mass_forces, zonal_forces
 from mbsim.effects.gravity_models import PointMassGravityModel, ZonalHarmonicsGravityModel
 from mbsim.errors import ConfigurationError
@@ -115,10 +115,13 @@ class NBodyGravity(Model):
         self._slots = s = KernelSlots({"r": self._r, "mass": self._mass}, {"force": self._force})
         self._point_args = (s.starts["r"], s.starts["mass"], s.starts["force"], s.times["force"])
 
-    def compiled_update(self) -> CompiledUpdate | None:
+    def compiled_update(self) -> CompiledUpdate | PythonOnly:
         """One point-mass (Listing 5) or zonal source; several sources run in Python."""
-        if (self._point_mass is None and self._zonal is None) or not self.force_out_msgs:
-            return None
+        if not self.force_out_msgs:
+            return PythonOnly("it has no gravity targets")
+        if self._point_mass is None and self._zonal is None:
+            return PythonOnly("it has several gravity sources, or one that is neither "
+                              "point-mass nor zonal; one such source is compiled")
         op = OP_POINT_MASS_GRAVITY if self._point_mass is not None else OP_ZONAL_GRAVITY
         cu = CompiledUpdate(op, self).int(len(self.force_out_msgs))
         for inp in self.target_state_in_msgs:

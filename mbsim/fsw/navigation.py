@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mbsim.attitude import add_mrp
-from mbsim.compiled.planner import CompiledUpdate, set_copy_update
+from mbsim.compiled.planner import CompiledUpdate, PythonOnly, set_copy_update
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import NavAttMsg, NavTransMsg
@@ -119,10 +119,10 @@ class SimpleNav(Model):
         self.att_out_msg.stamp(t)
         self.trans_out_msg.stamp(t)
 
-    def compiled_update(self) -> CompiledUpdate | None:
+    def compiled_update(self) -> CompiledUpdate | PythonOnly:
         """The unperturbed case (truth copied through); noise and biases run in Python."""
         if self._perturbed:
-            return None
+            return PythonOnly("noise or biases are configured: they are drawn in Python")
         truth, att, trans = self.sc_state_in_msg, self.att_out_msg, self.trans_out_msg
         return set_copy_update(self, copies=[
             (truth, "sigma_BN", att, "sigma_BN"), (truth, "omega_BN_B", att, "omega_BN_B"),

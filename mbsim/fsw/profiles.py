@@ -28,7 +28,7 @@ from mbsim.compiled.interpreter import (
     profile_values,
     trapezoid_value,
 )
-from mbsim.compiled.planner import CompiledUpdate
+from mbsim.compiled.planner import CompiledUpdate, PythonOnly
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import ArrayMsg
@@ -222,10 +222,11 @@ class ProfileInterpolator(Model):
         self._out[()] = self.profile._scalar(t, self.derivative)
         self.interpolated_out_msg.stamp(t)
 
-    def compiled_update(self) -> CompiledUpdate | None:
+    def compiled_update(self) -> CompiledUpdate | PythonOnly:
         """The library's profiles; a user's Profile subclass runs in Python."""
         if type(self.profile) not in (TrapezoidalProfile, CubicProfile):
-            return None
+            return PythonOnly(f"its profile is a {type(self.profile).__name__}; only "
+                              "TrapezoidalProfile and CubicProfile have kernels")
         op, params = self.profile._kernel()
         out = self.interpolated_out_msg
         cu = CompiledUpdate(op, self).int(self.derivative)
