@@ -162,14 +162,24 @@ class Integrator(ABC):
         self._y_tmp = np.empty(system.n_y)
         self._prepared_for = (id(system.manifold), system.n_y, system.n_t)
 
+    def is_prepared_for(self, system: OdeSystem) -> bool:
+        """Whether the work arrays of :meth:`prepare` fit ``system``'s state as it is now."""
+        return self._prepared_for == (id(system.manifold), system.n_y, system.n_t)
+
+    def fixed_step_arrays(self, system: OdeSystem) -> tuple[tuple, tuple] | None:
+        """``(tableau, work)`` of a fixed-step Runge-Kutta method prepared for
+        ``system``: the arrays a system's compiled ``propagate_rk`` takes (see
+        :class:`ExplicitRungeKutta`). None for other methods, or before ``prepare``."""
+        return None
+
     def propagate(self, system: OdeSystem, t0: float, t1: float, y: np.ndarray) -> None:
         """Advance ``y`` in place from ``t0`` to ``t1`` (seconds)."""
-        if self._prepared_for != (id(system.manifold), system.n_y, system.n_t):
+        if not self.is_prepared_for(system):
             self.prepare(system)
         interval = t1 - t0
         if interval <= 0.0:
             return
-        n = self._substeps(interval)
+        n = self.substeps(interval)
         h = interval / n
         out = self._y_tmp
         for i in range(n):
@@ -179,7 +189,7 @@ class Integrator(ABC):
             system.accept_step(t + h, y, h)
             self.n_steps += 1
 
-    def _substeps(self, interval: float) -> int:
+    def substeps(self, interval: float) -> int:
         """Equal fixed steps of at most ``max_step`` in ``interval`` (s). Intervals are
         differences of float seconds: a relative slack keeps an interval of exactly
         k max_steps at k substeps."""
@@ -279,6 +289,15 @@ class ExplicitRungeKutta(Integrator):
         # One step into the caller's y_out: a scratch of its own (y_out may be _y_tmp).
         self._step_work = (self._K, self._dy, self._y_stage, np.zeros(system.n_y))
 
+    def fixed_step_arrays(self, system: OdeSystem) -> tuple[tuple, tuple] | None:
+        """``(tableau, work)`` with tableau = (A, B, C, Lie correction) and work =
+        (K (s, n_t), dy (n_t,), y_stage, y_out (n_y,)), as :meth:`propagate`
+        passes them to ``system.propagate_rk``; None when adaptive or not
+        prepared for ``system``."""
+        if self.adaptive or not self.is_prepared_for(system):
+            return None
+        return self._tableau, self._work
+
     def step(self, system: OdeSystem, t: float, y: np.ndarray, h: float, y_out: np.ndarray
              ) -> float | None:
         C, K, dy, ys = self.C, self._K, self._dy, self._y_stage
@@ -315,9 +334,9 @@ class ExplicitRungeKutta(Integrator):
         if not self.adaptive:
             compiled = getattr(system, "propagate_rk", None)
             if compiled is not None and t1 > t0:
-                if self._prepared_for != (id(system.manifold), system.n_y, system.n_t):
+                if not self.is_prepared_for(system):
                     self.prepare(system)
-                n = self._substeps(t1 - t0)
+                n = self.substeps(t1 - t0)
                 h = (t1 - t0) / n
                 done = compiled(t0, h, n, y, self._tableau, self._work)
                 if done is not None:
@@ -328,7 +347,7 @@ class ExplicitRungeKutta(Integrator):
                     return
             super().propagate(system, t0, t1, y)
             return
-        if self._prepared_for != (id(system.manifold), system.n_y, system.n_t):
+        if not self.is_prepared_for(system):
             self.prepare(system)
         if t1 <= t0:
             return

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,6 +34,9 @@ __all__ = [
     "SiteTable",
     "ActuatorTable",
     "EqualityTable",
+    "JointLayout",
+    "joint_layout",
+    "explicit_gravity",
 ]
 
 _JOINT_TYPES = {
@@ -198,6 +203,9 @@ class ActuatorTable:
     gear: np.ndarray  #: (na, 6) joint: gear[0]; site: [force, torque] in the site frame
     ctrl_limited: np.ndarray  #: (na,) bool
     ctrl_range: np.ndarray  #: (na, 2)
+    #: (na,) bool, a plain ``<motor>``: force = gear * ctrl, no activation
+    #: dynamics, no bias (the only kind mbsim applies)
+    motor: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -296,6 +304,10 @@ class VehicleDescription:
             gear=_frozen(m.actuator_gear),
             ctrl_limited=_frozen(m.actuator_ctrllimited.astype(bool)),
             ctrl_range=_frozen(m.actuator_ctrlrange),
+            motor=_frozen((m.actuator_dyntype == mujoco.mjtDyn.mjDYN_NONE)
+                          & (m.actuator_gaintype == mujoco.mjtGain.mjGAIN_FIXED)
+                          & (m.actuator_gainprm[:, 0] == 1.0)
+                          & (m.actuator_biastype == mujoco.mjtBias.mjBIAS_NONE)),
         )
         equalities = EqualityTable(
             names=_names(m, obj.mjOBJ_EQUALITY, m.neq),
@@ -346,3 +358,131 @@ def load_vehicle(source: str | os.PathLike, *, is_string: bool = False) -> Vehic
     """Compile an MJCF description (see :func:`load_mjcf`) and read its tables."""
     m = load_mjcf(source, is_string=is_string)
     return VehicleDescription.from_model(m, "<string>" if is_string else str(source))
+
+
+def explicit_gravity(source: str | os.PathLike, is_string: bool) -> np.ndarray | None:
+    """The ``<option gravity>`` written in the file, or None when it is not written.
+
+    MuJoCo's compiled model cannot tell an explicit gravity from its default
+    (0, 0, -9.81), and a spacecraft file that never mentions gravity should not
+    warn; hence this look at the text itself.
+    """
+    try:
+        text = source if is_string else open(source, encoding="utf-8", errors="replace").read()
+    except OSError:
+        return None
+    for match in re.finditer(r"<option\b[^>]*>", str(text)):
+        g = re.search(r"\bgravity\s*=\s*[\"']([^\"']*)[\"']", match.group(0))
+        if g:
+            try:
+                return np.array([float(x) for x in g.group(1).split()])
+            except ValueError:
+                return None
+    return None
+
+
+@dataclass(frozen=True, eq=False)
+class JointLayout:
+    """What the scene reads from the joint table, in state indices.
+
+    The state is MuJoCo's ``[qpos (nq) | qvel (nv)]``, its tangent ``[qvel-like
+    (nv) | qacc-like (nv)]``: free and ball joints carry a quaternion in qpos
+    and a body-frame angular velocity in qvel.
+    """
+
+    names_q: tuple[str, ...]  #: (nq,) name of each configuration component
+    names_v: tuple[str, ...]  #: (nv,) name of each velocity component
+    damping: np.ndarray  #: (nv,) passive damping per dof
+    stiff_q: np.ndarray  #: (k,) int, qpos index of each stiff hinge or slide
+    stiff_v: np.ndarray  #: (k,) int, its dof
+    stiff_k: np.ndarray  #: (k,) its stiffness
+    stiff_ref: np.ndarray  #: (k,) its spring rest position
+    free_pos: np.ndarray  #: (f, 3) int, qpos indices of each free joint's translation
+    free_vel: np.ndarray  #: (f, 3) int, its dofs
+    #: Every moving tree hangs on a free joint and no equality ties it to the
+    #: world body: the scene may shift the state to a co-moving origin.
+    galilean: bool
+    lim_q: np.ndarray  #: (l,) int, qpos index of each limited hinge and slide
+    lim_v: np.ndarray  #: (l,) int, its dof
+    lim_lo: np.ndarray  #: (l,) lower end of its range (as MuJoCo compiled it)
+    lim_hi: np.ndarray  #: (l,) upper end
+    #: The manifold of [q | v] (mbsim.integrators.Manifold.of): Euclidean state
+    #: and tangent indices, first quaternion index and first rate dof of each
+    #: free and ball joint.
+    eu_y: tuple[int, ...]
+    eu_t: tuple[int, ...]
+    rot_q: tuple[int, ...]
+    rot_v: tuple[int, ...]
+
+
+def joint_layout(vehicle: VehicleDescription) -> JointLayout:
+    """The :class:`JointLayout` of ``vehicle``; warns (naming the file) about
+    joint properties mbsim does not apply: stiffness and ranges of free and
+    ball joints."""
+    j, nq, nv = vehicle.joints, vehicle.nq, vehicle.nv
+    damping = np.zeros(nv)
+    stiff_q, stiff_v, stiff_k, stiff_ref = [], [], [], []
+    names_v, names_q = [""] * nv, [""] * nq
+    eu_y, eu_t, rot_q, rot_v = [], [], [], []
+    for i, kind in enumerate(j.type):
+        name = j.names[i] or f"joint{i}"
+        qa, da = int(j.qpos_adr[i]), int(j.dof_adr[i])
+        ndof = {"free": 6, "ball": 3}.get(kind, 1)
+        damping[da : da + ndof] = j.damping[i]
+        if kind == "free":
+            for k, c in enumerate("xyz"):
+                names_v[da + k], names_v[da + 3 + k] = f"{name}.v_{c}", f"{name}.omega_{c}"
+                names_q[qa + k] = f"{name}.r_{c}"
+            for k, c in enumerate("wxyz"):
+                names_q[qa + 3 + k] = f"{name}.quat_{c}"
+            eu_y += [qa, qa + 1, qa + 2]
+            eu_t += [da, da + 1, da + 2]
+            rot_q.append(qa + 3)
+            rot_v.append(da + 3)
+        elif kind == "ball":
+            for k, c in enumerate("xyz"):
+                names_v[da + k] = f"{name}.omega_{c}"
+            for k, c in enumerate("wxyz"):
+                names_q[qa + k] = f"{name}.quat_{c}"
+            rot_q.append(qa)
+            rot_v.append(da)
+        else:
+            names_v[da], names_q[qa] = name, name
+            eu_y.append(qa)
+            eu_t.append(da)
+            if j.stiffness[i] != 0:
+                stiff_q.append(qa), stiff_v.append(da)
+                stiff_k.append(j.stiffness[i]), stiff_ref.append(j.springref[i])
+    if any(j.stiffness[i] != 0 for i, k in enumerate(j.type) if k in ("free", "ball")):
+        warnings.warn(f"{vehicle.source}: stiffness on free or ball joints is not applied",
+                      stacklevel=3)
+    free = [i for i, k in enumerate(j.type) if k == "free"]
+    roots = {int(vehicle.bodies.root[j.body[i]]) for i in range(len(j.type))}
+    free_roots = {int(j.body[i]) for i in free}
+    eqs = vehicle.equalities
+    to_world = any(0 in (int(a), int(b)) for a, b in zip(eqs.obj1, eqs.obj2))
+    limited = [i for i, k in enumerate(j.type) if k in ("hinge", "slide") and j.limited[i]]
+    if any(j.limited[i] for i, k in enumerate(j.type) if k == "ball"):
+        warnings.warn(f"{vehicle.source}: ball joint ranges are not enforced", stacklevel=3)
+    return JointLayout(
+        names_q=tuple(names_q),
+        names_v=tuple(names_v),
+        damping=damping,
+        stiff_q=np.array(stiff_q, dtype=int),
+        stiff_v=np.array(stiff_v, dtype=int),
+        stiff_k=np.array(stiff_k),
+        stiff_ref=np.array(stiff_ref),
+        free_pos=np.array([[j.qpos_adr[i] + k for k in range(3)] for i in free],
+                          dtype=int).reshape(-1, 3),
+        free_vel=np.array([[j.dof_adr[i] + k for k in range(3)] for i in free],
+                          dtype=int).reshape(-1, 3),
+        galilean=bool(free) and roots <= free_roots and not to_world,
+        lim_q=np.array([j.qpos_adr[i] for i in limited], dtype=int),
+        lim_v=np.array([j.dof_adr[i] for i in limited], dtype=int),
+        lim_lo=np.array([j.range[i][0] for i in limited]),
+        lim_hi=np.array([j.range[i][1] for i in limited]),
+        eu_y=tuple(eu_y + list(range(nq, nq + nv))),
+        eu_t=tuple(eu_t + list(range(nv, 2 * nv))),
+        rot_q=tuple(rot_q),
+        rot_v=tuple(rot_v),
+    )

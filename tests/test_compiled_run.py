@@ -235,3 +235,23 @@ def test_compiled_loop_with_tasks_of_different_periods(monkeypatch):
         np.testing.assert_array_equal(a, b)
     assert runs[True][3] == 120  # 100 ticks at 0.1 s, 40 at 0.25 s, 20 of them shared
     np.testing.assert_allclose(runs[True][0], np.arange(41) * 0.25, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("backend, ticks, publish", [("mujoco", True, True),
+                                                     ("pinocchio", False, False)])
+def test_compiled_scene_capabilities_are_declared_and_used(monkeypatch, backend, ticks,
+                                                           publish):
+    # The scene picks its compiled paths by the flags, never by probing for methods.
+    setup = rw.build(backend)
+    setup["sim"].run(1.0)
+    compiled_scene, _ = setup["scene"]._plan.compiled_program()
+    flags = type(compiled_scene)
+    assert (flags.propagates_rk, flags.runs_ticks, flags.publishes) == (True, ticks, publish)
+    for flag, method in (("propagates_rk", "propagate_rk"), ("runs_ticks", "run_ticks"),
+                         ("publishes", "publish")):
+        assert getattr(flags, flag) == callable(getattr(compiled_scene, method, None))
+    calls = []
+    monkeypatch.setattr(flags, "run_ticks", lambda *a: calls.append(a), raising=False)
+    monkeypatch.setattr(flags, "runs_ticks", False)
+    setup["sim"].run(2.0)  # the Python loop, the same results
+    assert not calls

@@ -22,8 +22,9 @@ from numba import typeof, types
 from numba.experimental import structref
 
 from mbsim.compiled.jit import jit, jit_inline
+from mbsim.compiled.layouts import Loads, Publish, Shift
 from mbsim.compiled.scene_kernels import (assemble_loads, constraint_rows, finish_scene_derivative,
-    publish_kinematics, rk_combine, shift_to_origin, solve_constraints)
+    publish_kinematics, publish_kinematics_of, rk_combine, shift_to_origin, solve_constraints)
 from mbsim.compiled.interpreter import run_program
 
 __all__ = ["forward_kinematics", "forward_dynamics", "derivative_bundle", "scene_dynamics",
@@ -95,21 +96,23 @@ def scene_kinematics(galilean: bool, shift: tuple, m: int, d: int, qpos: np.ndar
                      t: float) -> None:
     """``MultibodyBackend.scene_kinematics`` in one call: with ``galilean`` the
     shift to the co-moving origin (``mbsim.compiled.scene_kernels.shift_to_origin(*shift)``),
-    the state (``shift[4:6]`` if shifted, else ``shift[0:2]``) into mjData's
-    ``qpos``/``qvel``, :func:`forward_kinematics` into the frame outputs
-    ``publish[0:4]`` (r_N, v_N, dcm_NF, omega_F), then
-    ``mbsim.compiled.scene_kernels.publish_kinematics(*publish, t)``."""
+    the state (shifted or not) into mjData's ``qpos``/``qvel``,
+    :func:`forward_kinematics` into the frame outputs of ``publish``, then
+    ``mbsim.compiled.scene_kernels.publish_kinematics(*publish, t)``. ``shift``
+    and ``publish``: the fields of a :class:`~mbsim.compiled.layouts.Shift` and
+    a :class:`~mbsim.compiled.layouts.Publish`, as plain tuples (see there)."""
+    shift, publish = Shift(*shift), Publish(*publish)
     if galilean:
         shift_to_origin(*shift)
-        qpos[:] = shift[4]
-        qvel[:] = shift[5]
+        qpos[:] = shift.q_shifted
+        qvel[:] = shift.v_shifted
     else:
-        qpos[:] = shift[0]
-        qvel[:] = shift[1]
+        qpos[:] = shift.q
+        qvel[:] = shift.v
     forward_kinematics(m, d, xpos, xmat, cvel, subtree_com, frame_body, frame_root,
-                       frame_pos_F_B, frame_dcm_BF, publish[0], publish[2], publish[1],
-                       publish[3])
-    publish_kinematics(*publish, t)
+                       frame_pos_F_B, frame_dcm_BF, publish.r_N, publish.dcm_NF, publish.v_N,
+                       publish.omega_F)
+    publish_kinematics_of(publish, t)
 
 
 @jit
@@ -146,10 +149,12 @@ def scene_dynamics(loads: tuple, m: int, d: int, frame_body: np.ndarray, r_N: np
                    qacc: np.ndarray) -> None:
     """``MultibodyBackend.scene_dynamics`` in one call:
     ``mbsim.compiled.scene_kernels.assemble_loads(*loads)``, then :func:`forward_dynamics` under
-    the generalized forces and frame wrenches it filled (``loads[-2:]``)."""
+    the generalized forces and frame wrenches it filled (``loads.tau``, ``frame_wrench``);
+    ``loads``: the fields of a :class:`~mbsim.compiled.layouts.Loads` as a plain tuple."""
+    loads = Loads(*loads)
     assemble_loads(*loads)
-    forward_dynamics(m, d, loads[-2], loads[-1], frame_body, r_N, xipos, xfrc, qfrc, qacc_d,
-                     qacc)
+    forward_dynamics(m, d, loads.tau, loads.frame_wrench, frame_body, r_N, xipos, xfrc, qfrc,
+                     qacc_d, qacc)
 
 
 @jit
@@ -190,18 +195,16 @@ def _kinematics_part(kin: tuple, t: float) -> None:
     """:func:`scene_kinematics` ``(*kin, t)``, written out (see propagate_rk)."""
     galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
     if galilean:
-        shift_to_origin(shift[0], shift[1], shift[2], shift[3], shift[4], shift[5], shift[6],
-                        shift[7])
-        _copy(qpos, shift[4])
-        _copy(qvel, shift[5])
+        q, v, free_pos, free_vel, q_shifted, v_shifted, origin, origin_v = shift
+        shift_to_origin(q, v, free_pos, free_vel, q_shifted, v_shifted, origin, origin_v)
+        _copy(qpos, q_shifted)
+        _copy(qvel, v_shifted)
     else:
-        _copy(qpos, shift[0])
-        _copy(qvel, shift[1])
-    forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, pub[0], pub[2],
-                       pub[1], pub[3])
-    publish_kinematics(pub[0], pub[1], pub[2], pub[3], pub[4], pub[5], pub[6], pub[7], pub[8],
-                       pub[9], pub[10], pub[11], pub[12], pub[13], pub[14], pub[15], pub[16],
-                       pub[17], t)
+        _copy(qpos, shift.q)
+        _copy(qvel, shift.v)
+    forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, pub.r_N, pub.dcm_NF,
+                       pub.v_N, pub.omega_F)
+    publish_kinematics_of(pub, t)
 
 
 @jit_inline
@@ -211,23 +214,23 @@ def _dynamics_part(program: tuple, loads: tuple, dyn: tuple, cons: tuple, v: np.
     :func:`scene_dynamics` ``(loads, *dyn)``, then the joint locks and stops in
     contact (``cons`` = (active, the rows of ``mbsim.compiled.scene_kernels.constraint_rows``,
     its buffers, a (rows, nv) work array for M^-1 rows, the force arguments of
-    ``mbsim.compiled.scene_kernels.solve_constraints``), as ``Scene._apply_constraints``),
+    ``mbsim.compiled.scene_kernels.solve_constraints``), as ``JointConstraints.apply``),
     then ydot = [v, qacc]; returns the non-finite checksum."""
     g = program
     run_program(g[0], g[1], g[2], g[3], g[4], g[5], 0, g[6], t)
-    L = loads
-    assemble_loads(L[0], L[1], L[2], L[3], L[4], L[5], L[6], L[7], L[8], L[9], L[10], L[11],
-                   L[12], L[13], L[14], L[15], L[16], L[17], L[18], L[19], L[20], L[21])
+    assemble_loads(*loads)
     m, d, qacc = dyn[0], dyn[1], dyn[8]
-    forward_dynamics(m, d, L[20], L[21], dyn[2], dyn[3], dyn[4], dyn[5], dyn[6], dyn[7], qacc)
+    forward_dynamics(m, d, loads.tau, loads.frame_wrench, dyn[2], dyn[3], dyn[4], dyn[5],
+                     dyn[6], dyn[7], qacc)
     active, rows, bufs, minv, tail = cons
     if active:
-        n = constraint_rows(rows[0], rows[1], rows[2], bufs[0], bufs[1], bufs[2], bufs[3])
+        n = constraint_rows(rows.lock_v, rows.lim_v, rows.contact, bufs.dofs, bufs.target,
+                            bufs.sign, bufs.unit)
         if n:
-            _solve(m, d, minv.ctypes, bufs[3].ctypes, n)
+            _solve(m, d, minv.ctypes, bufs.unit.ctypes, n)
         # (n = 0 zeroes the constraint forces; minv is not read then.)
-        solve_constraints(minv, n, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1], tail[2],
-                          tail[3], tail[4], t)
+        solve_constraints(minv, n, bufs.dofs, bufs.target, bufs.sign, qacc, tail.force,
+                          tail.arena, tail.joint_v, tail.force_starts, tail.force_times, t)
     return finish_scene_derivative(v, qacc, ydot)
 
 
@@ -357,14 +360,15 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
     # shared helper: a call with more than 30 arguments compiles to *args, which
     # numba cannot inline.)
     galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
-    s0, s1, s2, s3, s4, s5, s6, s7 = shift
+    s0, s1, s2, s3, q_shifted, v_shifted, s6, s7 = shift
     p0, p1, p2, p3, p4, p5, p6, p7, p8, p9, p10, p11, p12, p13, p14, p15, p16, p17 = pub
     g0, g1, g2, g3, g4, g5, g6 = program
-    L0, L1, L2, L3, L4, L5, L6, L7, L8, L9, L10, L11, L12, L13, L14, L15, L16, L17, L18, L19, L20, L21 = loads
+    L0, L1, L2, L3, L4, L5, L6, L7, L8, L9, L10, L11, L12, L13, L14, L15, L16, L17, L18, L19, \
+        tau, wrench = loads
     _, _, fb, r_N, xipos, xfrc, qfrc, qacc_d, qacc = dyn
     active, rows, bufs, minv, tail = cons
-    r0, r1, r2 = rows
-    b0, b1, b2, b3 = bufs
+    lock_v, lim_v, contact = rows
+    dofs, target, sign, unit = bufs
     c0, c1, c2, c3, c4 = tail
     n_eval = 0
     for step in range(n_steps):
@@ -381,24 +385,25 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
             n_eval += 1
             if i or not (current and step == 0):
                 if galilean:
-                    shift_to_origin(s0, s1, s2, s3, s4, s5, s6, s7)
-                    _copy(qpos, s4)
-                    _copy(qvel, s5)
+                    shift_to_origin(s0, s1, s2, s3, q_shifted, v_shifted, s6, s7)
+                    _copy(qpos, q_shifted)
+                    _copy(qvel, v_shifted)
                 else:
                     _copy(qpos, s0)
                     _copy(qvel, s1)
                 forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, p0, p2,
                                    p1, p3)
-                publish_kinematics(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9, p10, p11, p12, p13, p14, p15, p16, p17, ti)
+                publish_kinematics(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9, p10, p11, p12, p13,
+                                   p14, p15, p16, p17, ti)
             run_program(g0, g1, g2, g3, g4, g5, 0, g6, ti)
-            assemble_loads(L0, L1, L2, L3, L4, L5, L6, L7, L8, L9, L10, L11, L12, L13, L14, L15, L16, L17, L18, L19, L20,
-                           L21)
-            forward_dynamics(m, d, L20, L21, fb, r_N, xipos, xfrc, qfrc, qacc_d, qacc)
+            assemble_loads(L0, L1, L2, L3, L4, L5, L6, L7, L8, L9, L10, L11, L12, L13, L14, L15,
+                           L16, L17, L18, L19, tau, wrench)
+            forward_dynamics(m, d, tau, wrench, fb, r_N, xipos, xfrc, qfrc, qacc_d, qacc)
             if active:
-                n = constraint_rows(r0, r1, r2, b0, b1, b2, b3)
+                n = constraint_rows(lock_v, lim_v, contact, dofs, target, sign, unit)
                 if n:
-                    _solve(m, d, minv.ctypes, b3.ctypes, n)
-                solve_constraints(minv, n, b0, b1, b2, qacc, c0, c1, c2, c3, c4, ti)
+                    _solve(m, d, minv.ctypes, unit.ctypes, n)
+                solve_constraints(minv, n, dofs, target, sign, qacc, c0, c1, c2, c3, c4, ti)
             if not math.isfinite(finish_scene_derivative(v, qacc, ydot)):
                 return n_eval
             _copy(K[i], ydot)

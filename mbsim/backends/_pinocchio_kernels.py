@@ -26,7 +26,7 @@ from numba.experimental import structref
 
 from mbsim.compiled.jit import jit
 from mbsim.compiled.scene_kernels import (assemble_loads, constraint_rows, finish_scene_derivative,
-    publish_kinematics, rk_combine, shift_to_origin, solve_constraints)
+    publish_kinematics_of, rk_combine, shift_to_origin, solve_constraints)
 from mbsim.compiled.interpreter import run_program
 
 __all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
@@ -231,12 +231,13 @@ def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple, cons: tupl
 @jit
 def before_kinematics(b: SceneBundle) -> None:
     """Shift to the co-moving origin (if galilean) and pin's q, v (:func:`set_state`)."""
-    galilean, s, q_pin, v_pin, sq, sq0, qi, quat, fq, fl, oxv = b.pre
+    galilean, shift, q_pin, v_pin, sq, sq0, qi, quat, fq, fl, oxv = b.pre
     if galilean:
-        shift_to_origin(s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7])
-        set_state(s[4], s[5], q_pin, v_pin, sq, sq0, qi, quat, fq, fl, oxv)
+        shift_to_origin(*shift)
+        set_state(shift.q_shifted, shift.v_shifted, q_pin, v_pin, sq, sq0, qi, quat, fq, fl,
+                  oxv)
     else:
-        set_state(s[0], s[1], q_pin, v_pin, sq, sq0, qi, quat, fq, fl, oxv)
+        set_state(shift.q, shift.v, q_pin, v_pin, sq, sq0, qi, quat, fq, fl, oxv)
 
 
 #: What :func:`between` does: the frames and their messages (after
@@ -254,18 +255,14 @@ def between(b: SceneBundle, t: float, what: int) -> None:
     if what != LOADS:
         if has_frames:
             frames(fr[0], fr[1], fr[2], fr[3], fr[4], fr[5], fr[6], fr[7], fr[8])
-        publish_kinematics(pub[0], pub[1], pub[2], pub[3], pub[4], pub[5], pub[6], pub[7],
-                           pub[8], pub[9], pub[10], pub[11], pub[12], pub[13], pub[14], pub[15],
-                           pub[16], pub[17], t)
+        publish_kinematics_of(pub, t)
     if what == ALL:
         p = b.program
         run_program(p[0], p[1], p[2], p[3], p[4], p[5], 0, p[6], t)
     if what != KINEMATICS:
-        assemble_loads(L[0], L[1], L[2], L[3], L[4], L[5], L[6], L[7], L[8], L[9], L[10],
-                       L[11], L[12], L[13], L[14], L[15], L[16], L[17], L[18], L[19], L[20],
-                       L[21])
-        loads(L[21], ld[0], ld[1], ld[2], ld[3], L[20], ld[4], ld[5], ld[6], ld[7], ld[8],
-              ld[9])
+        assemble_loads(*L)
+        loads(L.frame_wrench, ld[0], ld[1], ld[2], ld[3], L.tau, ld[4], ld[5], ld[6], ld[7],
+              ld[8], ld[9])
 
 
 @jit
@@ -279,16 +276,17 @@ def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float) -> tuple:
     active, rows, bufs, _, _, _ = b.cons
     n = 0
     if active:
-        n = constraint_rows(rows[0], rows[1], rows[2], bufs[0], bufs[1], bufs[2], bufs[3])
+        n = constraint_rows(rows.lock_v, rows.lim_v, rows.contact, bufs.dofs, bufs.target,
+                            bufs.sign, bufs.unit)
     if n:
         return n, 0.0
-    return 0, finish(b, bufs[3], 0, t)  # (M^-1 is not read without rows)
+    return 0, finish(b, bufs.unit, 0, t)  # (M^-1 is not read without rows)
 
 
 @jit
 def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float) -> float:
     """The constraint forces on the ``n`` rows (``minv_pin``: pin's M^-1 (nv, nv),
-    upper triangle, when n > 0), as ``Scene._apply_constraints``; ydot = [v,
+    upper triangle, when n > 0), as ``JointConstraints.apply``; ydot = [v,
     qacc]; returns the non-finite checksum."""
     qacc, quat, fq, fl, oxv, v, ydot = b.post
     active, rows, bufs, minv, minv_rows, tail = b.cons
@@ -299,7 +297,7 @@ def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float) -> float:
                 for j in range(nv):
                     minv[i, j] = minv_pin[i, j]
             mass_matrix_to_world(minv, quat, fq, fl)
-            unit = bufs[3]
+            unit = bufs.unit
             for r in range(n):  # rows of unit @ M^-1 (unit rows: exact)
                 for j in range(nv):
                     s = 0.0
@@ -307,8 +305,8 @@ def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float) -> float:
                         s += unit[r, k] * minv[k, j]
                     minv_rows[r, j] = s
         # (n = 0 zeroes the constraint forces; minv_rows is not read then.)
-        solve_constraints(minv_rows, n, bufs[0], bufs[1], bufs[2], qacc, tail[0], tail[1],
-                          tail[2], tail[3], tail[4], t)
+        solve_constraints(minv_rows, n, bufs.dofs, bufs.target, bufs.sign, qacc, tail.force,
+                          tail.arena, tail.joint_v, tail.force_starts, tail.force_times, t)
     return finish_scene_derivative(v, qacc, ydot)
 
 

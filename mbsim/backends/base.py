@@ -34,6 +34,7 @@ from typing import ClassVar
 import numpy as np
 
 from mbsim.compiled import scene_kernels as _k
+from mbsim.compiled.layouts import Loads, Publish, Shift
 from mbsim.errors import UnsupportedFeatureError
 
 from mbsim.vehicle import VehicleDescription
@@ -146,10 +147,12 @@ class MultibodyBackend(abc.ABC):
         whose ``derivative(bundle, t) -> checksum`` does one scene evaluation
         (:meth:`scene_kinematics`, the dynamics-task program, :meth:`scene_dynamics`,
         the joint constraints ``constraints`` = (active, rows, buffers, M^-1
-        work rows, force outputs) as ``Scene._apply_constraints``, ydot = [v,
+        work rows, force outputs) as ``JointConstraints.apply``, ydot = [v,
         qacc]) in as few calls as the backend allows, and
         ``before_models(bundle, t)`` / ``after_models(bundle, t) -> checksum``
-        the same split around Python dynamics-task models. Optional on it:
+        the same split around Python dynamics-task models. Optional on it,
+        each announced by a boolean class attribute (``propagates_rk``,
+        ``publishes``, ``runs_ticks``):
         ``propagate_rk(bundle, y, t0, h, n)`` (fixed Runge-Kutta steps),
         ``publish(bundle, t)`` (a tick's kinematics and the system CoM into
         ``com`` = (origin, origin_v, total mass (1,), CoM message slot)) and
@@ -301,33 +304,33 @@ class MultibodyBackend(abc.ABC):
 
     # -- the scene's per-evaluation kinematics --------------------------------------
 
-    def scene_kinematics(self, galilean: bool, shift: tuple, publish: tuple, t: float) -> None:
+    def scene_kinematics(self, galilean: bool, shift: Shift, publish: Publish, t: float) -> None:
         """One evaluation's kinematics for :class:`mbsim.scene.Scene`, given its
         kernel arguments: with ``galilean``, ``mbsim.compiled.scene_kernels.shift_to_origin(*shift)``
-        and ``set_state`` of the shifted state (``shift[4:6]``), else of
-        ``shift[0:2]``; ``forward_kinematics()``; then
+        and ``set_state`` of the shifted state (``shift.q_shifted``, ``v_shifted``),
+        else of ``shift.q``, ``shift.v``; ``forward_kinematics()``; then
         ``mbsim.compiled.scene_kernels.publish_kinematics(*publish, t)``. A backend whose
         kinematics is a compiled kernel overrides this to do all of it in one
         call: from Python each call costs about a microsecond.
         """
         if galilean:
             _k.shift_to_origin(*shift)
-            self.set_state(shift[4], shift[5])
+            self.set_state(shift.q_shifted, shift.v_shifted)
         else:
-            self.set_state(shift[0], shift[1])
+            self.set_state(shift.q, shift.v)
         self.forward_kinematics()
         _k.publish_kinematics(*publish, t)
 
-    def scene_dynamics(self, loads: tuple) -> np.ndarray:
+    def scene_dynamics(self, loads: Loads) -> np.ndarray:
         """One evaluation's forward dynamics for the scene:
-        ``mbsim.compiled.scene_kernels.assemble_loads(*loads)`` (which fills ``tau`` =
-        ``loads[-2]`` and the frame wrenches ``loads[-1]``), then
-        ``forward_dynamics`` under them; returns qacc. Fused like
-        :meth:`scene_kinematics` where the backend can."""
+        ``mbsim.compiled.scene_kernels.assemble_loads(*loads)`` (which fills
+        ``loads.tau`` and ``loads.frame_wrench``), then ``forward_dynamics``
+        under them; returns qacc. Fused like :meth:`scene_kinematics` where the
+        backend can."""
         _k.assemble_loads(*loads)
-        return self.forward_dynamics(loads[-2], loads[-1])
+        return self.forward_dynamics(loads.tau, loads.frame_wrench)
 
-    def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
+    def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
                        com: tuple, constraints: tuple) -> object | None:
         """See contract item 11; None: not available on this backend."""
         return None

@@ -18,6 +18,7 @@ import numpy as np
 
 from mbsim.backends import _mujoco_kernels as _k
 from mbsim.backends.base import MultibodyBackend
+from mbsim.compiled.layouts import Loads, Publish, Shift
 
 __all__ = ["MujocoBackend", "smooth_dynamics_model"]
 
@@ -101,19 +102,20 @@ class MujocoBackend(MultibodyBackend):
                               self.frame_pos_F_B, self.frame_dcm_BF, self.frame_r_N,
                               self.frame_dcm_NF, self.frame_v_N, self.frame_omega_F)
 
-    def scene_kinematics(self, galilean: bool, shift: tuple, publish: tuple, t: float) -> None:
-        # publish[:4] are this backend's frame outputs, as forward_kinematics fills them.
-        _k.scene_kinematics(galilean, shift, self._m, self._d, self._qpos, self._qvel,
+    def scene_kinematics(self, galilean: bool, shift: Shift, publish: Publish, t: float) -> None:
+        # publish's frame arrays are this backend's outputs, as forward_kinematics
+        # fills them. Plain tuples: see mbsim.compiled.layouts.
+        _k.scene_kinematics(galilean, tuple(shift), self._m, self._d, self._qpos, self._qvel,
                             self._xpos, self._xmat, self._cvel, self._subtree_com,
                             self.frame_body, self._frame_root, self.frame_pos_F_B,
-                            self.frame_dcm_BF, publish, t)
+                            self.frame_dcm_BF, tuple(publish), t)
 
-    def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
+    def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
                        com: tuple, constraints: tuple) -> _CompiledScene:
         return _CompiledScene(self, galilean, shift, publish, loads, com, constraints)
 
-    def scene_dynamics(self, loads: tuple) -> np.ndarray:
-        _k.scene_dynamics(loads, self._m, self._d, self.frame_body, self.frame_r_N,
+    def scene_dynamics(self, loads: Loads) -> np.ndarray:
+        _k.scene_dynamics(tuple(loads), self._m, self._d, self.frame_body, self.frame_r_N,
                           self._xipos, self._xfrc, self._qfrc, self._qacc_d, self._qacc)
         return self._qacc
 
@@ -180,8 +182,13 @@ class _CompiledScene:
     ``propagate_rk`` on one :class:`~mbsim.backends._mujoco_kernels.SceneBundle`
     of the scene's, the program's and the integrator's arrays."""
 
-    def __init__(self, be: MujocoBackend, galilean: bool, shift: tuple, publish: tuple,
-                 loads: tuple, com: tuple, constraints: tuple) -> None:
+    # Capabilities (contract item 11): every compiled path of the scene.
+    propagates_rk = True
+    publishes = True
+    runs_ticks = True
+
+    def __init__(self, be: MujocoBackend, galilean: bool, shift: Shift, publish: Publish,
+                 loads: Loads, com: tuple, constraints: tuple) -> None:
         self._cons = constraints
         self._com = (be.body_mass, be._xipos, be._cvel, be._subtree_com, be._body_root,
                      be._r_C, be._v_C, *com)

@@ -46,6 +46,7 @@ import pinocchio as pin
 
 from mbsim.backends import _pinocchio_kernels as _k
 from mbsim.backends.base import MultibodyBackend, quat_to_dcm
+from mbsim.compiled.layouts import Loads, Publish, Shift
 
 __all__ = ["PinocchioBackend"]
 
@@ -204,7 +205,7 @@ class PinocchioBackend(MultibodyBackend):
                          self._omega_x_v)
         return self._qacc
 
-    def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
+    def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
                        com: tuple, constraints: tuple) -> _CompiledScene:
         return _CompiledScene(self, galilean, shift, publish, loads, constraints)
 
@@ -257,8 +258,14 @@ class _CompiledScene:
     compiled code), with every array in one
     :class:`~mbsim.backends._pinocchio_kernels.SceneBundle`."""
 
-    def __init__(self, be: PinocchioBackend, galilean: bool, shift: tuple, publish: tuple,
-                 loads: tuple, constraints: tuple) -> None:
+    # Capabilities (contract item 11): pin's calls stay in Python, so no tick
+    # loop, and a tick's publish is the scene's Python one.
+    propagates_rk = True
+    publishes = False
+    runs_ticks = False
+
+    def __init__(self, be: PinocchioBackend, galilean: bool, shift: Shift, publish: Publish,
+                 loads: Loads, constraints: tuple) -> None:
         self._be = be
         active, rows, buffers, minv_rows, tail = constraints
         self._cons = (active, rows, buffers, np.zeros((be.nv, be.nv)), minv_rows, tail)

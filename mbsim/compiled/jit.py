@@ -17,6 +17,7 @@ __all__ = ["jit", "jit_inline", "cache_was_stale", "KERNEL_FILES"]
 _PACKAGE = Path(__file__).resolve().parents[1]
 #: The source files of compiled kernels: one hash over all of them guards their caches.
 KERNEL_FILES = (_PACKAGE / "compiled" / "scene_kernels.py",
+                _PACKAGE / "compiled" / "layouts.py",
                 _PACKAGE / "compiled" / "interpreter.py",
                 _PACKAGE / "backends" / "_mujoco_kernels.py",
                 _PACKAGE / "backends" / "_pinocchio_kernels.py")

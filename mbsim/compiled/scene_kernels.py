@@ -171,6 +171,14 @@ def publish_kinematics(r_N: np.ndarray, v_N: np.ndarray, dcm_NF: np.ndarray,
         arena[vel_times[i]] = t
 
 
+@jit_inline
+def publish_kinematics_of(p: tuple, t: float) -> None:
+    """:func:`publish_kinematics` of a :class:`mbsim.compiled.layouts.Publish`
+    ``p``, written out: numba cannot append ``t`` to a named tuple's star-arguments."""
+    publish_kinematics(p.r_N, p.v_N, p.dcm_NF, p.omega_F, p.frame_rows, p.origin, p.origin_v,
+                       p.q, p.v, p.joint_q, p.joint_v, p.arena, p.frame_starts, p.frame_times,
+                       p.pos_starts, p.pos_times, p.vel_starts, p.vel_times, t)
+
 @jit
 def _clamped(u: float, lo: float, hi: float) -> float:
     if u < lo:

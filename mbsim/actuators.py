@@ -1,0 +1,202 @@
+"""Actuators of a scene, and the load table their inputs are gathered by.
+
+An actuator is an input message on a joint or a frame; :class:`LoadTable`
+sorts a scene's actuators by kind into the tables of
+``mbsim.compiled.scene_kernels.assemble_loads``, which turns every input into
+generalized forces and frame wrenches per evaluation.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from mbsim.compiled import scene_kernels as _k
+from mbsim.messages import (
+    ForceAtSiteMsg,
+    InertialForceAtSiteMsg,
+    InMsg,
+    KernelSlots,
+    MessageGroup,
+    SingleActuatorMsg,
+    TorqueAtSiteMsg,
+)
+
+if TYPE_CHECKING:
+    from mbsim.handles import Frame
+    from mbsim.scene import Scene
+
+__all__ = ["SingleActuator", "ForceActuator", "InertialForceActuator", "TorqueActuator",
+           "ForceTorqueActuator", "LoadTable", "xml_actuators"]
+
+
+class _Actuator:
+    def __init__(self, scene: Scene, name: str) -> None:
+        self.scene = scene
+        self.name = name
+
+    def get_name(self) -> str:
+        return self.name
+
+    def input_messages(self) -> Iterator[InMsg]:
+        for value in vars(self).values():
+            if isinstance(value, InMsg):
+                yield value
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name!r}>"
+
+
+class SingleActuator(_Actuator):
+    """One scalar input ``actuator_in_msg`` (SingleActuatorMsg).
+
+    On a joint: a generalized force ``gear * input`` on the joint's dof (N m for
+    hinges, N for slides). On a site (MJCF ``<motor site=... gear=...>``): the
+    wrench ``gear * input`` in site axes (force N, torque N m) at the site.
+    """
+
+    def __init__(self, scene: Scene, name: str, *, dof: int = -1, frame: Frame | None = None,
+                 gear: Any = 1.0, ctrl_range: tuple[float, float] | None = None) -> None:
+        super().__init__(scene, name)
+        self.dof = dof
+        self.frame = frame
+        self.gear = np.array(gear, dtype=float)
+        self.ctrl_range = ctrl_range
+        self.actuator_in_msg = InMsg(SingleActuatorMsg, self, "actuator_in_msg")
+
+
+class ForceActuator(_Actuator):
+    """``force_in_msg`` (ForceAtSiteMsg): a force in frame axes applied at the frame origin."""
+
+    def __init__(self, scene: Scene, name: str, frame: Frame) -> None:
+        super().__init__(scene, name)
+        self.frame = frame
+        self.force_in_msg = InMsg(ForceAtSiteMsg, self, "force_in_msg")
+
+
+class InertialForceActuator(_Actuator):
+    """``force_in_msg`` (InertialForceAtSiteMsg): a force in N components at the frame origin."""
+
+    def __init__(self, scene: Scene, name: str, frame: Frame) -> None:
+        super().__init__(scene, name)
+        self.frame = frame
+        self.force_in_msg = InMsg(InertialForceAtSiteMsg, self, "force_in_msg")
+
+
+class TorqueActuator(_Actuator):
+    """``torque_in_msg`` (TorqueAtSiteMsg): a torque in frame axes on the frame's body."""
+
+    def __init__(self, scene: Scene, name: str, frame: Frame) -> None:
+        super().__init__(scene, name)
+        self.frame = frame
+        self.torque_in_msg = InMsg(TorqueAtSiteMsg, self, "torque_in_msg")
+
+
+class ForceTorqueActuator(_Actuator):
+    """``force_in_msg`` and ``torque_in_msg``, both in frame axes, at the frame origin."""
+
+    def __init__(self, scene: Scene, name: str, frame: Frame) -> None:
+        super().__init__(scene, name)
+        self.frame = frame
+        self.force_in_msg = InMsg(ForceAtSiteMsg, self, "force_in_msg")
+        self.torque_in_msg = InMsg(TorqueAtSiteMsg, self, "torque_in_msg")
+
+
+def xml_actuators(scene: Scene) -> list[SingleActuator]:
+    """The vehicle file's actuators that mbsim applies: ``<motor>`` on a hinge
+    or slide, or on a site without refsite. Warns about every other one."""
+    vehicle = scene.vehicle
+    a, joints, sites = vehicle.actuators, vehicle.joints, vehicle.sites
+    acts = []
+    for i, name in enumerate(a.names):
+        name = name or f"actuator{i}"
+        ctrl = tuple(a.ctrl_range[i]) if a.ctrl_limited[i] else None
+        if not a.motor[i] or a.transmission[i] not in ("joint", "site") or (
+                a.transmission[i] == "site" and a.refsite[i] >= 0):
+            warnings.warn(
+                f"{vehicle.source}: actuator {name!r} is not a <motor> on a joint or "
+                "site (without refsite); mbsim does not apply it. Model it with an mbsim "
+                "controller and add_joint_single_actuator.", stacklevel=3)
+            continue
+        if a.transmission[i] == "joint":
+            jid = int(a.target[i])
+            if joints.type[jid] not in ("hinge", "slide"):
+                warnings.warn(f"{vehicle.source}: actuator {name!r} drives a "
+                              f"{joints.type[jid]} joint; not applied", stacklevel=3)
+                continue
+            acts.append(SingleActuator(scene, name, dof=int(joints.dof_adr[jid]),
+                                       gear=a.gear[i, 0], ctrl_range=ctrl))
+        else:
+            sid = int(a.target[i])
+            frame = scene._frame(sites.names[sid], int(sites.body[sid]), sites.pos[sid],
+                                 sites.quat[sid], published=False)
+            acts.append(SingleActuator(scene, name, frame=frame, gear=a.gear[i],
+                                       ctrl_range=ctrl))
+    return acts
+
+
+def _ctrl_bounds(acts: list[SingleActuator]) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts], dtype=float)
+    hi = np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts], dtype=float)
+    return lo, hi
+
+
+class LoadTable:
+    """A scene's actuators by kind, as ``assemble_loads`` reads them.
+
+    Joint actuators add ``gear * u`` to ``tau[dof]``; every frame load (site
+    motors, forces, torques, inertial forces) is one row of ``load_kind``,
+    ``load_frame``, ``load_starts`` (its input's slot), ``load_gear`` and the
+    control bounds. Build it from the actuators (their inputs are checked),
+    take :meth:`input_groups` into the scene's KernelSlots, then :meth:`bind`
+    to those slots.
+    """
+
+    def __init__(self, actuators: list[_Actuator]) -> None:
+        for act in actuators:
+            for inp in act.input_messages():
+                inp.check()
+        singles = [a for a in actuators if isinstance(a, SingleActuator)]
+        self._joint = [a for a in singles if a.frame is None]
+        self._site = [a for a in singles if a.frame is not None]
+        self._force = [a for a in actuators if isinstance(a, (ForceActuator, ForceTorqueActuator))]
+        self._torque = [a for a in actuators
+                        if isinstance(a, (TorqueActuator, ForceTorqueActuator))]
+        self._inertial = [a for a in actuators if isinstance(a, InertialForceActuator)]
+
+    def input_groups(self) -> dict[str, MessageGroup]:
+        """The actuator inputs, one group per kind."""
+        return {
+            "joint": MessageGroup("input", [a.actuator_in_msg for a in self._joint]),
+            "site": MessageGroup("input", [a.actuator_in_msg for a in self._site]),
+            "force": MessageGroup("force_S", [a.force_in_msg for a in self._force]),
+            "torque": MessageGroup("torque_S", [a.torque_in_msg for a in self._torque]),
+            "inertial": MessageGroup("force_N", [a.force_in_msg for a in self._inertial]),
+        }
+
+    def bind(self, slots: KernelSlots, nframes: int, nv: int) -> None:
+        """The tables, for the slots of :meth:`input_groups` in ``slots``."""
+        joint, site = self._joint, self._site
+        self.ja_starts = slots.starts["joint"]
+        self.ja_dof = np.array([a.dof for a in joint], dtype=np.int64)
+        self.ja_gear = np.array([float(a.gear) for a in joint])
+        self.ja_lo, self.ja_hi = _ctrl_bounds(joint)
+        kinds = ([_k.LOAD_SITE] * len(site) + [_k.LOAD_FORCE] * len(self._force)
+                 + [_k.LOAD_TORQUE] * len(self._torque)
+                 + [_k.LOAD_INERTIAL_FORCE] * len(self._inertial))
+        by_kind = site + self._force + self._torque + self._inertial
+        self.load_kind = np.array(kinds, dtype=np.int64)
+        self.load_frame = np.array([a.frame.index for a in by_kind], dtype=np.int64)
+        self.load_gear = np.zeros((len(by_kind), 6))
+        self.load_gear[: len(site)] = np.array([a.gear for a in site]).reshape(-1, 6)
+        self.load_lo = np.full(len(by_kind), -np.inf)
+        self.load_hi = np.full(len(by_kind), np.inf)
+        self.load_lo[: len(site)], self.load_hi[: len(site)] = _ctrl_bounds(site)
+        self.load_starts = np.concatenate([slots.starts[k] for k in
+                                           ("site", "force", "torque", "inertial")]
+                                          ).astype(np.int64)
+        self.frame_wrench = np.zeros((nframes, 6))
+        self.tau = np.zeros(nv)

@@ -1,0 +1,139 @@
+"""Joint locks and joint stops: exact constraints on a scene's forward dynamics.
+
+Each active constraint holds one joint's rate (zero joint acceleration), and
+the generalized forces lambda on the constrained joints follow from the mass
+matrix: qacc = qacc_free + M^-1 E^T lambda with (E M^-1 E^T) lambda = -E
+qacc_free. Locks (a linked ``constrained_state_in_msg``) are bilateral. A stop
+(the range of a limited hinge or slide) is active while the joint is at or
+beyond its range and the stop pushes (lambda >= 0 at the lower, <= 0 at the
+upper end); rows that would pull are released and the rest solved again.
+Position and rate errors are removed between steps
+(:meth:`JointConstraints.accept_step`), so the constraints add no stiffness
+to the ODE and do not limit the step, and in steady contact the joint sits on
+the limit to round-off, unlike a penalty (soft) contact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from mbsim.compiled import scene_kernels as _k
+from mbsim.compiled.layouts import ConstraintBuffers, ConstraintRows, SolveTail
+from mbsim.messages import KernelSlots, MessageGroup
+from mbsim.vehicle import JointLayout
+
+if TYPE_CHECKING:
+    from mbsim.backends.base import MultibodyBackend
+    from mbsim.handles import ScalarJoint
+
+__all__ = ["JointConstraints"]
+
+_NO_INDEX = np.zeros(0, dtype=np.int64)
+
+
+class JointConstraints:
+    """The locks and stops of one scene, and their state between steps.
+
+    The stops are every limited hinge and slide of ``layout``; the locks are
+    set by :meth:`bind`, once per plan. ``rows``, ``buffers`` and
+    ``solve_tail`` are the arguments of the compiled constraint kernels.
+    """
+
+    def __init__(self, layout: JointLayout, nv: int) -> None:
+        self._nv = nv
+        self._lim_q, self._lim_v = layout.lim_q, layout.lim_v
+        self._lim_lo, self._lim_hi = layout.lim_lo, layout.lim_hi
+        self.force = np.zeros(nv)  #: (nv,) the constraint forces of the last evaluation
+        self._impulse = np.zeros(nv)
+
+    def lock_group(self, locked: list[ScalarJoint]) -> MessageGroup:
+        """The lock values of the ``locked`` joints (their linked constrained_state_in_msg)."""
+        self._locked = locked
+        return MessageGroup("state", [j.constrained_state_in_msg for j in locked])
+
+    def bind(self, slots: KernelSlots, joint_v: np.ndarray) -> None:
+        """The rows for the locks of :meth:`lock_group`, whose values are ``slots``'
+        group "lock" and whose forces go to its group "constraint_force" (at the
+        scene's published joints, dofs ``joint_v``)."""
+        self._slots = slots
+        self._lock_q = np.array([j.qpos_adr for j in self._locked], dtype=np.int64)
+        self._lock_v = np.array([j.dof_adr for j in self._locked], dtype=np.int64)
+        self._lim_free = ~np.isin(self._lim_v, self._lock_v)  # a lock overrides the stops
+        # Stops in contact: +1 on the lower limit, -1 on the upper (see constraint_rows).
+        self._contact = np.zeros(len(self._lim_v), dtype=np.int64)
+        #: Whether any constraint may act (each evaluation then solves for them).
+        self.active = bool(len(self._locked) or len(self._lim_v))
+        n = len(self._locked) + len(self._lim_v)
+        self.rows = ConstraintRows(self._lock_v, self._lim_v, self._contact)
+        self.buffers = ConstraintBuffers(np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n),
+                                         np.zeros((n, self._nv)))
+        self.solve_tail = SolveTail(self.force, slots.array, joint_v,
+                                    slots.starts["constraint_force"],
+                                    slots.times["constraint_force"])
+
+    def begin_interval(self, q: np.ndarray) -> None:
+        """The stops in contact at the interval's start, configuration ``q``: the
+        state may have been set or restored since the last step; each accepted
+        step updates them."""
+        if not len(self._lim_q):
+            return
+        qs = q[self._lim_q]
+        contact = self._contact
+        contact[:] = 0
+        contact[qs >= self._lim_hi - _k.STOP_BAND] = -1
+        contact[qs <= self._lim_lo + _k.STOP_BAND] = 1
+        contact[~self._lim_free] = 0
+
+    def apply(self, qacc: np.ndarray, t: float, backend: MultibodyBackend) -> None:
+        """The locks and the stops in contact on ``qacc`` (in place), at the
+        state ``backend`` holds; the forces into :attr:`force` and its messages."""
+        buffers = self.buffers
+        n = _k.constraint_rows(*self.rows, *buffers)
+        minv = backend.solve_mass_matrix(buffers.unit[:n]) if n else buffers.unit
+        _k.solve_constraints(minv, n, buffers.dofs, buffers.target, buffers.sign, qacc,
+                             *self.solve_tail, t)
+
+    def accept_step(self, t: float, q: np.ndarray, v: np.ndarray, h: float, frequency: float,
+                    backend: MultibodyBackend,
+                    set_state: Callable[[np.ndarray, np.ndarray], None]) -> None:
+        """Correct an accepted step's end state ``q``, ``v`` (in place) onto the constraints.
+
+        Within a step, locks and stops in contact hold their joints' rates
+        exactly (:meth:`apply`); here, between steps, what the integration left
+        over is removed: a joint past (or within 1e-12 of) its stop is put on
+        the limit and marked in contact for the next step, a locked joint's
+        position error e becomes e exp(-w h) (w = ``frequency``, 1/s), and one
+        impulse zeroes the constrained joints' rates: an inelastic impact for a joint moving into
+        its stop, a latch for a joint locked while moving; a stop that would
+        have to pull lets its joint go. The impulse changes the other joints'
+        rates by M^-1 E^T lambda, so momentum goes where the tree sends it.
+        ``set_state(q, v)`` puts the end state into ``backend``.
+        """
+        slots = self._slots
+        if slots.needs_pull:
+            slots.pull()
+        buffers = self.buffers
+        decay = math.exp(-float(frequency) * h)
+        n = _k.step_projection(q, v, slots.array, self._lock_q, self._lock_v,
+                               slots.starts["lock"], decay, self._lim_q, self._lim_v,
+                               self._lim_lo, self._lim_hi, self._lim_free, self._contact,
+                               *buffers)
+        if not n:
+            return
+        set_state(q, v)
+        backend.forward_kinematics()  # the mass matrix at the end of the step
+        minv = backend.solve_mass_matrix(buffers.unit[:n])
+        _k.solve_constraints(minv, n, buffers.dofs, buffers.target, buffers.sign, v,
+                             self._impulse, self._impulse, _NO_INDEX, _NO_INDEX, _NO_INDEX, t)
+
+    def event_error(self, q1: np.ndarray, scale: np.ndarray) -> float:
+        """Arrivals at stops within a step ending at ``q1``, scaled by the
+        tolerance (see ``mbsim.compiled.scene_kernels.stop_crossing_error``)."""
+        if not len(self._lim_q):
+            return 0.0
+        return _k.stop_crossing_error(q1, self._lim_q, self._lim_v, self._lim_lo, self._lim_hi,
+                                      self._lim_free, self._contact, scale)

@@ -1,0 +1,233 @@
+"""How a scene evaluates: its kernel arguments and the compiled paths they allow.
+
+Built once per plan (wiring) and state binding, because the attribute, slice
+and dict lookups they replace would cost more than the kernels' arithmetic.
+A :class:`ScenePlan` decides, for the backend's compiled scene (contract item
+11 of :class:`mbsim.backends.base.MultibodyBackend`), whether an evaluation is
+one compiled call, two around Python dynamics-task models, or Python; and
+whether a fixed-step interval (``propagate_rk``) or the whole tick loop
+(``run_ticks``) is one compiled call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, NamedTuple, NoReturn
+
+import numpy as np
+
+from mbsim import compiled as compiled_updates
+from mbsim.compiled.layouts import (
+    ConstraintBuffers,
+    ConstraintRows,
+    Loads,
+    Publish,
+    Shift,
+    SolveTail,
+)
+from mbsim.compiled.planner import NO_PROGRAM
+from mbsim.dynamic_object import NS_PER_S
+from mbsim.errors import IntegrationError
+from mbsim.messages import wiring_version
+
+if TYPE_CHECKING:
+    from mbsim.scene import Scene
+
+__all__ = ["KernelArgs", "ScenePlan"]
+
+#: Kinds of evaluation (:meth:`ScenePlan.evaluation_plan`).
+PYTHON, ONE_CALL, AROUND_MODELS = 0, 1, 2
+
+
+class KernelArgs(NamedTuple):
+    """The argument tuples of one plan and state binding (see mbsim.compiled.layouts)."""
+
+    q: np.ndarray  #: (nq,) view of the scene's state
+    v: np.ndarray  #: (nv,) view of the scene's state
+    shift: Shift
+    publish: Publish
+    loads: Loads
+    rows: ConstraintRows
+    buffers: ConstraintBuffers
+    solve_tail: SolveTail
+
+
+class ScenePlan:
+    """The kernel arguments and compiled evaluation of ``scene``.
+
+    ``args``, ``compiled`` and ``evaluation`` are rebuilt on demand after
+    :meth:`invalidate`, which the scene calls wherever what they were built
+    from changes: the plan, the frame set or the state vector.
+    """
+
+    def __init__(self, scene: Scene) -> None:
+        self._scene = scene
+        self.args: KernelArgs | None = None
+        self._compiled: Any = None  # the backend's compiled scene, or None
+        #: How Scene.derivative evaluates, and until when (evaluation_plan), or None.
+        self.evaluation: tuple | None = None
+        # The integrator arrays of the last compiled interval; placeholders of the
+        # same types before one, so that derivative() alone compiles the same bundle.
+        self._rk_arrays: tuple = ((np.zeros((1, 1)), np.zeros(1), np.zeros(1), False),
+                                  (np.zeros((1, 1)), np.zeros(1), np.zeros(1), np.zeros(1)))
+
+    def invalidate(self) -> None:
+        self.args = self.evaluation = None
+
+    def kernel_args(self) -> KernelArgs:
+        """The argument tuples of the per-evaluation kernels, and the compiled
+        scene built on them when nothing needs Python between its phases."""
+        sc = self._scene
+        nq, nv = sc.nq, sc.nv
+        q, v = sc.y[:nq], sc.y[nq : nq + nv]
+        be, ks, ls, lt, jl = sc.backend, sc._kin_slots, sc._load_slots, sc._loads, sc._layout
+        shift = Shift(q, v, jl.free_pos, jl.free_vel, sc._q_shifted, sc._v_shifted, sc._origin,
+                      sc._origin_v)
+        publish = Publish(be.frame_r_N, be.frame_v_N, be.frame_dcm_NF, be.frame_omega_F,
+                          sc._frame_rows, sc._origin, sc._origin_v, q, v, sc._joint_q,
+                          sc._joint_v, ks.array, ks.starts["frames"], ks.times["frames"],
+                          ks.starts["pos"], ks.times["pos"], ks.starts["vel"], ks.times["vel"])
+        loads = Loads(ls.array, q, v, lt.ja_starts, lt.ja_dof, lt.ja_gear, lt.ja_lo, lt.ja_hi,
+                      jl.damping, jl.stiff_q, jl.stiff_v, jl.stiff_k, jl.stiff_ref, lt.load_kind,
+                      lt.load_frame, lt.load_starts, lt.load_gear, lt.load_lo, lt.load_hi,
+                      be.frame_dcm_NF, lt.tau, lt.frame_wrench)
+        cons = sc._constraints
+        self.args = KernelArgs(q, v, shift, publish, loads, cons.rows, cons.buffers,
+                               cons.solve_tail)
+        # One compiled call per evaluation (or per fixed-step interval) where the
+        # backend offers it and nothing needs Python between its phases.
+        # (Model-owned states need nothing: their models write their rates.)
+        plain = not (sc._mass_inputs.active or ks.needs_push or ls.needs_pull or ls.needs_push)
+        com = (sc._origin, sc._origin_v, np.array([be.total_mass()]),
+               sc.com_state_out_msg.buffer)
+        constraints = (cons.active, cons.rows, cons.buffers,
+                       np.zeros((max(1, len(cons.buffers.unit)), nv)), cons.solve_tail)
+        self._compiled = (be.compiled_scene(jl.galilean, shift, publish, loads, com, constraints)
+                          if plain else None)
+        return self.args
+
+    def compiled_program(self, split: bool = False) -> tuple | None:
+        """The compiled scene and the dynamics-task program's arguments, when the
+        dynamics task is one compiled program (the evaluation is then one
+        compiled call on MuJoCo); with ``split`` also when it is not (an empty
+        program then stands in, and the task runs between the scene's
+        ``before_models`` and ``after_models``). Else None."""
+        if self.args is None:
+            self.kernel_args()
+        if self._compiled is None or not compiled_updates.enabled:
+            return None
+        program = self._scene._dynamics_sequence.program_args()
+        if program is None:
+            if not split:
+                return None
+            program = NO_PROGRAM
+        return self._compiled, program
+
+    def bundle(self, tableau: tuple | None, work: tuple | None, split: bool = False
+               ) -> tuple | None:
+        """(compiled scene, its argument bundle) for these integrator arrays (None:
+        the last ones, or placeholders), or None when no compiled evaluation
+        applies (``split``: see :meth:`compiled_program`)."""
+        compiled = self.compiled_program(split)
+        if compiled is None:
+            return None
+        scene, program = compiled
+        if tableau is None:
+            tableau, work = self._rk_arrays
+        elif self._rk_arrays[0] is not tableau or self._rk_arrays[1] is not work:
+            self._rk_arrays = (tableau, work)
+            self.evaluation = None
+        sc, args = self._scene, self.args
+        assert args is not None  # compiled_program built them
+        mf = sc.manifold
+        return scene, scene.bundle(program, args.v, sc.ydot,
+                                   (mf.eu_y, mf.eu_t, mf.rot_q, mf.rot_v), sc.y, tableau, work)
+
+    def evaluation_plan(self) -> tuple:
+        """How :meth:`Scene.derivative` evaluates, and until when: ``(wiring
+        version, dynamics-task changes, kind, first call, second call, bundle)``
+        with kind PYTHON, ONE_CALL or AROUND_MODELS (two calls around the
+        Python models)."""
+        seq = self._scene._dynamics_sequence
+        compiled = self.bundle(None, None, split=True)
+        token = (wiring_version(), seq.changes)
+        if compiled is None:
+            self.evaluation = (*token, PYTHON, None, None, None)
+        else:
+            scene, bundle = compiled
+            if seq.program_args() is not None:
+                self.evaluation = (*token, ONE_CALL, scene.derivative, None, bundle)
+            else:
+                self.evaluation = (*token, AROUND_MODELS, scene.before_models,
+                                   scene.after_models, bundle)
+        return self.evaluation
+
+    def publish(self, t: float) -> bool:
+        """A tick's kinematics and CoM in one compiled call, where the backend
+        offers it; False: not done (the scene publishes in Python)."""
+        sc = self._scene
+        compiled = None if sc.com_state_out_msg._recorders else self.bundle(None, None, True)
+        if compiled is None or not compiled[0].publishes:
+            return False
+        scene, bundle = compiled
+        scene.publish(bundle, t)
+        return True
+
+    def run_ticks(self, until_ns: int, schedule: Callable[[], tuple | None]) -> bool:
+        """See :meth:`Scene.run_ticks`."""
+        sc = self._scene
+        integ = sc.integrator
+        arrays = integ.fixed_step_arrays(sc)
+        if (arrays is None or sc._constraints.active
+                or sc.com_state_out_msg._recorders or sc.mass_matrix_out_msg._recorders
+                or any(eq.active_in_msg.is_linked() for eq in sc._equalities.values())):
+            return False
+        sc._ensure_plan()
+        tableau, work = arrays
+        compiled = self.bundle(tableau, work)
+        if compiled is None or not compiled[0].runs_ticks:
+            return False
+        plan = schedule()
+        if plan is None:
+            return False
+        periods, ticks, firsts, stops, tasks = plan
+        scene, bundle = compiled
+        status, scene_ns, n_eval, n_steps = scene.run_ticks(
+            bundle, sc._y_prop, integ.max_step or 0.0, sc._tick_outputs[3],
+            sc.mass_matrix_out_msg.buffer, sc.time_ns, until_ns, periods, ticks, firsts,
+            stops, tasks)
+        integ.n_evaluations += n_eval
+        integ.n_steps += n_steps
+        sc.time_ns = scene_ns
+        if status:  # a non-finite evaluation in the interval after scene_ns
+            t0, t1 = scene_ns / NS_PER_S, int(np.min(ticks * periods)) / NS_PER_S
+            self.non_finite_stage(t0, (t1 - t0) / integ.substeps(t1 - t0), status, tableau)
+        return True
+
+    def propagate_rk(self, t0: float, h: float, n: int, y: np.ndarray, tableau: tuple,
+                     work: tuple) -> int | None:
+        """See :meth:`Scene.propagate_rk`."""
+        if self._scene._constraints.active and n != 1:
+            return None  # each step ends in a projection (accept_step), in Python
+        compiled = self.bundle(tableau, work)
+        if compiled is None or not compiled[0].propagates_rk:
+            return None
+        scene, bundle = compiled
+        done = scene.propagate_rk(bundle, y, t0, h, n)
+        if done < 0:
+            return n * len(tableau[1])
+        self.non_finite_stage(t0, h, done, tableau)
+
+    def non_finite_stage(self, t0: float, h: float, evaluation: int, tableau: tuple
+                         ) -> NoReturn:
+        """Evaluation ``evaluation`` (from 1) of Runge-Kutta steps of size ``h``
+        from ``t0`` was non-finite, its state left in the scene's state: raise
+        naming the culprit (NonFiniteError), or the overflow of the checksum itself."""
+        sc = self._scene
+        s, C = len(tableau[1]), tableau[2]
+        step, stage = divmod(evaluation - 1, s)
+        t = t0 + step * h + (C[stage] * h if stage else 0.0)
+        sc._diagnose_non_finite(t, sc.y.copy())
+        raise IntegrationError(f"{sc.name}: the state derivative at t = {t:.9g} s overflows "
+                               f"float64 (components beyond ~1e307); state: "
+                               f"{sc._state_summary(sc.y)}")
