@@ -261,3 +261,22 @@ def test_messages_spread_over_many_arena_blocks_give_the_same_run(backend, monke
     monkeypatch.setattr(_ARENA, "_free", {})
     staged = final_state()
     np.testing.assert_array_equal(staged, reference)
+
+
+def test_initial_quaternions_are_normalised_as_mujoco_does_to_the_bit():
+    from mbsim.scene import _normalize_quaternions
+
+    xml = """<mujoco><worldbody><body><freejoint/><geom size="1"/>
+      <body pos="1 0 0"><joint type="ball"/><geom size="0.5"/></body></body></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    scene = Scene.from_xml_string(xml)
+    rng = np.random.default_rng(7)
+    for scale in (1.0, 1.0 + 2e-16, 1.0 + 3e-15, 0.3, 17.0, 1e-20, 0.0):
+        for _ in range(500):
+            q = rng.normal(size=model.nq)
+            for i in scene._layout.rot_q:
+                q[i : i + 4] *= scale / np.linalg.norm(q[i : i + 4])
+            expected, ours = q.copy(), q.copy()
+            mujoco.mj_normalizeQuat(model, expected)
+            _normalize_quaternions(ours, scene._layout.rot_q)
+            np.testing.assert_array_equal(ours, expected)

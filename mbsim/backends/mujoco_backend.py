@@ -85,6 +85,13 @@ class MujocoBackend(MultibodyBackend):
         self._solve_out = np.zeros((0, m.nv))
         self._body_root = np.ascontiguousarray(self.vehicle.bodies.root, dtype=np.int64)
         self._r_C, self._v_C = np.zeros(3), np.zeros(3)
+        # The scene's named argument tuples as plain ones, for the compiled calls of
+        # scene_kinematics and scene_dynamics: numba types a named tuple argument in
+        # Python (~1.5 us for Publish's 18 arrays), a plain one in C, and converting
+        # at each call would cost ~0.2 us. The scene passes the same tuple objects
+        # until it rebuilds them.
+        self._plain_kin: tuple = (None, None)
+        self._plain_loads: tuple = (None,)
 
     def _frames_changed(self) -> None:
         # cvel's linear part is the velocity of the point subtree_com[root].
@@ -104,18 +111,24 @@ class MujocoBackend(MultibodyBackend):
 
     def scene_kinematics(self, galilean: bool, shift: Shift, publish: Publish, t: float) -> None:
         # publish's frame arrays are this backend's outputs, as forward_kinematics
-        # fills them. Plain tuples: see mbsim.compiled.layouts.
-        _k.scene_kinematics(galilean, tuple(shift), self._m, self._d, self._qpos, self._qvel,
+        # fills them.
+        plain = self._plain_kin
+        if plain[0] is not shift or plain[1] is not publish:
+            plain = self._plain_kin = (shift, publish, tuple(shift), tuple(publish))
+        _k.scene_kinematics(galilean, plain[2], self._m, self._d, self._qpos, self._qvel,
                             self._xpos, self._xmat, self._cvel, self._subtree_com,
                             self.frame_body, self._frame_root, self.frame_pos_F_B,
-                            self.frame_dcm_BF, tuple(publish), t)
+                            self.frame_dcm_BF, plain[3], t)
 
     def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
                        com: tuple, constraints: tuple) -> _CompiledScene:
         return _CompiledScene(self, galilean, shift, publish, loads, com, constraints)
 
     def scene_dynamics(self, loads: Loads) -> np.ndarray:
-        _k.scene_dynamics(tuple(loads), self._m, self._d, self.frame_body, self.frame_r_N,
+        plain = self._plain_loads
+        if plain[0] is not loads:
+            plain = self._plain_loads = (loads, tuple(loads))
+        _k.scene_dynamics(plain[1], self._m, self._d, self.frame_body, self.frame_r_N,
                           self._xipos, self._xfrc, self._qfrc, self._qacc_d, self._qacc)
         return self._qacc
 

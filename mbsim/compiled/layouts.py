@@ -9,9 +9,9 @@ static index as ``shift[4]`` did.
 
 A named tuple passed straight to a compiled function is typed in Python (about
 1.5 us for 22 arrays, against 0.1 us for a plain tuple, typed in C): callers
-on the per-evaluation path pass ``tuple(x)`` and the kernel names the fields
-again (``Loads(*loads)``); inside a bundle (a structref) the tuples are typed
-once.
+on the per-evaluation path pass a plain copy, made once per tuple, and the
+kernel names the fields again (``Loads(*loads)``, free in compiled code);
+inside a bundle (a structref) the tuples are typed once.
 """
 
 from __future__ import annotations
