@@ -13,6 +13,13 @@ damping and stiffness into generalized forces and frame wrenches and (5) calls
 the backend's forward dynamics. Gathering and publishing are one array
 operation per kind of message (see :class:`mbsim.messages.MessageGroup`).
 
+The scene wires its parts to the DynamicObject hooks: the handles
+(:mod:`mbsim.handles`), the actuators and their load table
+(:mod:`mbsim.actuators`), joint locks and stops (:mod:`mbsim.joint_constraints`),
+time-varying mass properties (:mod:`mbsim.mass_inputs`) and the plan of the
+compiled evaluation (:mod:`mbsim.scene_plan`); what it reads of the vehicle
+file is in :mod:`mbsim.vehicle`.
+
 The configuration update ``q ⊕ h v`` follows MuJoCo's convention for every
 backend (translation in the world frame, rotation by the body-frame rate,
 ``mj_integratePos``), because mbsim's state convention is MuJoCo's.
@@ -24,7 +31,7 @@ import math
 import os
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -85,6 +92,9 @@ def _normalize_quaternions(q: np.ndarray, rot_q: Sequence[int]) -> None:
             q[i : i + 4] = (1.0, 0.0, 0.0, 0.0)
         elif abs(norm - 1.0) > 1e-15:
             q[i : i + 4] *= 1.0 / norm
+
+
+_A = TypeVar("_A", bound=_Actuator)
 
 
 class Scene(DynamicObject):
@@ -233,7 +243,7 @@ class Scene(DynamicObject):
             self._rebuild()
             self._kinematics(self.time)
 
-    def _add_actuator(self, act: _Actuator) -> _Actuator:
+    def _add_actuator(self, act: _A) -> _A:
         if act.name in self._actuators:
             raise ConfigurationError(
                 f"an actuator named {act.name!r} exists already in {self.name}")

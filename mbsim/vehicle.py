@@ -148,6 +148,14 @@ def _names(m: mujoco.MjModel, obj: mujoco.mjtObj, n: int) -> tuple[str, ...]:
     return tuple(mujoco.mj_id2name(m, obj, i) or "" for i in range(n))
 
 
+def _plain_motors(m: mujoco.MjModel) -> np.ndarray:
+    """(nu,) bool: the actuators that are a plain ``<motor>`` (force = gear * ctrl)."""
+    return ((m.actuator_dyntype == mujoco.mjtDyn.mjDYN_NONE)
+            & (m.actuator_gaintype == mujoco.mjtGain.mjGAIN_FIXED)
+            & (m.actuator_gainprm[:, 0] == 1.0)
+            & (m.actuator_biastype == mujoco.mjtBias.mjBIAS_NONE))
+
+
 @dataclass(frozen=True, eq=False)
 class BodyTable:
     """Bodies, indexed by MuJoCo body id (0 is the world body). nb = nbody."""
@@ -304,10 +312,7 @@ class VehicleDescription:
             gear=_frozen(m.actuator_gear),
             ctrl_limited=_frozen(m.actuator_ctrllimited.astype(bool)),
             ctrl_range=_frozen(m.actuator_ctrlrange),
-            motor=_frozen((m.actuator_dyntype == mujoco.mjtDyn.mjDYN_NONE)
-                          & (m.actuator_gaintype == mujoco.mjtGain.mjGAIN_FIXED)
-                          & (m.actuator_gainprm[:, 0] == 1.0)
-                          & (m.actuator_biastype == mujoco.mjtBias.mjBIAS_NONE)),
+            motor=_frozen(_plain_motors(m)),
         )
         equalities = EqualityTable(
             names=_names(m, obj.mjOBJ_EQUALITY, m.neq),
@@ -415,44 +420,65 @@ class JointLayout:
     rot_v: tuple[int, ...]
 
 
-def joint_layout(vehicle: VehicleDescription) -> JointLayout:
-    """The :class:`JointLayout` of ``vehicle``; warns (naming the file) about
-    joint properties mbsim does not apply: stiffness and ranges of free and
-    ball joints."""
-    j, nq, nv = vehicle.joints, vehicle.nq, vehicle.nv
-    damping = np.zeros(nv)
-    stiff_q, stiff_v, stiff_k, stiff_ref = [], [], [], []
-    names_v, names_q = [""] * nv, [""] * nq
-    eu_y, eu_t, rot_q, rot_v = [], [], [], []
+def _state_names(vehicle: VehicleDescription) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Names of the configuration (nq,) and velocity (nv,) components, by joint."""
+    j = vehicle.joints
+    names_q, names_v = [""] * vehicle.nq, [""] * vehicle.nv
     for i, kind in enumerate(j.type):
         name = j.names[i] or f"joint{i}"
         qa, da = int(j.qpos_adr[i]), int(j.dof_adr[i])
-        ndof = {"free": 6, "ball": 3}.get(kind, 1)
-        damping[da : da + ndof] = j.damping[i]
         if kind == "free":
             for k, c in enumerate("xyz"):
                 names_v[da + k], names_v[da + 3 + k] = f"{name}.v_{c}", f"{name}.omega_{c}"
                 names_q[qa + k] = f"{name}.r_{c}"
             for k, c in enumerate("wxyz"):
                 names_q[qa + 3 + k] = f"{name}.quat_{c}"
-            eu_y += [qa, qa + 1, qa + 2]
-            eu_t += [da, da + 1, da + 2]
-            rot_q.append(qa + 3)
-            rot_v.append(da + 3)
         elif kind == "ball":
             for k, c in enumerate("xyz"):
                 names_v[da + k] = f"{name}.omega_{c}"
             for k, c in enumerate("wxyz"):
                 names_q[qa + k] = f"{name}.quat_{c}"
+        else:
+            names_v[da], names_q[qa] = name, name
+    return tuple(names_q), tuple(names_v)
+
+
+def _manifold(vehicle: VehicleDescription) -> tuple[tuple[int, ...], ...]:
+    """(eu_y, eu_t, rot_q, rot_v) of the state [q | v] (see JointLayout)."""
+    j, nq, nv = vehicle.joints, vehicle.nq, vehicle.nv
+    eu_y, eu_t, rot_q, rot_v = [], [], [], []
+    for i, kind in enumerate(j.type):
+        qa, da = int(j.qpos_adr[i]), int(j.dof_adr[i])
+        if kind == "free":
+            eu_y += [qa, qa + 1, qa + 2]
+            eu_t += [da, da + 1, da + 2]
+            rot_q.append(qa + 3)
+            rot_v.append(da + 3)
+        elif kind == "ball":
             rot_q.append(qa)
             rot_v.append(da)
         else:
-            names_v[da], names_q[qa] = name, name
             eu_y.append(qa)
             eu_t.append(da)
-            if j.stiffness[i] != 0:
-                stiff_q.append(qa), stiff_v.append(da)
-                stiff_k.append(j.stiffness[i]), stiff_ref.append(j.springref[i])
+    return (tuple(eu_y + list(range(nq, nq + nv))), tuple(eu_t + list(range(nv, 2 * nv))),
+            tuple(rot_q), tuple(rot_v))
+
+
+def joint_layout(vehicle: VehicleDescription) -> JointLayout:
+    """The :class:`JointLayout` of ``vehicle``; warns (naming the file) about
+    joint properties mbsim does not apply: stiffness and ranges of free and
+    ball joints."""
+    j = vehicle.joints
+    damping = np.zeros(vehicle.nv)
+    stiff_q, stiff_v, stiff_k, stiff_ref = [], [], [], []
+    for i, kind in enumerate(j.type):
+        da = int(j.dof_adr[i])
+        damping[da : da + {"free": 6, "ball": 3}.get(kind, 1)] = j.damping[i]
+        if kind in ("hinge", "slide") and j.stiffness[i] != 0:
+            stiff_q.append(int(j.qpos_adr[i]))
+            stiff_v.append(da)
+            stiff_k.append(j.stiffness[i])
+            stiff_ref.append(j.springref[i])
     if any(j.stiffness[i] != 0 for i, k in enumerate(j.type) if k in ("free", "ball")):
         warnings.warn(f"{vehicle.source}: stiffness on free or ball joints is not applied",
                       stacklevel=3)
@@ -464,9 +490,11 @@ def joint_layout(vehicle: VehicleDescription) -> JointLayout:
     limited = [i for i, k in enumerate(j.type) if k in ("hinge", "slide") and j.limited[i]]
     if any(j.limited[i] for i, k in enumerate(j.type) if k == "ball"):
         warnings.warn(f"{vehicle.source}: ball joint ranges are not enforced", stacklevel=3)
+    names_q, names_v = _state_names(vehicle)
+    eu_y, eu_t, rot_q, rot_v = _manifold(vehicle)
     return JointLayout(
-        names_q=tuple(names_q),
-        names_v=tuple(names_v),
+        names_q=names_q,
+        names_v=names_v,
         damping=damping,
         stiff_q=np.array(stiff_q, dtype=int),
         stiff_v=np.array(stiff_v, dtype=int),
@@ -481,8 +509,8 @@ def joint_layout(vehicle: VehicleDescription) -> JointLayout:
         lim_v=np.array([j.dof_adr[i] for i in limited], dtype=int),
         lim_lo=np.array([j.range[i][0] for i in limited]),
         lim_hi=np.array([j.range[i][1] for i in limited]),
-        eu_y=tuple(eu_y + list(range(nq, nq + nv))),
-        eu_t=tuple(eu_t + list(range(nv, 2 * nv))),
-        rot_q=tuple(rot_q),
-        rot_v=tuple(rot_v),
+        eu_y=eu_y,
+        eu_t=eu_t,
+        rot_q=rot_q,
+        rot_v=rot_v,
     )

@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from mbsim.compiled.jit import jit, jit_inline
+from mbsim.compiled.layouts import Publish
 
 __all__: list[str] = []
 
@@ -172,7 +173,7 @@ def publish_kinematics(r_N: np.ndarray, v_N: np.ndarray, dcm_NF: np.ndarray,
 
 
 @jit_inline
-def publish_kinematics_of(p: tuple, t: float) -> None:
+def publish_kinematics_of(p: Publish, t: float) -> None:
     """:func:`publish_kinematics` of a :class:`mbsim.compiled.layouts.Publish`
     ``p``, written out: numba cannot append ``t`` to a named tuple's star-arguments."""
     publish_kinematics(p.r_N, p.v_N, p.dcm_NF, p.omega_F, p.frame_rows, p.origin, p.origin_v,
