@@ -50,24 +50,24 @@ class JointConstraints:
         self.force = np.zeros(nv)  #: (nv,) the constraint forces of the last evaluation
         self._impulse = np.zeros(nv)
 
-    def lock_group(self, locked: list[ScalarJoint]) -> MessageGroup:
+    @staticmethod
+    def lock_group(locked: list[ScalarJoint]) -> MessageGroup:
         """The lock values of the ``locked`` joints (their linked constrained_state_in_msg)."""
-        self._locked = locked
         return MessageGroup("state", [j.constrained_state_in_msg for j in locked])
 
-    def bind(self, slots: KernelSlots, joint_v: np.ndarray) -> None:
-        """The rows for the locks of :meth:`lock_group`, whose values are ``slots``'
-        group "lock" and whose forces go to its group "constraint_force" (at the
-        scene's published joints, dofs ``joint_v``)."""
+    def bind(self, locked: list[ScalarJoint], slots: KernelSlots, joint_v: np.ndarray) -> None:
+        """The rows for the ``locked`` joints, whose values are ``slots``' group
+        "lock" (:meth:`lock_group`) and whose forces go to its group
+        "constraint_force" (at the scene's published joints, dofs ``joint_v``)."""
         self._slots = slots
-        self._lock_q = np.array([j.qpos_adr for j in self._locked], dtype=np.int64)
-        self._lock_v = np.array([j.dof_adr for j in self._locked], dtype=np.int64)
+        self._lock_q = np.array([j.qpos_adr for j in locked], dtype=np.int64)
+        self._lock_v = np.array([j.dof_adr for j in locked], dtype=np.int64)
         self._lim_free = ~np.isin(self._lim_v, self._lock_v)  # a lock overrides the stops
         # Stops in contact: +1 on the lower limit, -1 on the upper (see constraint_rows).
         self._contact = np.zeros(len(self._lim_v), dtype=np.int64)
         #: Whether any constraint may act (each evaluation then solves for them).
-        self.active = bool(len(self._locked) or len(self._lim_v))
-        n = len(self._locked) + len(self._lim_v)
+        self.active = bool(len(locked) or len(self._lim_v))
+        n = len(locked) + len(self._lim_v)
         self.rows = ConstraintRows(self._lock_v, self._lim_v, self._contact)
         self.buffers = ConstraintBuffers(np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n),
                                          np.zeros((n, self._nv)))

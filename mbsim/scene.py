@@ -341,16 +341,15 @@ class Scene(DynamicObject):
             self._set_frames()
         joints = list(self._joints.values())
         self._plan_publishing(frames, joints)
-        loads = self._loads = LoadTable(list(self._actuators.values()))
+        loads = self._load_table = LoadTable(list(self._actuators.values()))
         # Joint locks: the joints whose constrained_state_in_msg is linked.
-        cons = self._constraints
-        locks = cons.lock_group([j for j in joints if j.constrained_state_in_msg.is_linked()])
+        locked = [j for j in joints if j.constrained_state_in_msg.is_linked()]
         self._load_slots = KernelSlots(
-            {**loads.input_groups(), "lock": locks},
+            {**loads.input_groups(), "lock": JointConstraints.lock_group(locked)},
             {"constraint_force": MessageGroup("force", [j.constraint_force_out_msg
                                                         for j in joints])})
         loads.bind(self._load_slots, len(frames), self.nv)
-        cons.bind(self._load_slots, self._joint_v)
+        self._constraints.bind(locked, self._load_slots, self._joint_v)
         self._mass_inputs.bind(list(self._bodies.values()), self._initialized,
                                self.register_state)
         self._plan_version = wiring_version()

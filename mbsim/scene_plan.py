@@ -80,7 +80,7 @@ class ScenePlan:
         sc = self._scene
         nq, nv = sc.nq, sc.nv
         q, v = sc.y[:nq], sc.y[nq : nq + nv]
-        be, ks, ls, lt, jl = sc.backend, sc._kin_slots, sc._load_slots, sc._loads, sc._layout
+        be, ks, ls, lt, jl = sc.backend, sc._kin_slots, sc._load_slots, sc._load_table, sc._layout
         shift = Shift(q, v, jl.free_pos, jl.free_vel, sc._q_shifted, sc._v_shifted, sc._origin,
                       sc._origin_v)
         publish = Publish(be.frame_r_N, be.frame_v_N, be.frame_dcm_NF, be.frame_omega_F,
