@@ -137,8 +137,7 @@ class ScenePlan:
         elif self._rk_arrays[0] is not tableau or self._rk_arrays[1] is not work:
             self._rk_arrays = (tableau, work)
             self.evaluation = None
-        sc, args = self._scene, self.args
-        assert args is not None  # compiled_program built them
+        sc, args = self._scene, self.args or self.kernel_args()
         mf = sc.manifold
         return scene, scene.bundle(program, args.v, sc.ydot,
                                    (mf.eu_y, mf.eu_t, mf.rot_q, mf.rot_v), sc.y, tableau, work)
