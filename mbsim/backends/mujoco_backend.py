@@ -18,6 +18,7 @@ import numpy as np
 
 from mbsim.backends import _mujoco_kernels as _k
 from mbsim.backends.base import MultibodyBackend
+from mbsim.compiled.layouts import Loads, Publish, Shift
 from mbsim.errors import ConfigurationError
 
 __all__ = ["MujocoBackend", "smooth_dynamics_model"]
@@ -85,6 +86,13 @@ class MujocoBackend(MultibodyBackend):
         self._solve_out = np.zeros((0, m.nv))
         self._body_root = np.ascontiguousarray(self.vehicle.bodies.root, dtype=np.int64)
         self._r_C, self._v_C = np.zeros(3), np.zeros(3)
+        # The scene's named argument tuples as plain ones, for the compiled calls of
+        # scene_kinematics and scene_dynamics: numba types a named tuple argument in
+        # Python (~1.5 us for Publish's 18 arrays), a plain one in C, and converting
+        # at each call would cost ~0.2 us. The scene passes the same tuple objects
+        # until it rebuilds them.
+        self._plain_kin: tuple = (None, None)
+        self._plain_loads: tuple = (None,)
 
     def _frames_changed(self) -> None:
         # cvel's linear part is the velocity of the point subtree_com[root].
@@ -102,19 +110,26 @@ class MujocoBackend(MultibodyBackend):
                               self.frame_pos_F_B, self.frame_dcm_BF, self.frame_r_N,
                               self.frame_dcm_NF, self.frame_v_N, self.frame_omega_F)
 
-    def scene_kinematics(self, galilean: bool, shift: tuple, publish: tuple, t: float) -> None:
-        # publish[:4] are this backend's frame outputs, as forward_kinematics fills them.
-        _k.scene_kinematics(galilean, shift, self._m, self._d, self._qpos, self._qvel,
+    def scene_kinematics(self, galilean: bool, shift: Shift, publish: Publish, t: float) -> None:
+        # publish's frame arrays are this backend's outputs, as forward_kinematics
+        # fills them.
+        plain = self._plain_kin
+        if plain[0] is not shift or plain[1] is not publish:
+            plain = self._plain_kin = (shift, publish, tuple(shift), tuple(publish))
+        _k.scene_kinematics(galilean, plain[2], self._m, self._d, self._qpos, self._qvel,
                             self._xpos, self._xmat, self._cvel, self._subtree_com,
                             self.frame_body, self._frame_root, self.frame_pos_F_B,
-                            self.frame_dcm_BF, publish, t)
+                            self.frame_dcm_BF, plain[3], t)
 
-    def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
+    def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
                        com: tuple, constraints: tuple) -> _CompiledScene:
         return _CompiledScene(self, galilean, shift, publish, loads, com, constraints)
 
-    def scene_dynamics(self, loads: tuple) -> np.ndarray:
-        _k.scene_dynamics(loads, self._m, self._d, self.frame_body, self.frame_r_N,
+    def scene_dynamics(self, loads: Loads) -> np.ndarray:
+        plain = self._plain_loads
+        if plain[0] is not loads:
+            plain = self._plain_loads = (loads, tuple(loads))
+        _k.scene_dynamics(plain[1], self._m, self._d, self.frame_body, self.frame_r_N,
                           self._xipos, self._xfrc, self._qfrc, self._qacc_d, self._qacc)
         return self._qacc
 
@@ -187,8 +202,8 @@ class _CompiledScene:
     publishes = True
     runs_ticks = True
 
-    def __init__(self, be: MujocoBackend, galilean: bool, shift: tuple, publish: tuple,
-                 loads: tuple, com: tuple, constraints: tuple) -> None:
+    def __init__(self, be: MujocoBackend, galilean: bool, shift: Shift, publish: Publish,
+                 loads: Loads, com: tuple, constraints: tuple) -> None:
         self._cons = constraints
         self._com = (be.body_mass, be._xipos, be._cvel, be._subtree_com, be._body_root,
                      be._r_C, be._v_C, *com)

@@ -46,6 +46,7 @@ import pinocchio as pin
 
 from mbsim.backends import _pinocchio_kernels as _k
 from mbsim.backends.base import MultibodyBackend, quat_to_dcm
+from mbsim.compiled.layouts import Loads, Publish, Shift
 from mbsim.errors import UnsupportedFeatureError
 
 __all__ = ["PinocchioBackend"]
@@ -211,7 +212,7 @@ class PinocchioBackend(MultibodyBackend):
                          self._omega_x_v)
         return self._qacc
 
-    def compiled_scene(self, galilean: bool, shift: tuple, publish: tuple, loads: tuple,
+    def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
                        com: tuple, constraints: tuple) -> _CompiledScene:
         return _CompiledScene(self, galilean, shift, publish, loads, constraints)
 
@@ -270,8 +271,8 @@ class _CompiledScene:
     publishes = False
     runs_ticks = False
 
-    def __init__(self, be: PinocchioBackend, galilean: bool, shift: tuple, publish: tuple,
-                 loads: tuple, constraints: tuple) -> None:
+    def __init__(self, be: PinocchioBackend, galilean: bool, shift: Shift, publish: Publish,
+                 loads: Loads, constraints: tuple) -> None:
         self._be = be
         active, rows, buffers, minv_rows, tail = constraints
         self._cons = (active, rows, buffers, np.zeros((be.nv, be.nv)), minv_rows, tail)
