@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from mbsim.compiled.interpreter import OP_NOTHING
-from mbsim.compiled.planner import CompiledUpdate, ModelSequence
+from mbsim.compiled.planner import PYTHON, CompiledUpdate, ModelSequence
 from mbsim.messages import bump_wiring
 from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
 from mbsim.integrators import RK4, Integrator, Manifold
@@ -206,6 +206,24 @@ class DynamicObject(Model):
         if not math.isfinite(self._after_models(t)):
             self._diagnose_non_finite(t, y)
         return self.ydot
+
+    # -- where the work runs ----------------------------------------------------
+    def describe(self) -> list[str]:
+        """Where its evaluation and its dynamics-task models run (compiled or
+        Python, and why): lines of ``Simulation.describe``."""
+        lines = [f"{self.name} ({type(self).__name__}, integrator "
+                 f"{type(self.integrator).__name__}):"]
+        for model, where, reason in self._dynamics_sequence.placements():
+            lines.append(f"  dynamics task: [{where}] {model.name}"
+                         + (f": {reason}" if reason else ""))
+        return lines
+
+    def slow_paths(self) -> list[str]:
+        """Library code of this object that runs Python arithmetic where mbsim has
+        a compiled path, each with its reason (warned of at ``Simulation.run``)."""
+        return [f"{model.name} (dynamics task of {self.name}) runs in Python: {reason}"
+                for model, where, reason in self._dynamics_sequence.placements()
+                if where == PYTHON and hasattr(model, "compiled_update")]
 
     def tangent_names(self) -> list[str]:
         names = self._config_names()

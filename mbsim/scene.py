@@ -546,5 +546,18 @@ class Scene(DynamicObject):
         return _k.finish_scene_derivative(args.v, qacc, self.ydot)
 
     # -- system outputs ---------------------------------------------------------
+    def describe(self) -> list[str]:
+        lines = super().describe()
+        lines[0] = lines[0][:-2] + f", {self.backend_name} backend):"
+        return lines + [f"  {line}" for line in self._plan.describe()]
+
+    def slow_paths(self) -> list[str]:
+        plan = self._plan
+        if plan.args is None:
+            plan.kernel_args()
+        own = [f"{self.name}'s evaluation runs in Python: {reason}"
+               for reason in plan.phase_reasons()]
+        return super().slow_paths() + own
+
     def total_mass(self) -> float:
         return self.backend.total_mass()

@@ -24,7 +24,7 @@ from mbsim.compiled.layouts import (
     Shift,
     SolveTail,
 )
-from mbsim.compiled.planner import NO_PROGRAM
+from mbsim.compiled.planner import FUSED, NO_PROGRAM
 from mbsim.dynamic_object import NS_PER_S
 from mbsim.errors import IntegrationError
 from mbsim.messages import wiring_version
@@ -63,6 +63,8 @@ class ScenePlan:
         self._scene = scene
         self.args: KernelArgs | None = None
         self._compiled: Any = None  # the backend's compiled scene, or None
+        #: Why an evaluation runs (partly) in Python, when it does (see kernel_args).
+        self.python_reasons: list[str] = []
         #: How Scene.derivative evaluates, and until when (evaluation_plan), or None.
         self.evaluation: tuple | None = None
         # The integrator arrays of the last compiled interval; placeholders of the
@@ -96,14 +98,75 @@ class ScenePlan:
         # One compiled call per evaluation (or per fixed-step interval) where the
         # backend offers it and nothing needs Python between its phases.
         # (Model-owned states need nothing: their models write their rates.)
-        plain = not (sc._mass_inputs.active or ks.needs_push or ls.needs_pull or ls.needs_push)
+        self.python_reasons = self.phase_reasons()
         com = (sc._origin, sc._origin_v, np.array([be.total_mass()]),
                sc.com_state_out_msg.buffer)
         constraints = (cons.active, cons.rows, cons.buffers,
                        np.zeros((max(1, len(cons.buffers.unit)), nv)), cons.solve_tail)
-        self._compiled = (be.compiled_scene(jl.galilean, shift, publish, loads, com, constraints)
-                          if plain else None)
+        self._compiled = (None if self.python_reasons else
+                          be.compiled_scene(jl.galilean, shift, publish, loads, com, constraints))
+        if self._compiled is None and not self.python_reasons:
+            self.python_reasons = [f"the {sc.backend_name} backend has no fused path "
+                                   "(it implements the service contract only)"]
         return self.args
+
+    def phase_reasons(self) -> list[str]:
+        """Why an evaluation needs Python between its compiled phases (empty: it does not)."""
+        sc = self._scene
+        reasons = []
+        if sc._mass_inputs.active:
+            reasons.append("a body's mass properties are set by message (applied in Python)")
+        if sc._kin_slots.needs_push:
+            reasons.append("a frame or joint output has a recorder of every write, or the "
+                           "outputs lie in several arena blocks (copied in Python)")
+        if sc._load_slots.needs_pull or sc._load_slots.needs_push:
+            reasons.append("actuator inputs or joint constraint forces lie in several arena "
+                           "blocks, or a constraint force has a recorder of every write")
+        return reasons
+
+    def describe(self) -> list[str]:
+        """How an evaluation, a fixed-step interval and the tick loop run, and why
+        not compiled where they are not (lines for ``Simulation.describe``)."""
+        if self.args is None:
+            self.kernel_args()
+        seq = self._scene._dynamics_sequence
+        if not compiled_updates.enabled:
+            evaluation = "Python (mbsim.compiled.enabled is False)"
+        elif self.python_reasons:
+            evaluation = "Python: " + "; ".join(self.python_reasons)
+        elif all(where == FUSED for _, where, _ in seq.placements()):
+            evaluation = f"compiled: {self._compiled.summary}"
+        else:
+            evaluation = (f"compiled: {self._compiled.summary}; split around the dynamics-task "
+                          "models that run on their own")
+        lines = [f"evaluation: {evaluation}"]
+        reason = self.tick_loop_reason()
+        lines.append("tick loop: " + ("compiled, when every task is one compiled program"
+                                      if reason is None else f"Python ({reason})"))
+        return lines
+
+    def tick_loop_reason(self) -> str | None:
+        """Why this scene cannot run the simulation's tick loop in one compiled
+        call (see :meth:`run_ticks`); None: it can."""
+        sc = self._scene
+        if self.args is None:
+            self.kernel_args()
+        if not compiled_updates.enabled:
+            return "mbsim.compiled.enabled is False"
+        if self.python_reasons:
+            return "the evaluation is not compiled"
+        if not self._compiled.runs_ticks:
+            return f"the {sc.backend_name} backend's fused path has no tick loop"
+        if sc.integrator.adaptive:
+            return (f"the integrator {type(sc.integrator).__name__} is adaptive; each step is "
+                    "a compiled call")
+        if sc._constraints.active:
+            return "joint locks or stops: each step ends in a projection in Python"
+        if sc.com_state_out_msg._recorders or sc.mass_matrix_out_msg._recorders:
+            return "a system output has a recorder of every write"
+        if any(eq.active_in_msg.is_linked() for eq in sc._equalities.values()):
+            return "an equality is switched by message"
+        return None
 
     def compiled_program(self, split: bool = False) -> tuple | None:
         """The compiled scene and the dynamics-task program's arguments, when the
@@ -176,11 +239,9 @@ class ScenePlan:
         sc = self._scene
         integ = sc.integrator
         arrays = integ.fixed_step_arrays(sc)
-        if (arrays is None or sc._constraints.active
-                or sc.com_state_out_msg._recorders or sc.mass_matrix_out_msg._recorders
-                or any(eq.active_in_msg.is_linked() for eq in sc._equalities.values())):
-            return False
         sc._ensure_plan()
+        if arrays is None or self.tick_loop_reason() is not None:
+            return False
         tableau, work = arrays
         compiled = self.bundle(tableau, work)
         if compiled is None or not compiled[0].runs_ticks:

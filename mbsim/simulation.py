@@ -22,15 +22,22 @@ import math
 import os
 import pickle
 import sys
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mbsim.compiled.planner import ModelSequence, combine
+from mbsim.compiled.planner import FUSED, PYTHON, ModelSequence, combine
 from mbsim.dynamic_object import NS_PER_S, DynamicObject
-from mbsim.errors import CheckpointError, ConfigurationError, NonFiniteError, unknown_name
+from mbsim.errors import (
+    CheckpointError,
+    ConfigurationError,
+    NonFiniteError,
+    SlowPathWarning,
+    unknown_name,
+)
 from mbsim.messages import Message, Recorder, wiring_version
 from mbsim.model import Model
 
@@ -85,6 +92,7 @@ class Simulation:
         self._initialized = False
         self.time_ns = 0
         self.progress = progress
+        self._warned: set[str] = set()  # slow paths warned of (see _warn_slow_paths)
 
     # -- building --------------------------------------------------------------
     def add_task(self, name: str, period: float, priority: int = 0) -> Task:
@@ -177,6 +185,7 @@ class Simulation:
             task.sequence = ModelSequence(task.models)  # parameters set since the last run apply
         for obj in dynamic:
             obj._dynamics_sequence.invalidate()
+        self._warn_slow_paths()
         bar = self._progress_bar(until_ns)
         # Ticks run in Python until every program has passed its input check
         # (mbsim.compiled.planner, rule 3); from then on the rest of the run is
@@ -210,6 +219,43 @@ class Simulation:
             self.time_ns = t_ns
         if bar is not None:
             bar.close()
+
+    def describe(self) -> str:
+        """Where each task's models and each dynamic object's evaluation run:
+        fused in a compiled program, their own kernel alone, or Python, and why
+        (the report a :class:`~mbsim.errors.SlowPathWarning` points to)."""
+        lines = [f"Simulation at t = {self.time:.9g} s"]
+        for task in self.tasks:
+            lines.append(f"task {task.name!r}, every {task.period:.9g} s, priority "
+                         f"{task.priority}:")
+            for model, where, reason in task.sequence.placements():
+                lines.append(f"  [{where}] {getattr(model, 'name', model)}"
+                             + (f": {reason}" if reason else ""))
+        dynamic = self.dynamic_objects
+        for obj in dynamic:
+            lines += obj.describe()
+        if len(dynamic) != 1:
+            lines.append(f"tick loop: Python ({len(dynamic)} dynamic objects; the compiled "
+                         "loop runs one)")
+        elif any(where != FUSED for task in self.tasks
+                 for _, where, _ in task.sequence.placements()):
+            lines.append("tick loop: Python (a task has models outside its compiled program)")
+        return "\n".join(lines)
+
+    def _warn_slow_paths(self) -> None:
+        """Warn, once per simulation, of library code that runs Python arithmetic
+        where mbsim has a compiled path (a user's own Python model is no news)."""
+        found = [f"{getattr(model, 'name', model)} (task {task.name!r}) runs in Python: {reason}"
+                 for task in self.tasks for model, where, reason in task.sequence.placements()
+                 if where == PYTHON and hasattr(model, "compiled_update")]
+        for obj in self.dynamic_objects:
+            found += obj.slow_paths()
+        for text in found:
+            if text not in self._warned:
+                self._warned.add(text)
+                warnings.warn(f"{text}. The results are the same, only slower; "
+                              "sim.describe() lists what runs where.", SlowPathWarning,
+                              stacklevel=3)
 
     def _plan_changes(self, obj: DynamicObject) -> tuple[int, ...]:
         """What the compiled loop's eligibility depends on: the wiring and every

@@ -70,8 +70,8 @@ def test_simple_nav_copies_truth():
 def test_noisy_simple_nav_stays_in_python_and_says_why():
     nav = SimpleNav(position_noise=1.0, seed=1, name="nav")
     nav.sc_state_in_msg.subscribe_to(FrameStateMsg("truth"))
-    [(model, reason)] = ModelSequence([nav]).placements()
-    assert model is nav and "noise" in reason
+    [(model, where, reason)] = ModelSequence([nav]).placements()
+    assert model is nav and where == "python" and "noise" in reason
 
 
 def test_inertial_pointing():
@@ -374,8 +374,8 @@ def test_user_profile_stays_in_python():
             return super()._scalar(t - 1.0, derivative)
 
     profile = ProfileInterpolator(Shifted(0.0, 1.0, 0.1, 0.1))
-    [(_, reason)] = ModelSequence([profile]).placements()
-    assert "Shifted" in reason
+    [(_, where, reason)] = ModelSequence([profile]).placements()
+    assert where == "python" and "Shifted" in reason
 
 
 def test_placements_name_fused_and_python_models():
@@ -388,10 +388,11 @@ def test_placements_name_fused_and_python_models():
     ref = InertialPointing(sigma_RN=[0.2, 0.1, -0.4], name="pointing")
     recorded = InertialPointing(sigma_RN=[0.0, 0.1, 0.0], name="recorded")
     recorded.att_ref_out_msg.recorder()  # per write: its model runs alone to notify it
-    placements = dict((m.name, r) for m, r in ModelSequence([ref, user, recorded]).placements())
-    assert placements["pointing"] == ""
-    assert "no compiled_update" in placements["user"]
-    assert "records every write" in placements["recorded"]
+    placements = {m.name: (w, r) for m, w, r in ModelSequence([ref, user, recorded]).placements()}
+    assert placements["pointing"] == ("fused", "")
+    assert placements["user"][0] == "python" and "no compiled_update" in placements["user"][1]
+    assert placements["recorded"][0] == "alone"
+    assert "records every write" in placements["recorded"][1]
 
 
 def test_joint_pid_in_a_dynamics_task_is_compiled_and_exact():

@@ -73,6 +73,8 @@ class FusedScene(Protocol[BundleT]):
     publishes: bool
     #: Whether the object has ``run_ticks`` (:class:`RunsTicks`).
     runs_ticks: bool
+    #: How an evaluation runs, in a few words (``Simulation.describe``).
+    summary: str
 
     def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
                state: np.ndarray, tableau: tuple, work: tuple) -> BundleT:

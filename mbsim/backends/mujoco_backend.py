@@ -201,6 +201,8 @@ class _CompiledScene:
     propagates_rk = True
     publishes = True
     runs_ticks = True
+    summary = ("one compiled call per evaluation, per fixed-step interval and for the "
+               "tick loop (MuJoCo's C API called from compiled code)")
 
     def __init__(self, be: MujocoBackend, galilean: bool, shift: Shift, publish: Publish,
                  loads: Loads, com: tuple, constraints: tuple) -> None:

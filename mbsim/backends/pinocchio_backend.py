@@ -270,6 +270,8 @@ class _CompiledScene:
     propagates_rk = True
     publishes = False
     runs_ticks = False
+    summary = ("three compiled calls per evaluation around pin.forwardKinematics and "
+               "pin.aba, which only Python can call")
 
     def __init__(self, be: PinocchioBackend, galilean: bool, shift: Shift, publish: Publish,
                  loads: Loads, constraints: tuple) -> None:

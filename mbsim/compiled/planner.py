@@ -325,7 +325,7 @@ class ModelSequence:
         self._changes = [0]
         self.calls: list[Callable[[float], None]] = []
         self.programs: list[_Program] = []
-        self._placements: list[tuple[Any, str]] = []
+        self._placements: list[tuple[Any, str, str]] = []
 
     @property
     def changes(self) -> int:
@@ -347,10 +347,10 @@ class ModelSequence:
         run: list[tuple[Any, CompiledUpdate]] = []
         block: int | None = ANY_BLOCK
         for model in self.models:
-            update, reason = _compiled_update(model)
+            update, where, reason = _compiled_update(model)
             ublock = update.block() if update is not None else None
             if update is not None and ublock is None:
-                reason = "its messages lie in several arena blocks (it runs alone, staged)"
+                where, reason = ALONE, "its messages lie in several arena blocks (staged)"
             if ublock is not None and _join(block, ublock) is not None:
                 run.append((model, update))
                 block = _join(block, ublock)
@@ -361,7 +361,7 @@ class ModelSequence:
                 run, block = [(model, update)], ublock
             else:
                 self.calls.append(model.update)
-                self._placements.append((model, reason))
+                self._placements.append((model, where, reason))
         self._close(run, block)
 
     def _close(self, run: list[tuple[Any, CompiledUpdate]], block: int | None) -> None:
@@ -370,12 +370,13 @@ class ModelSequence:
         program = _Program([m for m, _ in run], [u for _, u in run], block, self._changes)
         self.programs.append(program)
         self.calls.append(program)
-        self._placements += [(m, "") for m, _ in run]
+        self._placements += [(m, FUSED, "") for m, _ in run]
 
-    def placements(self) -> list[tuple[Any, str]]:
-        """Each model in order, with ``""`` if it runs in a fused compiled program,
-        else why it runs on its own (a Python model, or a configuration that its
-        kernels do not cover)."""
+    def placements(self) -> list[tuple[Any, str, str]]:
+        """Each model in order, with where it runs and why: ``(model, FUSED, "")``
+        in a fused compiled program; ``(model, ALONE, reason)`` its own kernel on
+        its own; ``(model, PYTHON, reason)`` Python arithmetic (a user's model,
+        or a configuration its kernels do not cover)."""
         if self._wiring != wiring_version():
             self.build()
         return list(self._placements)
@@ -408,26 +409,30 @@ NO_PROGRAM = (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
                np.zeros(1), 0)
 
 
-def _compiled_update(model: Any) -> tuple[CompiledUpdate | None, str]:
-    """The update to fuse, or None and why the model runs alone (its ``update``)."""
+#: Where a model of a sequence runs (:meth:`ModelSequence.placements`).
+FUSED, ALONE, PYTHON = "fused", "alone", "python"
+
+
+def _compiled_update(model: Any) -> tuple[CompiledUpdate | None, str, str]:
+    """The update to fuse, or None; where the model runs and why not fused."""
     make = getattr(model, "compiled_update", None)
     if make is None:
-        return None, "a Python model (it has no compiled_update)"
+        return None, PYTHON, "a Python model (it has no compiled_update)"
     if not mbsim.compiled.enabled:
-        return None, "mbsim.compiled.enabled is False (each model runs its kernel alone)"
+        return None, ALONE, "mbsim.compiled.enabled is False"
     try:
         update = make()
     except UnlinkedInputError as exc:
-        return None, f"unlinked input ({exc})"  # its update raises the same error when it runs
+        return None, ALONE, str(exc)  # its update raises the same error when it runs
     if isinstance(update, PythonOnly):
-        return None, update.reason
+        return None, PYTHON, update.reason
     if update is None:
-        return None, "its compiled_update() returned None"
+        return None, PYTHON, "its compiled_update() returned None"
     recorded = [m.name for m in update.outputs if m._recorders]
     if recorded:
         # Per-write recorders: its OwnUpdate notifies them.
-        return None, f"a recorder records every write of {', '.join(recorded)}"
-    return update, ""
+        return None, ALONE, f"a recorder records every write of {', '.join(recorded)}"
+    return update, FUSED, ""
 
 
 def set_copy_update(model: Any, sets: Sequence[tuple[Any, str, Any]] = (),
