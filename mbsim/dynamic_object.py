@@ -24,9 +24,9 @@ import numpy as np
 
 from mbsim.compiled.interpreter import OP_NOTHING
 from mbsim.compiled.planner import PYTHON, CompiledUpdate, ModelSequence
-from mbsim.messages import bump_wiring
 from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
 from mbsim.integrators import RK4, Integrator, Manifold
+from mbsim.messages import bump_wiring
 from mbsim.model import ContinuousState, Model
 
 __all__ = ["DynamicObject"]

@@ -10,7 +10,11 @@ from mbsim import RKF45, Scene, Simulation
 from mbsim.attitude import mrp_to_dcm
 from mbsim.cli import load_scenario
 from mbsim.fsw.arm_thruster_control import (
-    ArmJointControl, ArmThrusterAllocation, allocate_wrench, arm_kinematics, pointing_angles,
+    ArmJointControl,
+    ArmThrusterAllocation,
+    allocate_wrench,
+    arm_kinematics,
+    pointing_angles,
 )
 from mbsim.fsw.messages import CmdForceBodyMsg, CmdTorqueBodyMsg
 from mbsim.messages import ScalarJointStateMsg, SingleActuatorMsg, TorqueAtSiteMsg

@@ -5,7 +5,8 @@ forms of tests/test_fsw_*.py."""
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,12 +16,18 @@ from mbsim.compiled.planner import ModelSequence
 from mbsim.effects.gravity import NBodyGravity
 from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
 from mbsim.errors import NotWrittenError, UnlinkedInputError
-from mbsim.fsw import (AttitudeTrackingError, InertialPointing, MrpFeedback, RwMotorTorque,
-                       SimpleNav)
+from mbsim.fsw import AttitudeTrackingError, InertialPointing, MrpFeedback, RwMotorTorque, SimpleNav
 from mbsim.fsw.adapters import ScalarJointStatesToRWSpeed
-from mbsim.fsw.messages import (AttGuidMsg, AttRefMsg, CmdTorqueBodyMsg, NavAttMsg,
-                                RWArrayConfigMsg, RWAvailabilityMsg, RWSpeedMsg,
-                                VehicleConfigMsg)
+from mbsim.fsw.messages import (
+    AttGuidMsg,
+    AttRefMsg,
+    CmdTorqueBodyMsg,
+    NavAttMsg,
+    RWArrayConfigMsg,
+    RWAvailabilityMsg,
+    RWSpeedMsg,
+    VehicleConfigMsg,
+)
 from mbsim.messages import FrameStateMsg, InMsg, Message, ScalarJointStateMsg
 from mbsim.model import Model
 

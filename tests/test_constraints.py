@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mbsim import RKF45, RK4, Scene, ScalarJointStateMsg, Simulation, SingleActuatorMsg
+from mbsim import RK4, RKF45, ScalarJointStateMsg, Scene, Simulation, SingleActuatorMsg
 from mbsim.attitude import mrp_to_dcm
 
 MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles"

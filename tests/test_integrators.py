@@ -5,9 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from mbsim import (DOP853, RK4, RKF45, ConfigurationError, DynamicObject, IntegrationError, Model,
-                   NonFiniteError)
-from mbsim import Simulation
+from mbsim import (
+    DOP853,
+    RK4,
+    RKF45,
+    ConfigurationError,
+    DynamicObject,
+    IntegrationError,
+    Model,
+    NonFiniteError,
+    Simulation,
+)
 from mbsim.integrators import Manifold
 
 

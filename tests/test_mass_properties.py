@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from mbsim import (DOP853, RK4, ForceAtSiteMsg, MassPropertiesMsg, Scene, Simulation,
-                   TorqueAtSiteMsg)
+from mbsim import DOP853, RK4, ForceAtSiteMsg, MassPropertiesMsg, Scene, Simulation, TorqueAtSiteMsg
 from mbsim.attitude import mrp_to_dcm, skew
 from mbsim.effects import FuelTank, MassFlowMsg
 

@@ -4,8 +4,17 @@ import numpy as np
 import pytest
 
 from mbsim import (
-    FrameStateMsg, InMsg, MessageError, MessageGroup, Model, NotWrittenError, ScalarJointStateMsg,
-    ScalarJointStateMsgPayload, Simulation, SingleActuatorMsg, UnlinkedInputError,
+    FrameStateMsg,
+    InMsg,
+    MessageError,
+    MessageGroup,
+    Model,
+    NotWrittenError,
+    ScalarJointStateMsg,
+    ScalarJointStateMsgPayload,
+    Simulation,
+    SingleActuatorMsg,
+    UnlinkedInputError,
 )
 
 

@@ -210,8 +210,8 @@ def test_duplicate_actuator_name():
 
 @pytest.mark.parametrize("n", [5, 40])
 def test_frame_attitude_conversion_is_robust_near_180_degrees(n):
-    from mbsim.compiled.scene_kernels import mrp_from_dcm_NF
     from mbsim.attitude import dcm_to_mrp
+    from mbsim.compiled.scene_kernels import mrp_from_dcm_NF
 
     rng = np.random.default_rng(n)
     quat = rng.normal(size=(n, 4))

@@ -10,7 +10,8 @@ built and run interleaved in legs, against each run alone, bit for bit.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest

@@ -41,8 +41,9 @@ per-write recorder, or whose messages lie in another arena block, runs alone
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 

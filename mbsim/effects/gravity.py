@@ -23,8 +23,8 @@ touches a backend; all targets are processed by array operations.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -33,8 +33,14 @@ from mbsim.compiled.planner import CompiledUpdate, PythonOnly
 from mbsim.compiled.scene_kernels import point_mass_forces, zonal_forces
 from mbsim.effects.gravity_models import PointMassGravityModel, ZonalHarmonicsGravityModel
 from mbsim.errors import ConfigurationError
-from mbsim.messages import (FrameStateMsg, InertialForceAtSiteMsg, InMsg, KernelSlots,
-                            MassPropertiesMsg, MessageGroup)
+from mbsim.messages import (
+    FrameStateMsg,
+    InertialForceAtSiteMsg,
+    InMsg,
+    KernelSlots,
+    MassPropertiesMsg,
+    MessageGroup,
+)
 from mbsim.model import Model
 
 __all__ = ["NBodyGravity"]

@@ -14,7 +14,8 @@ Constants (SI) are module-level; sources are given next to each.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
