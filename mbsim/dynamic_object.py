@@ -69,7 +69,8 @@ class DynamicObject(Model):
     def add_model_to_dynamics_task(self, model: Model, priority: int = -1) -> None:
         """Evaluate ``model`` at every derivative evaluation; higher priority first."""
         if not isinstance(model, Model):
-            raise TypeError(f"add_model_to_dynamics_task expects a Model, got {type(model).__name__}")
+            raise TypeError(
+                f"add_model_to_dynamics_task expects a Model, got {type(model).__name__}")
         if any(m is model for _, _, m in self._dynamics_models):
             raise ConfigurationError(f"{model.name} is already in {self.name}'s dynamics task")
         if self._initialized and model.continuous_states:
@@ -135,7 +136,8 @@ class DynamicObject(Model):
         self._config_initial(self.y[: self.n_yc])
         i, j = self.n_yc, self.n_tc
         for s in states:
-            s._bind(self.y[i : i + s.size].reshape(s.shape), self.ydot[j : j + s.size].reshape(s.shape))
+            s._bind(self.y[i : i + s.size].reshape(s.shape),
+                    self.ydot[j : j + s.size].reshape(s.shape))
             i += s.size
             j += s.size
         self._states = states

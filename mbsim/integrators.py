@@ -164,7 +164,8 @@ class Integrator(ABC):
 
     def __init__(self, max_step: float | None = None) -> None:
         if max_step is not None and not (max_step > 0 and math.isfinite(max_step)):
-            raise ConfigurationError(f"max_step must be a positive number of seconds, got {max_step}")
+            raise ConfigurationError(
+                f"max_step must be a positive number of seconds, got {max_step}")
         self.max_step = max_step
         self.n_evaluations = 0
         self.n_steps = 0

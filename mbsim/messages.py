@@ -291,7 +291,8 @@ class InMsg:
     def subscribe_to(self, msg: Message) -> None:
         """Read ``msg`` from now on. Relinking replaces the previous source."""
         if not isinstance(msg, Message):
-            raise TypeError(f"{self.label}.subscribe_to expects a message, got {type(msg).__name__}")
+            raise TypeError(
+                f"{self.label}.subscribe_to expects a message, got {type(msg).__name__}")
         if not isinstance(msg, self.msg_type):
             raise MessageError(
                 f"{self.label} takes a {self.msg_type.__name__}, "
@@ -348,9 +349,10 @@ class MessageGroup:
     """Vectorised access to one field of many messages of the same type.
 
     ``gather()`` returns an ``(n, *field.shape)`` array with the field of every
-    message (``field="*"``: all fields flattened, ``(n, size)``); ``scatter(values, time)`` writes such an array back and stamps the
-    messages. Both are one numpy fancy-index operation per arena block (in
-    practice one block), so models acting on many bodies avoid Python loops.
+    message (``field="*"``: all fields flattened, ``(n, size)``);
+    ``scatter(values, time)`` writes such an array back and stamps the messages.
+    Both are one numpy fancy-index operation per arena block (in practice one
+    block), so models acting on many bodies avoid Python loops.
 
     The group resolves the messages once; build it at ``reset`` (after wiring),
     or call :meth:`rebind` when links change.
@@ -472,7 +474,8 @@ class KernelSlots:
             for name, g in groups.items():
                 if g.messages:
                     _, _, _, times, starts = g._plans[0]
-                    self.starts[name], self.times[name] = starts.astype(np.int64), times.astype(np.int64)
+                    self.starts[name] = starts.astype(np.int64)
+                    self.times[name] = times.astype(np.int64)
                 else:
                     self.starts[name] = self.times[name] = np.zeros(0, dtype=np.int64)
             return
@@ -481,7 +484,8 @@ class KernelSlots:
             n, size = len(g.messages), g.size
             self.starts[name] = offset + size * np.arange(n, dtype=np.int64)
             self.times[name] = offset + n * size + np.arange(n, dtype=np.int64)
-            where[id(g)] = (slice(offset, offset + n * size), slice(offset + n * size, offset + n * (size + 1)))
+            where[id(g)] = (slice(offset, offset + n * size),
+                            slice(offset + n * size, offset + n * (size + 1)))
             offset += n * (size + 1)
         self.array = np.zeros(max(offset, 1))
         self._staged = [(g, *where[id(g)]) for g in self._inputs]

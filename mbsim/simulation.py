@@ -115,11 +115,13 @@ class Simulation:
                 return task
         raise unknown_name("task", name, [t.name for t in self.tasks])
 
-    def add_model_to_task(self, task_name: str, model: Model | Recorder, priority: int = -1) -> None:
+    def add_model_to_task(self, task_name: str, model: Model | Recorder,
+                          priority: int = -1) -> None:
         """Run ``model.update(t)`` at every tick of the task; higher priority first."""
         task = self.get_task(task_name)
         if not hasattr(model, "update") or not hasattr(model, "reset"):
-            raise TypeError(f"add_model_to_task expects a Model or Recorder, got {type(model).__name__}")
+            raise TypeError(
+                f"add_model_to_task expects a Model or Recorder, got {type(model).__name__}")
         if any(m is model for t in self.tasks for _, _, m in t.entries):
             raise ConfigurationError(f"{getattr(model, 'name', model)} is already in a task")
         if isinstance(model, Recorder):
@@ -302,7 +304,8 @@ class Simulation:
             for owner in task.models:
                 where = [(owner, f"task {task.name!r}")]
                 if isinstance(owner, DynamicObject):
-                    where += [(m, f"dynamics task of {owner.name!r}") for m in owner.dynamics_models]
+                    where += [(m, f"dynamics task of {owner.name!r}")
+                              for m in owner.dynamics_models]
                 for model, place in where:
                     if isinstance(model, Model) and any(
                             m is exc.message for m in model.output_messages()):

@@ -230,7 +230,10 @@ class EqualityTable:
 
 @dataclass(frozen=True, eq=False)
 class VehicleDescription:
-    """A compiled vehicle and its tables. Build it with :meth:`from_model` or :func:`load_vehicle`."""
+    """A compiled vehicle and its tables.
+
+    Build it with :meth:`from_model` or :func:`load_vehicle`.
+    """
 
     mj_model: mujoco.MjModel  #: the compiled model; backends copy it before editing
     source: str  #: file path, or '<string>'
@@ -306,7 +309,8 @@ class VehicleDescription:
         site_trn = m.actuator_trntype == mujoco.mjtTrn.mjTRN_SITE
         actuators = ActuatorTable(
             names=_names(m, obj.mjOBJ_ACTUATOR, m.nu),
-            transmission=tuple(_TRANSMISSIONS.get(int(t), f"mjtTrn({t})") for t in m.actuator_trntype),
+            transmission=tuple(_TRANSMISSIONS.get(int(t), f"mjtTrn({t})")
+                               for t in m.actuator_trntype),
             target=_frozen(m.actuator_trnid[:, 0]),
             refsite=_frozen(np.where(site_trn, m.actuator_trnid[:, 1], -1)),
             gear=_frozen(m.actuator_gear),
@@ -347,7 +351,10 @@ class VehicleDescription:
         return tables[kind].names
 
     def names_close_to(self, kind: str, name: str) -> list[str]:
-        """Existing names of ``kind`` ('body', 'joint', 'site', 'actuator', 'equality') close to ``name``."""
+        """Existing names of ``kind`` close to ``name``.
+
+        ``kind`` is 'body', 'joint', 'site', 'actuator' or 'equality'.
+        """
         return difflib.get_close_matches(name, [n for n in self._table(kind) if n], n=5, cutoff=0.4)
 
     def index(self, kind: str, name: str) -> int:

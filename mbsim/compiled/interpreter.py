@@ -68,9 +68,10 @@ from numba.extending import intrinsic
 from mbsim.compiled.jit import jit, jit_inline
 from mbsim.compiled.scene_kernels import add_mrp3, point_mass_forces, zonal_forces
 
-__all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR", "OP_MRP_FEEDBACK",
-           "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC", "OP_JOINT_PID",
-           "OP_ZONAL_GRAVITY", "run_program", "trapezoid_value", "cubic_value", "profile_values"]
+__all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR",
+           "OP_MRP_FEEDBACK", "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC",
+           "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "run_program", "trapezoid_value", "cubic_value",
+           "profile_values"]
 
 OP_NOTHING = 0  # a model whose update does nothing (a dynamic object: it propagates instead)
 OP_SET_COPY = 1
@@ -173,7 +174,11 @@ def _mrp_feedback(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> 
     K, P, Ki, law, limit = F[0], F[1], F[2], F[3], F[7]
     J = F[8:17] if inertia < 0 else arena[inertia : inertia + 9]
     x = _floats_at(I[15], 3)  # int_sigma, unclamped (N m s)
-    w0, w1, w2 = arena[wBR] + arena[wRN], arena[wBR + 1] + arena[wRN + 1], arena[wBR + 2] + arena[wRN + 2]
+    w0, w1, w2 = (
+        arena[wBR] + arena[wRN],
+        arena[wBR + 1] + arena[wRN + 1],
+        arena[wBR + 2] + arena[wRN + 2],
+    )
     # The time since the previous update; the first update adds nothing.
     dt = 0.0 if np.isnan(arena[t_prior]) else t - arena[t_prior]
     arena[t_prior] = t

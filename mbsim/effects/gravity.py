@@ -72,8 +72,9 @@ class NBodyGravity(Model):
         """Add a source. The central body sits at N's origin; any other source
         needs ``position(t) -> r_SN_N`` (m, shape (3,)), e.g. from an ephemeris."""
         if not hasattr(model, "acceleration"):
-            raise ConfigurationError(f"gravity source {name!r}: the model needs an "
-                                     "acceleration(r_PS_N) method (see mbsim.effects.gravity_models)")
+            raise ConfigurationError(
+                f"gravity source {name!r}: the model needs an "
+                "acceleration(r_PS_N) method (see mbsim.effects.gravity_models)")
         if any(s.name == name for s in self._sources):
             raise ConfigurationError(f"{self.name} has a gravity source named {name!r} already")
         if is_central_body:

@@ -194,8 +194,8 @@ class ZonalHarmonicsGravityModel(GravityModel):
 
     with :math:`P'_2 = 3u`, :math:`P'_3 = (15u^2 - 3)/2`,
     :math:`P'_4 = (35u^3 - 15u)/2`, :math:`P'_5 = (315u^4 - 210u^2 + 15)/8`.
-    For n = 2 this is the familiar
-    :math:`-\tfrac32 J_2 \frac{\mu}{r^2}(\frac{R}{r})^2[(1 - 5u^2)\hat{\mathbf r} + 2u\hat{\mathbf k}]`.
+    For n = 2 this is the familiar :math:`-\tfrac32 J_2 \frac{\mu}{r^2}(\frac{R}{r})^2
+    [(1 - 5u^2)\hat{\mathbf r} + 2u\hat{\mathbf k}]`.
 
     A zonal field is symmetric about the pole, so the body's rotation about it
     does not matter: only the pole direction in N is needed (precession of the
@@ -217,7 +217,8 @@ class ZonalHarmonicsGravityModel(GravityModel):
         try:
             coeffs = [float(j) for j in J]
         except (TypeError, ValueError):
-            raise ConfigurationError(f"J must be a sequence [J2, J3, J4] of numbers, got {J!r}") from None
+            raise ConfigurationError(
+                f"J must be a sequence [J2, J3, J4] of numbers, got {J!r}") from None
         if not 1 <= len(coeffs) <= 3:
             raise ConfigurationError(
                 f"J must hold 1 to 3 coefficients [J2, J3, J4], got {len(coeffs)}")
