@@ -256,7 +256,7 @@ def test_hub_torque_cancels_the_base_motors_reaction_exactly(backend, geometry):
     for scene in (scene_a, scene_b):
         scene.reset(0.0)
     ctl.reset(0.0)
-    for trial in range(5):
+    for _ in range(5):
         hub_sigma = rng.uniform(-0.3, 0.3, 3)
         theta, rate = rng.uniform(-0.8, 0.8, 8), rng.uniform(-0.3, 0.3, 8)
         for scene, joints in ((scene_a, joints_a), (scene_b, joints_b)):
@@ -285,7 +285,10 @@ def test_hub_torque_cancels_the_base_motors_reaction_exactly(backend, geometry):
         np.testing.assert_allclose(ydot_a, ydot_b, rtol=0, atol=1e-12 * np.abs(ydot_a).max())
 
 
-def roll_slew(geometry, cancel, backend="mujoco", angle=math.radians(30.0), duration=20.0):
+ROLL_ANGLE = math.radians(30.0)
+
+
+def roll_slew(geometry, cancel, backend="mujoco", angle=ROLL_ANGLE, duration=20.0):
     scene, ctl, joints, cmd, _, hub_origin = joint_control_scene(geometry, backend, cancel)
     cmd[0].write(state=angle)  # arm 1 rolls about its boom (= x_B)
     sim = Simulation(progress=False)

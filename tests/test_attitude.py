@@ -81,8 +81,10 @@ def test_euler321_pure_yaw() -> None:
         C = att.euler321_to_dcm([psi, 0.0, 0.0])
         np.testing.assert_allclose(C, rot_z_BN(psi), atol=TOL)
         np.testing.assert_allclose(att.dcm_to_euler321(rot_z_BN(psi)), [psi, 0, 0], atol=TOL)
-        np.testing.assert_allclose(att.euler321_to_mrp([psi, 0, 0]), [0, 0, np.tan(psi / 4)], atol=TOL)
-        np.testing.assert_allclose(att.mrp_to_euler321([0, 0, np.tan(psi / 4)]), [psi, 0, 0], atol=TOL)
+        np.testing.assert_allclose(
+            att.euler321_to_mrp([psi, 0, 0]), [0, 0, np.tan(psi / 4)], atol=TOL)
+        np.testing.assert_allclose(
+            att.mrp_to_euler321([0, 0, np.tan(psi / 4)]), [psi, 0, 0], atol=TOL)
 
 
 def test_euler321_single_axes() -> None:
@@ -91,7 +93,8 @@ def test_euler321_single_axes() -> None:
     M2 = np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]])
     c, s = np.cos(ph), np.sin(ph)
     M1 = np.array([[1, 0, 0], [0, c, s], [0, -s, c]])
-    np.testing.assert_allclose(att.euler321_to_dcm([0.2, th, ph]), M1 @ M2 @ rot_z_BN(0.2), atol=TOL)
+    np.testing.assert_allclose(
+        att.euler321_to_dcm([0.2, th, ph]), M1 @ M2 @ rot_z_BN(0.2), atol=TOL)
 
 
 # --------------------------------------------------------------------------
@@ -110,7 +113,8 @@ def test_dcms_orthonormal(quats: np.ndarray, rng: np.random.Generator) -> None:
         att.prv_to_dcm(axis, angle),
     ):
         assert C.shape == (N, 3, 3)
-        np.testing.assert_allclose(C @ np.swapaxes(C, -1, -2), np.broadcast_to(I, C.shape), atol=TOL)
+        np.testing.assert_allclose(
+            C @ np.swapaxes(C, -1, -2), np.broadcast_to(I, C.shape), atol=TOL)
         np.testing.assert_allclose(np.linalg.det(C), 1.0, atol=TOL)
 
 
@@ -188,7 +192,8 @@ def test_prv_round_trip(dcms: np.ndarray, rng: np.random.Generator) -> None:
     ok = phi < np.pi - 1e-6
     np.testing.assert_allclose(ax2[ok], e[ok], atol=1e-12)
     # MRP definition sigma = e tan(phi/4)
-    np.testing.assert_allclose(att.dcm_to_mrp(att.prv_to_dcm(e, phi)), e * np.tan(phi / 4)[:, None], atol=TOL)
+    np.testing.assert_allclose(
+        att.dcm_to_mrp(att.prv_to_dcm(e, phi)), e * np.tan(phi / 4)[:, None], atol=TOL)
     # identity
     ax0, phi0 = att.dcm_to_prv(np.eye(3))
     assert phi0 == 0.0 and np.allclose(ax0, [1, 0, 0])
@@ -236,7 +241,8 @@ def test_quat_multiply_matches_dcm_product(quats: np.ndarray, rng: np.random.Gen
     )
     # conjugate is the inverse attitude
     np.testing.assert_allclose(
-        att.quat_to_dcm(att.quat_conjugate(q_BN)), np.swapaxes(att.quat_to_dcm(q_BN), -1, -2), atol=TOL
+        att.quat_to_dcm(att.quat_conjugate(q_BN)), np.swapaxes(att.quat_to_dcm(q_BN), -1, -2),
+        atol=TOL,
     )
     ident = att.quat_multiply(att.quat_conjugate(q_BN), q_BN)
     assert quat_err(ident, np.broadcast_to([1.0, 0, 0, 0], ident.shape)) < TOL
@@ -284,7 +290,8 @@ def test_add_sub_mrp_near_singular_denominator() -> None:
     s2 = np.array([c[1] for c in cases])
     s = att.add_mrp(s1, s2)
     assert np.all(np.isfinite(s))
-    np.testing.assert_allclose(att.mrp_to_dcm(s), att.mrp_to_dcm(s2) @ att.mrp_to_dcm(s1), atol=TOL, rtol=0)
+    np.testing.assert_allclose(
+        att.mrp_to_dcm(s), att.mrp_to_dcm(s2) @ att.mrp_to_dcm(s1), atol=TOL, rtol=0)
     np.testing.assert_allclose(s[0], 0.0, atol=TOL)
     # sub_mrp: sigma_RN = shadow of sigma_BN (same attitude) -> zero error
     r = att.mrp_shadow(s1, always=True)
@@ -303,7 +310,8 @@ def test_mrp_kinematics_matrix(rng: np.random.Generator) -> None:
     np.testing.assert_allclose(att.mrp_dot(s, w), 0.25 * np.einsum("nij,nj->ni", B, w), atol=1e-14)
     # B^T B = (1 + s^2)^2 I  (AMSS eq. 3.164)
     s2 = np.sum(s * s, axis=-1)[:, None, None]
-    np.testing.assert_allclose(np.swapaxes(B, -1, -2) @ B, (1 + s2) ** 2 * np.eye(3), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(
+        np.swapaxes(B, -1, -2) @ B, (1 + s2) ** 2 * np.eye(3), rtol=1e-13, atol=1e-13)
 
 
 def _rk4(f, x0: np.ndarray, w: np.ndarray, h: float, n: int, post=None) -> np.ndarray:
@@ -347,7 +355,8 @@ def test_quat_kinematics_integration_vs_closed_form(rng: np.random.Generator) ->
     np.testing.assert_allclose(att.quat_to_dcm(q_T), C_exact, atol=1e-10, rtol=0)
     # quat_dot and mrp_dot describe the same motion
     s = att.quat_to_mrp(q0)
-    ds_num = (att.quat_to_mrp(q0 + 1e-7 * att.quat_dot(q0, w)) - att.quat_to_mrp(q0 - 1e-7 * att.quat_dot(q0, w))) / 2e-7
+    ds_num = (att.quat_to_mrp(q0 + 1e-7 * att.quat_dot(q0, w))
+              - att.quat_to_mrp(q0 - 1e-7 * att.quat_dot(q0, w))) / 2e-7
     np.testing.assert_allclose(ds_num, att.mrp_dot(s, w), atol=1e-7)
 
 
@@ -389,7 +398,8 @@ def test_shapes(lead: tuple[int, ...], rng: np.random.Generator) -> None:
         flat_q, flat_C = q.reshape(-1, 4), C.reshape(-1, 3, 3)
         for i in range(flat_q.shape[0]):
             np.testing.assert_array_equal(att.quat_to_dcm(flat_q[i]), flat_C[i])
-            np.testing.assert_array_equal(att.dcm_to_quat(flat_C[i]), att.dcm_to_quat(C).reshape(-1, 4)[i])
+            np.testing.assert_array_equal(
+                att.dcm_to_quat(flat_C[i]), att.dcm_to_quat(C).reshape(-1, 4)[i])
 
 
 def test_broadcasting_single_against_many(rng: np.random.Generator) -> None:
@@ -397,7 +407,8 @@ def test_broadcasting_single_against_many(rng: np.random.Generator) -> None:
     s2 = _random_mrps(rng, 10)  # (10, 3)
     out = att.add_mrp(s1, s2)
     assert out.shape == (10, 3)
-    np.testing.assert_allclose(att.mrp_to_dcm(out), att.mrp_to_dcm(s2) @ att.mrp_to_dcm(s1), atol=TOL)
+    np.testing.assert_allclose(
+        att.mrp_to_dcm(out), att.mrp_to_dcm(s2) @ att.mrp_to_dcm(s1), atol=TOL)
     q1 = att.mrp_to_quat(s1)
     q2 = att.mrp_to_quat(s2)
     assert att.quat_multiply(q1, q2).shape == (10, 4)

@@ -51,7 +51,8 @@ def mujoco_reference(m: mujoco.MjModel) -> tuple[mujoco.MjModel, mujoco.MjData]:
     m = copy.deepcopy(m)
     m.opt.gravity[:] = 0
     D = mujoco.mjtDisableBit
-    m.opt.disableflags |= int(D.mjDSBL_CONSTRAINT | D.mjDSBL_SPRING | D.mjDSBL_DAMPER | D.mjDSBL_ACTUATION)
+    m.opt.disableflags |= int(
+        D.mjDSBL_CONSTRAINT | D.mjDSBL_SPRING | D.mjDSBL_DAMPER | D.mjDSBL_ACTUATION)
     return m, mujoco.MjData(m)
 
 
@@ -125,7 +126,8 @@ def test_site_wrench_equals_mj_applyFT(tree_files, backend):
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
             qfrc = np.zeros(vehicle.nv)
-            mujoco.mj_applyFT(m, d, wrench[i, :3], wrench[i, 3:], d.site_xpos[i], vehicle.sites.body[i], qfrc)
+            mujoco.mj_applyFT(m, d, wrench[i, :3], wrench[i, 3:], d.site_xpos[i],
+                              vehicle.sites.body[i], qfrc)
             d.qfrc_applied[:] = tau + qfrc
             mujoco.mj_forward(m, d)
             be.set_state(q, v)
@@ -145,7 +147,8 @@ def test_frame_kinematics_match_mujoco_sites(tree_files, backend):
     mujoco.mj_forward(m, d)
     be.set_state(q, v)
     be.forward_kinematics()
-    assert all(a is b for a, b in zip(buffers, [be.frame_r_N, be.frame_dcm_NF, be.frame_v_N, be.frame_omega_F]))
+    live = [be.frame_r_N, be.frame_dcm_NF, be.frame_v_N, be.frame_omega_F]
+    assert all(a is b for a, b in zip(buffers, live))
     np.testing.assert_allclose(be.frame_r_N, d.site_xpos, rtol=0, atol=1e-12)
     np.testing.assert_allclose(be.frame_dcm_NF, d.site_xmat.reshape(-1, 3, 3), rtol=0, atol=1e-12)
     twist = np.zeros(6)
@@ -170,7 +173,8 @@ def test_mass_matrix_and_bias_satisfy_equation_of_motion(tree_files, backend):
         M = be.mass_matrix()
         np.testing.assert_allclose(M, M.T, rtol=0, atol=1e-12 * np.abs(M).max())
         residual = M @ qacc + be.bias_forces() - tau
-        assert np.abs(residual).max() < 1e-9 * max(1.0, np.abs(M).max() * np.abs(qacc).max()), path.name
+        scale = max(1.0, np.abs(M).max() * np.abs(qacc).max())
+        assert np.abs(residual).max() < 1e-9 * scale, path.name
 
 
 def test_backend_does_not_modify_the_vehicle_model():
@@ -241,7 +245,8 @@ def test_mass_change_keeps_state_and_matches_recompiled_model(tree_files, backen
     target = spec.body(vehicle.bodies.names[body])
     target.explicitinertial = True
     target.mass, target.ipos = 12.0, com
-    target.fullinertia = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
+    target.fullinertia = [inertia[0, 0], inertia[1, 1], inertia[2, 2],
+                          inertia[0, 1], inertia[0, 2], inertia[1, 2]]
     m, d = mujoco_reference(spec.compile())
     d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, v, tau
     mujoco.mj_forward(m, d)
@@ -277,7 +282,8 @@ def test_vehicle_tables():
     np.testing.assert_allclose(vehicle.joints.range[1], [0, np.pi / 2])  # degrees in the file
     assert vehicle.joints.type[0] == "free" and vehicle.joints.limited[1]
     for b in range(m.nbody):
-        np.testing.assert_allclose(np.linalg.eigvalsh(vehicle.bodies.inertia[b]), np.sort(m.body_inertia[b]))
+        np.testing.assert_allclose(
+            np.linalg.eigvalsh(vehicle.bodies.inertia[b]), np.sort(m.body_inertia[b]))
     with pytest.raises(UnknownNameError, match="panel_10"):
         vehicle.index("body", "panel10")
     assert "panel_10" in vehicle.names_close_to("body", "panel10")
@@ -315,7 +321,8 @@ def test_pinocchio_is_imported_only_when_selected():
 
 def test_malformed_xml_error_names_file_and_line(tmp_path):
     path = tmp_path / "bad.xml"
-    path.write_text("<mujoco>\n<worldbody>\n<body><geom size='1' colour='red'/></body>\n</worldbody>\n</mujoco>\n")
+    path.write_text("<mujoco>\n<worldbody>\n<body><geom size='1' colour='red'/></body>\n"
+                    "</worldbody>\n</mujoco>\n")
     with pytest.raises(VehicleFileError, match="line 3") as err:
         load_mjcf(path)
     assert str(path) in str(err.value)

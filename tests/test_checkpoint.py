@@ -146,7 +146,8 @@ def test_per_write_recorder_on_a_scene_message_is_saved(tmp_path):
     resumed, rec_resumed = build()
     resumed["sim"].load_state(tmp_path / "c.ckpt")
     resumed["sim"].run(4.0)
-    assert rec_whole._data[: len(rec_whole)].tobytes() == rec_resumed._data[: len(rec_resumed)].tobytes()
+    whole = rec_whole._data[: len(rec_whole)].tobytes()
+    assert whole == rec_resumed._data[: len(rec_resumed)].tobytes()
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

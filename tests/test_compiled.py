@@ -248,8 +248,8 @@ def test_point_mass_gravity_in_the_dynamics_task():
     bodies[0].set_velocity([0.0, 7.5e3, 0.0])
     sim.run(2.0)
     assert scene._dynamics_sequence.program_args() is not None  # it ran compiled
-    for body, inp, mass, force in zip(bodies, grav.target_state_in_msgs,
-                                      grav.target_mass_in_msgs, grav.force_out_msgs):
+    for _, inp, mass, force in zip(bodies, grav.target_state_in_msgs,
+                                   grav.target_mass_in_msgs, grav.force_out_msgs):
         r = inp.read().r_BN_N
         expected = -MU_EARTH * mass.read().mass * r / np.linalg.norm(r) ** 3
         np.testing.assert_allclose(force.read().force_N, expected, rtol=1e-15)

@@ -227,7 +227,12 @@ def test_compiled_loop_with_tasks_of_different_periods(monkeypatch):
         sim.add_model_to_task("slow", slow)
         ran = []
         run_ticks = scene.run_ticks
-        monkeypatch.setattr(scene, "run_ticks", lambda *a: ran.append(run_ticks(*a)) or ran[-1])
+
+        def counted_run_ticks(*a, ran=ran, run_ticks=run_ticks):
+            ran.append(run_ticks(*a))
+            return ran[-1]
+
+        monkeypatch.setattr(scene, "run_ticks", counted_run_ticks)
         sim.run(10.0)
         assert any(ran) == enabled  # the compiled loop ran, or (disabled) was refused
         runs[enabled] = (slow.times, slow.sigma_BR, scene.y.copy(), scene.integrator.n_steps)

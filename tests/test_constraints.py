@@ -211,7 +211,8 @@ def test_locks_do_not_limit_the_step():
     adaptive integrator takes one 100 s step per interval. A lock correction in
     the ODE (a Baumgarte term, eigenvalues -w) would make such steps unstable:
     round-off would grow by ~|R(-100 w)| per step and force steps of ~3/w."""
-    scene = Scene.from_file(MODELS / "branching_panels.xml", integrator=RKF45(rtol=1e-8, atol=1e-10))
+    scene = Scene.from_file(MODELS / "branching_panels.xml",
+                            integrator=RKF45(rtol=1e-8, atol=1e-10))
     scene.get_body("hub").set_velocity([1.0, -2.0, 0.5])
     for pid in ("10", "1p", "1n", "20", "2p", "2n"):
         joint = scene.get_body(f"panel_{pid}").get_scalar_joint(f"panel_{pid}_deploy")

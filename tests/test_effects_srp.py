@@ -168,7 +168,8 @@ def test_sun_source_required_and_exclusive() -> None:
     (lambda s, i: s.add_facet(i, 1.0, (0, 0, 0)), "normal_B"),
     (lambda s, i: s.add_facet(i, 1.0, (0, 0, 1), specular=1.2), "specular"),
     (lambda s, i: s.add_facet(i, 1.0, (0, 0, 1), diffuse=-0.1), "diffuse"),
-    (lambda s, i: s.add_facet(i, 1.0, (0, 0, 1), specular=0.6, diffuse=0.6), "specular \\+ diffuse"),
+    (lambda s, i: s.add_facet(i, 1.0, (0, 0, 1), specular=0.6, diffuse=0.6),
+     "specular \\+ diffuse"),
     (lambda s, i: s.add_facet(i, 1.0, (0, 0, 1), centroid_B=(0, math.nan, 0)), "centroid_B"),
     (lambda s, i: s.add_facet(7, 1.0, (0, 0, 1)), "target"),
 ])

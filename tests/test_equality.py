@@ -9,7 +9,8 @@ from mbsim.messages import ActivationMsg
 
 DOCK = """<mujoco><worldbody>
 <body name="chaser" pos="0 0 0"><freejoint/><geom type="box" size="0.5 0.5 0.5" mass="100"/></body>
-<body name="target" pos="1.2 0.1 0"><freejoint/><geom type="box" size="0.7 0.5 0.5" mass="300"/></body>
+<body name="target" pos="1.2 0.1 0"><freejoint/>
+  <geom type="box" size="0.7 0.5 0.5" mass="300"/></body>
 </worldbody><equality><weld name="dock" body1="chaser" body2="target" active="false"/></equality>
 </mujoco>"""
 

@@ -58,7 +58,8 @@ def test_doubling_mass_and_inertia_halves_angular_acceleration(backend):
         torque = scene.add_torque_actuator("wheel", block.get_origin())
         torque.torque_in_msg.subscribe_to(constant(TorqueAtSiteMsg, torque_S=[1.0, -2.0, 3.0]))
         block.mass_properties_in_msg.subscribe_to(constant(
-            MassPropertiesMsg, mass=100 * factor, c_B=[0, 0, 0], I_B=np.diag([10, 20, 30]) * factor))
+            MassPropertiesMsg, mass=100 * factor, c_B=[0, 0, 0],
+            I_B=np.diag([10, 20, 30]) * factor))
         simulation(scene, 1.0).initialize()
         rates.append(scene.derivative(0.0, scene.y.copy())[scene.nv + 3 : scene.nv + 6].copy())
     np.testing.assert_allclose(rates[1], rates[0] / 2, rtol=1e-9)
@@ -110,8 +111,10 @@ def test_analytic_mass_matrix(backend, kind, axis):
 
 
 TWO_HUBS = """<mujoco><worldbody>
-<body name="a" pos="1 0 0"><freejoint/><inertial pos="0.1 0.2 -0.1" mass="10" diaginertia="1 2 3"/></body>
-<body name="b" pos="-4 2 1"><freejoint/><inertial pos="-0.3 0 0.2" mass="30" diaginertia="3 2 1"/></body>
+<body name="a" pos="1 0 0"><freejoint/>
+  <inertial pos="0.1 0.2 -0.1" mass="10" diaginertia="1 2 3"/></body>
+<body name="b" pos="-4 2 1"><freejoint/>
+  <inertial pos="-0.3 0 0.2" mass="30" diaginertia="3 2 1"/></body>
 </worldbody></mujoco>"""
 
 

@@ -9,8 +9,10 @@ MU = 3.986004415e14
 
 
 @pytest.mark.parametrize("oe", [
-    OrbitalElements(10000e3, 0.01, np.radians(33.3), np.radians(48.2), np.radians(347.8), np.radians(85.3)),
-    OrbitalElements(26560e3, 0.7, np.radians(63.4), np.radians(120.0), np.radians(270.0), np.radians(10.0)),
+    OrbitalElements(10000e3, 0.01, np.radians(33.3), np.radians(48.2),
+                    np.radians(347.8), np.radians(85.3)),
+    OrbitalElements(26560e3, 0.7, np.radians(63.4), np.radians(120.0),
+                    np.radians(270.0), np.radians(10.0)),
 ])
 def test_round_trip(oe):
     r, v = elements_to_rv(MU, oe)

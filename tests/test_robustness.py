@@ -93,12 +93,14 @@ def test_malformed_xml_passes_mujocos_message_with_file_and_line(tmp_path):
     broken = HINGE.format(actuator="").replace("</body>", "", 1)  # <body> never closed
     path = tmp_path / "broken.xml"
     path.write_text(broken)
-    with pytest.raises(VehicleFileError, match=r"(?s)broken\.xml: .*MISMATCHED_ELEMENT.*Line number=\d+"):
+    with pytest.raises(VehicleFileError,
+                       match=r"(?s)broken\.xml: .*MISMATCHED_ELEMENT.*Line number=\d+"):
         Scene.from_file(path)
     with pytest.raises(VehicleFileError, match=r"(?s)<string>: .*Line number=\d+"):
         Scene.from_xml_string(broken)
     bad_attr = HINGE.format(actuator="").replace('axis="0 0 1"', 'axis="0 zero 1"')
-    with pytest.raises(VehicleFileError, match=r"(?s)bad format in attribute 'axis'.*'joint', line 4"):
+    with pytest.raises(VehicleFileError,
+                       match=r"(?s)bad format in attribute 'axis'.*'joint', line 4"):
         Scene.from_xml_string(bad_attr)
     with pytest.raises(VehicleFileError, match=r"(?s)unrecognized element.*'bodyy', line 3"):
         Scene.from_xml_string(HINGE.format(actuator="").replace('<body name="base">',
@@ -167,7 +169,8 @@ def test_duplicate_actuator_names():
                                 '<motor name="m" site="tip"/></actuator>')
     with pytest.raises(VehicleFileError, match=r"(?s)repeated name 'm' in actuator.*line \d+"):
         Scene.from_xml_string(xml)
-    scene = Scene.from_xml_string(HINGE.format(actuator='<actuator><motor name="m" joint="spin"/></actuator>'))
+    motor = '<actuator><motor name="m" joint="spin"/></actuator>'
+    scene = Scene.from_xml_string(HINGE.format(actuator=motor))
     joint = scene.get_body("base").get_scalar_joint("spin")
     with pytest.raises(ConfigurationError, match=r"an actuator named 'm' exists already"):
         scene.add_joint_single_actuator("m", joint)
@@ -240,7 +243,8 @@ def test_payload_attribute_assignment_is_checked():
         msg.payload.r_BN_N = [1.0, 2.0, np.nan]
     with pytest.raises(MessageError, match=r"FrameStateMsg\.Payload\.v_BN_N: non-finite"):
         FrameStateMsg.Payload(v_BN_N=[np.inf, 0.0, 0.0])
-    with pytest.raises(MessageError, match=r"ScalarJointStateMsg\.Payload\.state: expected numbers"):
+    with pytest.raises(MessageError,
+                       match=r"ScalarJointStateMsg\.Payload\.state: expected numbers"):
         ScalarJointStateMsg.Payload(state="x")
     with pytest.raises(AttributeError, match=r"no field 'r'"):
         msg.payload.r = 1.0
@@ -336,7 +340,8 @@ def test_models_the_script_drops_stay_alive_while_the_simulation_lives(backend):
 
 def test_message_dropped_while_an_input_reads_it():
     sim, scene = _rw_sim()
-    act = scene.add_joint_single_actuator("rw1Act", scene.get_body("rw1").get_scalar_joint("rw1Spin"))
+    act = scene.add_joint_single_actuator(
+        "rw1Act", scene.get_body("rw1").get_scalar_joint("rw1Spin"))
     msg = SingleActuatorMsg("script.torque")
     msg.write(time=0.0, input=0.05)
     act.actuator_in_msg.subscribe_to(msg)
@@ -403,7 +408,8 @@ class NaNTorque(Model):
 
 def _nan_sim(backend, in_dynamics_task):
     sim, scene = _rw_sim(backend)
-    act = scene.add_joint_single_actuator("rw1Act", scene.get_body("rw1").get_scalar_joint("rw1Spin"))
+    act = scene.add_joint_single_actuator(
+        "rw1Act", scene.get_body("rw1").get_scalar_joint("rw1Spin"))
     bad = NaNTorque(0.35)
     act.actuator_in_msg.subscribe_to(bad.torque_out_msg)
     if in_dynamics_task:
@@ -590,6 +596,7 @@ def test_a_day_in_orbit(backend):
     result = fly(backend, 24)
     print(f"\n{backend}: 24 h in {result['wall_s']:.1f} s wall, {result['evaluations']} "
           f"evaluations, |q|-1 <= {result['quat_norm_err']:.1e}, energy drift "
-          f"{result['energy_rel_err']:.1e}, memory +{result['current_end'] - result['current_1h']} B "
+          f"{result['energy_rel_err']:.1e}, "
+          f"memory +{result['current_end'] - result['current_1h']} B "
           f"(peak +{result['peak_after_1h'] - result['current_1h']} B) after hour 1")
     check_orbit(result, 24)

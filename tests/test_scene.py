@@ -22,7 +22,8 @@ PANELS = """
   <geom type="box" size="1 0.8 0.6" density="500"/>
   <body name="left" pos="1 0 0"><joint name="left_hinge" type="hinge" axis="0 1 0"/>
     <geom type="box" pos="0.8 0 0" size="0.8 0.4 0.02" density="300"/></body>
-  <body name="right" pos="-1 0 0" euler="0 0 180"><joint name="right_hinge" type="hinge" axis="0 1 0"/>
+  <body name="right" pos="-1 0 0" euler="0 0 180">
+    <joint name="right_hinge" type="hinge" axis="0 1 0"/>
     <geom type="box" pos="0.8 0 0" size="0.8 0.4 0.02" density="300"/></body>
 </body></worldbody></mujoco>"""
 

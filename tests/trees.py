@@ -39,7 +39,8 @@ def _geoms(rng: np.random.Generator) -> str:
     box = rng.uniform(0.05, 0.4, size=3)
     capsule = (rng.uniform(0.02, 0.1), rng.uniform(0.1, 0.5))
     return (
-        f'<geom type="box" size="{_fmt(box)}" pos="{_fmt(rng.normal(scale=0.3, size=3))}" density="{rng.uniform(100, 3000):.17g}"/>'
+        f'<geom type="box" size="{_fmt(box)}" pos="{_fmt(rng.normal(scale=0.3, size=3))}" '
+        f'density="{rng.uniform(100, 3000):.17g}"/>'
         f'<geom type="capsule" size="{_fmt(capsule)}" pos="{_fmt(rng.normal(scale=0.3, size=3))}" '
         f'euler="{_fmt(rng.uniform(-90, 90, size=3))}" density="{rng.uniform(100, 3000):.17g}"/>'
     )
@@ -51,9 +52,12 @@ def _joint(rng: np.random.Generator, name: str, jtype: str) -> str:
         axis = np.eye(3)[rng.integers(3)] if rng.random() < 0.3 else rng.normal(size=3)
         attrs.append(f'axis="{_fmt(axis)}"')
         if rng.random() < 0.3:
-            attrs.append(f'ref="{rng.uniform(-20, 20) if jtype == "hinge" else rng.uniform(-0.2, 0.2):.17g}"')
+            ref = rng.uniform(-20, 20) if jtype == "hinge" else rng.uniform(-0.2, 0.2)
+            attrs.append(f'ref="{ref:.17g}"')
         if rng.random() < 0.5:
-            lo, hi = np.sort(rng.uniform(-120, 120, size=2) if jtype == "hinge" else rng.uniform(-1, 1, size=2))
+            draws = (rng.uniform(-120, 120, size=2) if jtype == "hinge"
+                     else rng.uniform(-1, 1, size=2))
+            lo, hi = np.sort(draws)
             attrs.append(f'range="{lo:.17g} {hi:.17g}"')
     attrs.append(f'armature="{rng.uniform(0, 0.5):.17g}"')
     attrs.append(f'damping="{rng.uniform(0, 2):.17g}"')
@@ -67,7 +71,8 @@ def random_tree_xml(n_bodies: int, seed: int, free_root: bool = True, n_roots: i
     welded to the world (static, with mass) and the others hang on hinges.
     """
     rng = np.random.default_rng(seed)
-    parent = [-1] * n_roots + [int(rng.integers(max(0, i - 6), i)) for i in range(n_roots, n_bodies)]
+    parent = [-1] * n_roots + [
+        int(rng.integers(max(0, i - 6), i)) for i in range(n_roots, n_bodies)]
     children: dict[int, list[int]] = {i: [] for i in range(-1, n_bodies)}
     for i, p in enumerate(parent):
         children[p].append(i)
@@ -93,16 +98,19 @@ def random_tree_xml(n_bodies: int, seed: int, free_root: bool = True, n_roots: i
 
     def body(i: int) -> str:
         quat = rng.normal(size=4)
-        parts = [f'<body name="b{i}" pos="{_fmt(rng.normal(scale=0.5, size=3))}" quat="{_fmt(quat)}">']
+        parts = [f'<body name="b{i}" pos="{_fmt(rng.normal(scale=0.5, size=3))}" '
+                 f'quat="{_fmt(quat)}">']
         parts += joints_of(i)
         parts.append(_inertial(rng) if rng.random() < 0.7 else _geoms(rng))
         for k in range(int(rng.integers(0, 3))):
             parts.append(
-                f'<site name="s{i}_{k}" pos="{_fmt(rng.normal(scale=0.3, size=3))}" quat="{_fmt(rng.normal(size=4))}"/>'
+                f'<site name="s{i}_{k}" pos="{_fmt(rng.normal(scale=0.3, size=3))}" '
+                f'quat="{_fmt(rng.normal(size=4))}"/>'
             )
         parts += [body(c) for c in children[i]]
         parts.append("</body>")
         return "\n".join(parts)
 
     tree = "\n".join(body(r) for r in children[-1])
-    return f"<mujoco>\n<option gravity='0 0 -9.81'/>\n<worldbody>\n{tree}\n</worldbody>\n</mujoco>\n"
+    return (f"<mujoco>\n<option gravity='0 0 -9.81'/>\n"
+            f"<worldbody>\n{tree}\n</worldbody>\n</mujoco>\n")
