@@ -138,6 +138,14 @@ def xml_actuators(scene: Scene) -> list[SingleActuator]:
     return acts
 
 
+def _load_frame(act: SingleActuator | ForceActuator | InertialForceActuator | TorqueActuator
+                | ForceTorqueActuator) -> Frame:
+    """The frame a load acts at (a SingleActuator here is a site motor)."""
+    if act.frame is None:  # LoadTable puts joint actuators (no frame) in their own table
+        raise RuntimeError(f"{act.name} is a joint actuator, not a frame load")
+    return act.frame
+
+
 def _ctrl_bounds(acts: list[SingleActuator]) -> tuple[np.ndarray, np.ndarray]:
     lo = np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts], dtype=float)
     hi = np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts], dtype=float)
@@ -189,7 +197,7 @@ class LoadTable:
                  + [_k.LOAD_INERTIAL_FORCE] * len(self._inertial))
         by_kind = site + self._force + self._torque + self._inertial
         self.load_kind = np.array(kinds, dtype=np.int64)
-        self.load_frame = np.array([a.frame.index for a in by_kind], dtype=np.int64)
+        self.load_frame = np.array([_load_frame(a).index for a in by_kind], dtype=np.int64)
         self.load_gear = np.zeros((len(by_kind), 6))
         self.load_gear[: len(site)] = np.array([a.gear for a in site]).reshape(-1, 6)
         self.load_lo = np.full(len(by_kind), -np.inf)

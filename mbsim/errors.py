@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from mbsim.messages import Field
 
 
 class MbsimError(Exception):
@@ -91,7 +95,7 @@ def unknown_name(kind: str, name: str, available: Iterable[str]) -> UnknownNameE
     return UnknownNameError(f"unknown {kind} {name!r}; {hint}")
 
 
-def unknown_field(msg_name: str, name: str, fields: Iterable[object]) -> str:
+def unknown_field(msg_name: str, name: str, fields: Iterable[Field]) -> str:
     """The text of an error about a field ``name`` that a message type lacks: its fields."""
     names = ", ".join(f.name for f in fields)
     return f"{msg_name} has no field {name!r}; its fields are: {names}"

@@ -346,6 +346,8 @@ class ExplicitRungeKutta(Integrator):
 
     def _error_norm(self, h: float) -> float:
         """Max-norm of the scaled error estimate; ``self._err`` keeps the components."""
+        if self.E is None:  # step() returns before this for methods without error weights
+            raise ConfigurationError(f"{type(self).__name__} has no error weights E")
         return _k.scaled_error(self.E, self._K, h, self._scale, self._err)
 
     def propagate(self, system: OdeSystem, t0: float, t1: float, y: np.ndarray) -> None:
@@ -371,6 +373,9 @@ class ExplicitRungeKutta(Integrator):
             return
         h_cap = t1 - t0 if self.max_step is None else min(self.max_step, t1 - t0)
         h = min(self.h_next or h_cap, h_cap)
+        if self.error_order is None:
+            raise ConfigurationError(
+                f"{type(self).__name__} is adaptive: it must set error_order")
         exponent = -1.0 / (self.error_order + 1)
         t, out = t0, self._y_tmp
         while True:
@@ -378,6 +383,9 @@ class ExplicitRungeKutta(Integrator):
             last = h >= remaining * (1.0 - 1e-12)
             h_step = remaining if last else h
             err = self.step(system, t, y, h_step, out)
+            if err is None:
+                raise ConfigurationError(
+                    f"{type(self).__name__} is adaptive: its step() must return the error norm")
             floor = max(self.min_step, 8 * math.ulp(max(abs(t), 1.0)))
             if err > 1.0 and self._event_only and h_step * max(
                     self.min_factor, self.safety * err ** exponent) < floor:

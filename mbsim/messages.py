@@ -24,7 +24,7 @@ import math
 import weakref
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeAlias
 
 import numpy as np
 
@@ -91,6 +91,8 @@ class Payload:
     _fields: ClassVar[tuple[Field, ...]] = ()
     _msg_name: ClassVar[str] = "Message"
     __slots__ = ("_arrays", "_label")
+    _arrays: dict[str, np.ndarray]
+    _label: str
 
     def __init__(self, _arrays: dict[str, np.ndarray] | None = None, _label: str | None = None,
                  **values: Any):
@@ -122,6 +124,11 @@ class Payload:
     def __repr__(self) -> str:
         body = ", ".join(f"{f.name}={self._arrays[f.name].tolist()}" for f in self._fields)
         return f"{self._msg_name}.Payload({body})"
+
+
+#: :class:`Payload`, for annotations inside :class:`Message`, where the name
+#: ``Payload`` is the message type's own payload class.
+_AnyPayload: TypeAlias = Payload
 
 
 def _as_float_array(value: Any, what: str) -> np.ndarray:
@@ -172,7 +179,8 @@ class Message:
         weakref.finalize(self, _ARENA.release, self._block_id, self._offset, self._size)
 
     # -- writing -------------------------------------------------------------
-    def write(self, payload: Payload | None = None, time: float = 0.0, **values: Any) -> None:
+    def write(self, payload: _AnyPayload | None = None, time: float = 0.0,
+              **values: Any) -> None:
         """Copy ``payload`` and/or keyword field values in, and stamp ``time`` (s).
 
         Shapes and finiteness are checked; the error names the message and field.
@@ -237,7 +245,7 @@ class Message:
     def is_written(self) -> bool:
         return not math.isnan(self.buffer[0])
 
-    def read(self) -> Payload:
+    def read(self) -> _AnyPayload:
         """The payload (views into this message's slot)."""
         return self.payload
 
@@ -324,21 +332,32 @@ class InMsg:
 
     def require_written(self) -> None:
         """Raise if the input is unlinked (and required) or its message was never written."""
+        self._written_source()
+
+    def _written_source(self) -> Message:
+        """:attr:`source`, checked as :meth:`require_written` describes."""
         self.check()
         src = self.source
+        if src is None:  # check() raised already: a required input that is not linked
+            raise UnlinkedInputError(f"input {self.label} is not linked")
         if not src.is_written():
             raise NotWrittenError(
                 f"input {self.label} reads {src.name!r}, which was never written: "
                 f"its writer must run before {self.label.split('.')[0]} "
                 f"(give the writer a higher priority or write the message first)")
+        return src
 
     def read(self) -> Payload:
         """The linked message's payload (views; copy if you keep values)."""
         if self._checked:
-            return self._source.payload if self._source is not None else self._default.payload
-        self.require_written()
+            if self._source is not None:
+                return self._source.payload
+            if self._default is None:  # _checked: linked, or optional with a default
+                raise UnlinkedInputError(f"input {self.label} is not linked")
+            return self._default.payload
+        src = self._written_source()
         self._checked = True
-        return self.source.payload
+        return src.payload
 
     def __repr__(self) -> str:
         src = self._source.name if self._source is not None else None
@@ -364,12 +383,16 @@ class MessageGroup:
         self.rebind()
 
     def rebind(self) -> None:
-        msgs = [m.source if isinstance(m, InMsg) else m for m in self._items]
-        if any(m is None for m in msgs):
+        sources = [m.source if isinstance(m, InMsg) else m for m in self._items]
+        msgs = [m for m in sources if m is not None]
+        if len(msgs) != len(sources):
             bad = [m.label for m in self._items if isinstance(m, InMsg) and m.source is None]
             raise UnlinkedInputError(f"unlinked inputs: {', '.join(bad)}")
         self.messages = msgs
         n = len(msgs)
+        #: (block, rows, element indices, time indices, first-element indices) per block
+        self._plans: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+        self._shape: tuple[int, ...]
         if n == 0:
             self._shape = (0,)
             self._plans = []

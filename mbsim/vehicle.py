@@ -339,7 +339,7 @@ class VehicleDescription:
         )
 
     def _table(self, kind: str) -> tuple[str, ...]:
-        tables = {
+        tables: dict[str, BodyTable | JointTable | SiteTable | ActuatorTable | EqualityTable] = {
             "body": self.bodies,
             "joint": self.joints,
             "site": self.sites,

@@ -253,7 +253,7 @@ def _rw_motor_torque(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) 
     arena[I[3]] = t
 
 
-if numba.config.DISABLE_JIT:
+if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # set at import from the environment
     # NUMBA_DISABLE_JIT=1 runs the kernels as Python (to debug them step by
     # step), where an intrinsic cannot run: the same view through ctypes.
     def _floats_at(address: int, n: int) -> np.ndarray:
@@ -270,7 +270,8 @@ else:
     @jit_inline
     def _floats_at(address: int, n: int) -> np.ndarray:
         """The n float64 at ``address`` (storage outside the arena), as a (n,) view."""
-        return carray(_float_pointer(address), (n,))
+        # mypy sees the intrinsic's (typingctx, address): the compiler supplies typingctx
+        return carray(_float_pointer(address), (n,))  # type: ignore[call-arg]
 
 
 @jit

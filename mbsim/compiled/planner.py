@@ -41,6 +41,7 @@ per-write recorder, or whose messages lie in another arena block, runs alone
 
 from __future__ import annotations
 
+import builtins
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -155,7 +156,7 @@ class CompiledUpdate:
             self.params.extend(np.asarray(v, dtype=float).reshape(-1).tolist())
         return self
 
-    def block(self) -> int | None:
+    def block(self) -> builtins.int | None:  # builtins: the method int() shadows the type
         """The arena block of every message addressed (``ANY_BLOCK`` if none);
         None if they span several."""
         blocks = {m._block_id for m in self.messages}
@@ -265,15 +266,18 @@ class OwnUpdate:
     def __call__(self, t: float) -> None:
         if self._version != wiring_version() or self._build != _builds[0]:
             self._rebuild()
+        program = self._program
+        if program is None:  # _rebuild() builds it: the first call finds no version
+            raise RuntimeError(f"{getattr(self.model, 'name', self.model)}: no program built")
         if self._staged:
-            staging = self._program.arena
+            staging = program.arena
             for buffer, where in self._staged:
                 staging[where] = buffer
-            self._program(t)
+            program(t)
             for buffer, where in self._staged:
                 buffer[:] = staging[where]
         else:
-            self._program(t)
+            program(t)
         for msg in self._recorded:
             for rec in msg._recorders:
                 rec._on_write(msg)
@@ -352,13 +356,13 @@ class ModelSequence:
             ublock = update.block() if update is not None else None
             if update is not None and ublock is None:
                 where, reason = ALONE, "its messages lie in several arena blocks (staged)"
-            if ublock is not None and _join(block, ublock) is not None:
+            if update is not None and ublock is not None and _join(block, ublock) is not None:
                 run.append((model, update))
                 block = _join(block, ublock)
                 continue
             self._close(run, block)
             run, block = [], ANY_BLOCK
-            if ublock is not None:
+            if update is not None and ublock is not None:
                 run, block = [(model, update)], ublock
             else:
                 self.calls.append(model.update)
@@ -368,6 +372,8 @@ class ModelSequence:
     def _close(self, run: list[tuple[Any, CompiledUpdate]], block: int | None) -> None:
         if not run:
             return
+        if block is None:  # build() joins a model to a run only when their blocks join
+            raise RuntimeError("a fused run of models spans several arena blocks")
         program = _Program([m for m, _ in run], [u for _, u in run], block, self._changes)
         self.programs.append(program)
         self.calls.append(program)
@@ -474,9 +480,10 @@ def combine(sequences: Sequence[ModelSequence]) -> tuple | None:
         for program in seq.programs:
             models.extend(program.models)
             updates.extend(program.updates)
-            block = _join(block, program.block)
-            if block is None:
+            joined = _join(block, program.block)
+            if joined is None:
                 return None
+            block = joined
         stops.append(len(updates))
     program = _Program(models, updates, block)
     return (program.args, np.array(firsts, dtype=np.int64), np.array(stops, dtype=np.int64),

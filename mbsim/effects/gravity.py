@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -43,13 +44,25 @@ from mbsim.messages import (
 )
 from mbsim.model import Model
 
+if TYPE_CHECKING:
+    from mbsim.actuators import InertialForceActuator
+    from mbsim.handles import Body
+
 __all__ = ["NBodyGravity"]
+
+
+class _GravityField(Protocol):
+    """What a gravity source's model needs (e.g. a ``gravity_models.GravityModel``)."""
+
+    def acceleration(self, r_PS_N: np.ndarray) -> np.ndarray:
+        """Acceleration (m/s^2), shape (n, 3), at the points r_PS_N (n, 3)."""
+        ...
 
 
 @dataclass
 class _Source:
     name: str
-    model: object  # has acceleration(r_PS_N: (n, 3)) -> (n, 3)
+    model: _GravityField
     position: Callable[[float], np.ndarray] | None  # r_SN_N(t) (3,); None: the central body
 
 
@@ -67,7 +80,7 @@ class NBodyGravity(Model):
         self.target_mass_in_msgs: list[InMsg] = []
         self.force_out_msgs: list[InertialForceAtSiteMsg] = []
 
-    def add_gravity_source(self, name: str, model: object, is_central_body: bool = False,
+    def add_gravity_source(self, name: str, model: _GravityField, is_central_body: bool = False,
                            position: Callable[[float], np.ndarray] | None = None) -> None:
         """Add a source. The central body sits at N's origin; any other source
         needs ``position(t) -> r_SN_N`` (m, shape (3,)), e.g. from an ephemeris."""
@@ -88,7 +101,7 @@ class NBodyGravity(Model):
                                      "position=callable(t) -> r_SN_N")
         self._sources.append(_Source(name, model, position))
 
-    def add_gravity_target(self, name: str, body: object) -> object:
+    def add_gravity_target(self, name: str, body: Body) -> InertialForceActuator:
         """Apply gravity at ``body``'s centre of mass; returns the scene force actuator."""
         if name in self.target_names:
             raise ConfigurationError(f"{self.name} has a gravity target named {name!r} already")
@@ -126,10 +139,11 @@ class NBodyGravity(Model):
         """One point-mass (Listing 5) or zonal source; several sources run in Python."""
         if not self.force_out_msgs:
             return PythonOnly("it has no gravity targets")
-        if self._point_mass is None and self._zonal is None:
+        point_mass, zonal = self._point_mass, self._zonal
+        if point_mass is None and zonal is None:
             return PythonOnly("it has several gravity sources, or one that is neither "
                               "point-mass nor zonal; one such source is compiled")
-        op = OP_POINT_MASS_GRAVITY if self._point_mass is not None else OP_ZONAL_GRAVITY
+        op = OP_POINT_MASS_GRAVITY if point_mass is not None else OP_ZONAL_GRAVITY
         cu = CompiledUpdate(op, self).int(len(self.force_out_msgs))
         for inp in self.target_state_in_msgs:
             cu.field(inp, "r_BN_N")
@@ -139,9 +153,11 @@ class NBodyGravity(Model):
             cu.field(msg, "force_N")
         for msg in self.force_out_msgs:
             cu.stamp(msg)
-        if self._point_mass is not None:
-            return cu.floats(self._point_mass.mu)
-        return cu.floats(self._zonal.kernel_params())
+        if point_mass is not None:
+            return cu.floats(point_mass.mu)
+        if zonal is None:  # excluded above: one of the two is set
+            raise RuntimeError(f"{self.name}: no compiled gravity source")
+        return cu.floats(zonal.kernel_params())
 
     def acceleration(self, t: float, r_PN_N: np.ndarray) -> np.ndarray:
         """Gravitational acceleration (m/s^2) in N at points r_PN_N (n, 3)."""
@@ -160,14 +176,15 @@ class NBodyGravity(Model):
     def update(self, t: float) -> None:
         if not self.force_out_msgs:
             return
-        if self._point_mass is not None or self._zonal is not None:
+        point_mass, zonal = self._point_mass, self._zonal
+        if point_mass is not None or zonal is not None:
             slots = self._slots
             if slots.needs_pull:
                 slots.pull()
-            if self._point_mass is not None:
-                point_mass_forces(self._point_mass.mu, slots.array, *self._point_args, t)
-            else:
-                zonal_forces(self._zonal.kernel_params(), slots.array, *self._point_args, t)
+            if point_mass is not None:
+                point_mass_forces(point_mass.mu, slots.array, *self._point_args, t)
+            elif zonal is not None:
+                zonal_forces(zonal.kernel_params(), slots.array, *self._point_args, t)
             if slots.needs_push:
                 slots.push()
             return

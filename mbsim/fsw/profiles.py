@@ -224,10 +224,13 @@ class ProfileInterpolator(Model):
 
     def compiled_update(self) -> CompiledUpdate | PythonOnly:
         """The library's profiles; a user's Profile subclass runs in Python."""
-        if type(self.profile) not in (TrapezoidalProfile, CubicProfile):
-            return PythonOnly(f"its profile is a {type(self.profile).__name__}; only "
+        profile = self.profile
+        # (Both are _KernelProfile: isinstance only tells the type checker so.)
+        if (type(profile) not in (TrapezoidalProfile, CubicProfile)
+                or not isinstance(profile, _KernelProfile)):
+            return PythonOnly(f"its profile is a {type(profile).__name__}; only "
                               "TrapezoidalProfile and CubicProfile have kernels")
-        op, params = self.profile._kernel()
+        op, params = profile._kernel()
         out = self.interpolated_out_msg
         cu = CompiledUpdate(op, self).int(self.derivative)
         return cu.field(out, "state").stamp(out).floats(params)
