@@ -5,7 +5,8 @@ forms of tests/test_fsw_*.py."""
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,12 +16,18 @@ from mbsim.compiled.planner import ModelSequence
 from mbsim.effects.gravity import NBodyGravity
 from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
 from mbsim.errors import NotWrittenError, UnlinkedInputError
-from mbsim.fsw import (AttitudeTrackingError, InertialPointing, MrpFeedback, RwMotorTorque,
-                       SimpleNav)
+from mbsim.fsw import AttitudeTrackingError, InertialPointing, MrpFeedback, RwMotorTorque, SimpleNav
 from mbsim.fsw.adapters import ScalarJointStatesToRWSpeed
-from mbsim.fsw.messages import (AttGuidMsg, AttRefMsg, CmdTorqueBodyMsg, NavAttMsg,
-                                RWArrayConfigMsg, RWAvailabilityMsg, RWSpeedMsg,
-                                VehicleConfigMsg)
+from mbsim.fsw.messages import (
+    AttGuidMsg,
+    AttRefMsg,
+    CmdTorqueBodyMsg,
+    NavAttMsg,
+    RWArrayConfigMsg,
+    RWAvailabilityMsg,
+    RWSpeedMsg,
+    VehicleConfigMsg,
+)
 from mbsim.messages import FrameStateMsg, InMsg, Message, ScalarJointStateMsg
 from mbsim.model import Model
 
@@ -241,8 +248,8 @@ def test_point_mass_gravity_in_the_dynamics_task():
     bodies[0].set_velocity([0.0, 7.5e3, 0.0])
     sim.run(2.0)
     assert scene._dynamics_sequence.program_args() is not None  # it ran compiled
-    for body, inp, mass, force in zip(bodies, grav.target_state_in_msgs,
-                                      grav.target_mass_in_msgs, grav.force_out_msgs):
+    for _, inp, mass, force in zip(bodies, grav.target_state_in_msgs,
+                                   grav.target_mass_in_msgs, grav.force_out_msgs):
         r = inp.read().r_BN_N
         expected = -MU_EARTH * mass.read().mass * r / np.linalg.norm(r) ** 3
         np.testing.assert_allclose(force.read().force_N, expected, rtol=1e-15)
