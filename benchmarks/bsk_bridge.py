@@ -22,6 +22,7 @@ import time
 from typing import Any
 
 import numpy as np
+
 from bsk_common import run  # noqa: F401  (one sim.ExecuteSimulation to the duration)
 from common import Unavailable, build_setup, load_example, run_parameter
 

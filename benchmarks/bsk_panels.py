@@ -31,6 +31,7 @@ import math
 from typing import Any
 
 import numpy as np
+
 from bsk_common import run as _run_to
 from common import MODELS
 

@@ -10,12 +10,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from trees import random_tree_xml
 
 from mbsim.backends import get_backend_class
 from mbsim.errors import ConfigurationError, UnknownNameError, VehicleFileError
 from mbsim.validate import describe_model, format_report, random_state, validate_model
 from mbsim.vehicle import load_mjcf, load_vehicle
+
+from trees import random_tree_xml
 
 MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles"
 PAPER = ["arm_thrusters.xml", "branching_panels.xml", "reaction_wheels.xml"]

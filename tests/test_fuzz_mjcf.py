@@ -25,11 +25,12 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from trees import random_tree_xml
 
 from mbsim import MbsimError, Scene, Simulation, SingleActuatorMsg
 from mbsim.errors import UnsupportedFeatureError
 from mbsim.validate import validate_model
+
+from trees import random_tree_xml
 
 BACKENDS = ("mujoco", "pinocchio")
 _NUMBER_ATTR = re.compile(r'\b(pos|quat|mass|fullinertia|size|axis|range|armature|damping|ref|'
