@@ -24,7 +24,7 @@ from mbsim.compiled.layouts import (
     Shift,
     SolveTail,
 )
-from mbsim.compiled.planner import NO_PROGRAM
+from mbsim.compiled.planner import NO_PROGRAM, PythonOnly
 from mbsim.dynamic_object import NS_PER_S
 from mbsim.errors import IntegrationError
 from mbsim.messages import wiring_version
@@ -63,6 +63,7 @@ class ScenePlan:
         self._scene = scene
         self.args: KernelArgs | None = None
         self._compiled: Any = None  # the backend's compiled scene, or None
+        self._reason: str | None = None  # why _compiled is None (python_reason)
         #: How Scene.derivative evaluates, and until when (evaluation_plan), or None.
         self.evaluation: tuple | None = None
         # The integrator arrays of the last compiled interval; placeholders of the
@@ -96,14 +97,35 @@ class ScenePlan:
         # One compiled call per evaluation (or per fixed-step interval) where the
         # backend offers it and nothing needs Python between its phases.
         # (Model-owned states need nothing: their models write their rates.)
-        plain = not (sc._mass_inputs.active or ks.needs_push or ls.needs_pull or ls.needs_push)
+        if sc._mass_inputs.active:
+            self._reason = "a body's mass properties are set by message (mass inputs)"
+        elif ks.needs_push or ls.needs_pull or ls.needs_push:
+            self._reason = ("the scene's messages lie in more than one arena block, or a "
+                            "per-write recorder records a kinematics output")
+        else:
+            self._reason = None
         com = (sc._origin, sc._origin_v, np.array([be.total_mass()]),
                sc.com_state_out_msg.buffer)
         constraints = (cons.active, cons.rows, cons.buffers,
                        np.zeros((max(1, len(cons.buffers.unit)), nv)), cons.solve_tail)
-        self._compiled = (be.compiled_scene(jl.galilean, shift, publish, loads, com, constraints)
-                          if plain else None)
+        compiled = (None if self._reason else
+                    be.compiled_scene(jl.galilean, shift, publish, loads, com, constraints))
+        if isinstance(compiled, PythonOnly):
+            self._reason, compiled = compiled.reason, None
+        elif compiled is None and self._reason is None:
+            self._reason = f"the {be.name} backend has no fused path"
+        self._compiled = compiled
         return self.args
+
+    def python_reason(self) -> str | None:
+        """Why the scene's evaluations compose the backend's service calls in
+        Python instead of running its fused scene (:mod:`mbsim.backends.fused`),
+        e.g. ``"NUMBA_DISABLE_JIT=1: no fused path"``; None when they run fused."""
+        if self.args is None:
+            self.kernel_args()
+        if not compiled_updates.enabled:
+            return "mbsim.compiled.enabled = False"
+        return self._reason
 
     def compiled_program(self, split: bool = False) -> tuple | None:
         """The compiled scene and the dynamics-task program's arguments, when the

@@ -6,10 +6,12 @@ the fused scenes of the MuJoCo and Pinocchio backends declare what they offer.""
 from __future__ import annotations
 
 import mujoco
+import numba
 import numpy as np
 import pytest
 
 from examples import rw_attitude_control as rw
+import mbsim.compiled as compiled
 from mbsim import backends
 from mbsim.backends.base import MultibodyBackend
 from mbsim.backends.fused import FusedScene, PropagatesRk, Publishes, RunsTicks
@@ -190,6 +192,7 @@ CAPABILITIES = {"propagates_rk": (PropagatesRk, "propagate_rk"),
                 "publishes": (Publishes, "publish"), "runs_ticks": (RunsTicks, "run_ticks")}
 
 
+@pytest.mark.fused
 @pytest.mark.parametrize("name, offered", [("mujoco", {"propagates_rk", "publishes", "runs_ticks"}),
                                            ("pinocchio", {"propagates_rk"})])
 def test_fused_scenes_declare_their_capabilities(name, offered):
@@ -200,3 +203,16 @@ def test_fused_scenes_declare_their_capabilities(name, offered):
         declared = vars(type(fused))[flag]  # on the class itself, not inherited
         assert type(declared) is bool and declared == (flag in offered), flag
         assert isinstance(fused, protocol) is declared is hasattr(fused, method), flag
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "pinocchio"])
+def test_the_plan_says_why_the_scene_runs_in_python(monkeypatch, backend):
+    setup = rw.build(backend)
+    setup["sim"].run(0.2)
+    plan = setup["scene"]._plan
+    if numba.config.DISABLE_JIT:
+        assert plan.python_reason() == "NUMBA_DISABLE_JIT=1: no fused path"
+    else:
+        assert plan.python_reason() is None
+        monkeypatch.setattr(compiled, "enabled", False)
+        assert plan.python_reason() == "mbsim.compiled.enabled = False"

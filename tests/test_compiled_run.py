@@ -212,6 +212,7 @@ def test_random_vehicles_compiled_equals_python(monkeypatch, tmp_path, seed):
         np.testing.assert_array_equal(states[True], states[False], err_msg=backend)
 
 
+@pytest.mark.fused
 def test_compiled_loop_with_tasks_of_different_periods(monkeypatch):
     """Two tasks whose ticks interleave irregularly (0.1 s and 0.25 s; the scene
     propagates to every tick of either): the compiled loop keeps the Python
@@ -237,6 +238,7 @@ def test_compiled_loop_with_tasks_of_different_periods(monkeypatch):
     np.testing.assert_allclose(runs[True][0], np.arange(41) * 0.25, rtol=0, atol=1e-12)
 
 
+@pytest.mark.fused
 @pytest.mark.parametrize("backend, ticks, publish", [("mujoco", True, True),
                                                      ("pinocchio", False, False)])
 def test_compiled_scene_capabilities_are_declared_and_used(monkeypatch, backend, ticks,

@@ -11,12 +11,14 @@ stays valid across processes (raw function addresses would not).
 
 from __future__ import annotations
 
+import ctypes
 import glob
 import math
 import os
 
 import llvmlite.binding as llvm
 import mujoco
+import numba
 import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
@@ -31,7 +33,7 @@ __all__ = ["forward_kinematics", "forward_dynamics", "derivative_bundle", "scene
            "scene_kinematics", "propagate_rk", "run_ticks", "solve_m", "system_com"]
 
 
-def _load_libmujoco() -> None:
+def _load_libmujoco() -> str:
     here = os.path.dirname(mujoco.__file__)
     libs = sorted(glob.glob(os.path.join(here, "libmujoco.so*"))
                   + glob.glob(os.path.join(here, "libmujoco*.dylib"))
@@ -39,18 +41,38 @@ def _load_libmujoco() -> None:
     if not libs:
         raise ImportError(f"mbsim: no libmujoco shared library found in {here}")
     llvm.load_library_permanently(libs[0])
+    return libs[0]
 
 
-_load_libmujoco()
-_mm = types.ExternalFunction("mj_fwdPosition", types.void(types.voidptr, types.voidptr))
-_mv = types.ExternalFunction("mj_fwdVelocity", types.void(types.voidptr, types.voidptr))
-_skip = types.ExternalFunction(
-    "mj_forwardSkip", types.void(types.voidptr, types.voidptr, types.intc, types.intc))
-_solve = types.ExternalFunction(
-    "mj_solveM", types.void(types.voidptr, types.voidptr, types.CPointer(types.float64),
-                            types.CPointer(types.float64), types.intc))
-_full_m = types.ExternalFunction(
-    "mj_fullM", types.void(types.voidptr, types.voidptr, types.CPointer(types.float64)))
+# The C functions the kernels call, by their arguments: p a pointer (mjModel*,
+# mjData*), d a float64 array (its ``.ctypes``), i an int.
+_C_FUNCTIONS = {"mj_fwdPosition": "pp", "mj_fwdVelocity": "pp", "mj_forwardSkip": "ppii",
+                "mj_solveM": "ppddi", "mj_fullM": "ppd"}
+
+
+def _bind_c_functions(library: str) -> tuple:
+    """The functions of :data:`_C_FUNCTIONS`, in its order, as the kernels call them.
+
+    Under ``NUMBA_DISABLE_JIT=1`` numba runs the kernels as Python (to debug
+    them step by step), where an ExternalFunction cannot be called: the same C
+    functions of the same library are then called through ctypes, on the same
+    raw pointers, so that the kernels keep one source and their results.
+    """
+    if numba.config.DISABLE_JIT:
+        lib = ctypes.CDLL(library)
+        kinds = {"p": ctypes.c_void_p, "d": ctypes.c_void_p, "i": ctypes.c_int}
+        bound = []
+        for name, args in _C_FUNCTIONS.items():
+            f = getattr(lib, name)
+            f.restype, f.argtypes = None, [kinds[a] for a in args]
+            bound.append(f)
+        return tuple(bound)
+    kinds = {"p": types.voidptr, "d": types.CPointer(types.float64), "i": types.intc}
+    return tuple(types.ExternalFunction(name, types.void(*(kinds[a] for a in args)))
+                 for name, args in _C_FUNCTIONS.items())
+
+
+_mm, _mv, _skip, _solve, _full_m = _bind_c_functions(_load_libmujoco())
 _STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 

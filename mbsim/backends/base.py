@@ -36,6 +36,7 @@ import numpy as np
 from mbsim.backends.fused import FusedScene
 from mbsim.compiled import scene_kernels as _k
 from mbsim.compiled.layouts import Loads, Publish, Shift
+from mbsim.compiled.planner import PythonOnly
 from mbsim.errors import ConfigurationError, UnsupportedFeatureError
 
 from mbsim.vehicle import VehicleDescription
@@ -331,10 +332,11 @@ class MultibodyBackend(abc.ABC):
         return self.forward_dynamics(loads.tau, loads.frame_wrench)
 
     def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
-                       com: tuple, constraints: tuple) -> FusedScene | None:
+                       com: tuple, constraints: tuple) -> FusedScene | PythonOnly | None:
         """The optional fused fast path for the scene's kernel arguments (see
-        :mod:`mbsim.backends.fused` for them); None: this backend has none, the
-        scene composes the service methods."""
+        :mod:`mbsim.backends.fused` for them); None: this backend has none, a
+        PythonOnly: not for these arguments (its reason says why); the scene
+        then composes the service methods."""
         return None
 
     @abc.abstractmethod

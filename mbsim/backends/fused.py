@@ -7,8 +7,11 @@ A backend that only implements the service contract of
 backend may in addition return, from ``compiled_scene(galilean, shift,
 publish, loads, com, constraints)``, an object satisfying :class:`FusedScene`,
 which does the same work in as few compiled calls as the backend allows
-(``None``, the base class's answer, for a configuration its kernels do not
-cover). The results must be those of the composed path bit for bit.
+(``None``, the base class's answer: the backend has none; a
+:class:`mbsim.compiled.planner.PythonOnly` naming the reason, for a
+configuration its kernels do not cover, or :func:`no_jit`'s when numba runs
+every kernel as Python). ``ScenePlan.python_reason()`` shows the reason. The
+results must be those of the composed path bit for bit.
 
 ``compiled_scene``'s arguments are the scene's kernel argument tuples, arrays
 the scene keeps and the fused scene may keep views of:
@@ -47,9 +50,22 @@ from __future__ import annotations
 
 from typing import Protocol, TypeVar, runtime_checkable
 
+import numba
 import numpy as np
 
-__all__ = ["FusedScene", "PropagatesRk", "Publishes", "RunsTicks"]
+from mbsim.compiled.planner import PythonOnly
+
+__all__ = ["FusedScene", "PropagatesRk", "Publishes", "RunsTicks", "no_jit"]
+
+
+def no_jit() -> PythonOnly | None:
+    """What ``compiled_scene`` returns under ``NUMBA_DISABLE_JIT=1``, else None.
+
+    Numba then runs every kernel as Python (to debug them step by step): the
+    service calls still work, but a fused scene's bundle (a structref) exists
+    only in compiled code, so the scene composes the service calls.
+    """
+    return PythonOnly("NUMBA_DISABLE_JIT=1: no fused path") if numba.config.DISABLE_JIT else None
 
 #: The backend's own bundle type (opaque to the scene).
 BundleT = TypeVar("BundleT")

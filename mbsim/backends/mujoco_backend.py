@@ -18,7 +18,9 @@ import numpy as np
 
 from mbsim.backends import _mujoco_kernels as _k
 from mbsim.backends.base import MultibodyBackend
+from mbsim.backends.fused import no_jit
 from mbsim.compiled.layouts import Loads, Publish, Shift
+from mbsim.compiled.planner import PythonOnly
 from mbsim.errors import ConfigurationError
 
 __all__ = ["MujocoBackend", "smooth_dynamics_model"]
@@ -122,8 +124,8 @@ class MujocoBackend(MultibodyBackend):
                             self.frame_dcm_BF, plain[3], t)
 
     def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
-                       com: tuple, constraints: tuple) -> _CompiledScene:
-        return _CompiledScene(self, galilean, shift, publish, loads, com, constraints)
+                       com: tuple, constraints: tuple) -> _CompiledScene | PythonOnly:
+        return no_jit() or _CompiledScene(self, galilean, shift, publish, loads, com, constraints)
 
     def scene_dynamics(self, loads: Loads) -> np.ndarray:
         plain = self._plain_loads

@@ -46,7 +46,9 @@ import pinocchio as pin
 
 from mbsim.backends import _pinocchio_kernels as _k
 from mbsim.backends.base import MultibodyBackend, quat_to_dcm
+from mbsim.backends.fused import no_jit
 from mbsim.compiled.layouts import Loads, Publish, Shift
+from mbsim.compiled.planner import PythonOnly
 from mbsim.errors import UnsupportedFeatureError
 
 __all__ = ["PinocchioBackend"]
@@ -213,8 +215,8 @@ class PinocchioBackend(MultibodyBackend):
         return self._qacc
 
     def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
-                       com: tuple, constraints: tuple) -> _CompiledScene:
-        return _CompiledScene(self, galilean, shift, publish, loads, constraints)
+                       com: tuple, constraints: tuple) -> _CompiledScene | PythonOnly:
+        return no_jit() or _CompiledScene(self, galilean, shift, publish, loads, constraints)
 
     def mass_matrix(self, out: np.ndarray | None = None) -> np.ndarray:
         if out is None:
