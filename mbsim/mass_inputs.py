@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mbsim.compiled.layouts import MassChecks
 from mbsim.errors import ConfigurationError
 
 if TYPE_CHECKING:
@@ -25,14 +26,15 @@ __all__ = ["MassInputs"]
 class MassInputs:
     """The bodies with linked mass-property inputs, and the states of their rates.
 
-    ``com_moved(body, com_B)`` is called when a body's CoM changed in the backend
-    (the scene moves the body's CoM frame with it).
+    ``changed(body, com_moved)`` is called when a body's mass properties changed
+    in the backend (the scene updates its total mass, and moves the body's CoM
+    frame with a moved CoM).
     """
 
     def __init__(self, backend: MultibodyBackend,
-                 com_moved: Callable[[Body, np.ndarray], None]) -> None:
+                 changed: Callable[[Body, bool], None]) -> None:
         self._backend = backend
-        self._com_moved = com_moved
+        self._changed = changed
         self._absolute: list[Body] = []
         self._states: dict[int, tuple[Body, Any]] = {}
         # Flags of bind, read on the per-evaluation path (plain attributes: cheaper
@@ -67,6 +69,15 @@ class MassInputs:
         self.has_absolute, self.has_rates = bool(self._absolute), bool(self._states)
         self.active = self.has_absolute or self.has_rates
 
+    def checks(self, n_y: int) -> MassChecks:
+        """The absolute inputs as a fused evaluation compares them, for a state of
+        ``n_y`` (the rate inputs are states, which a fused evaluation does not
+        integrate)."""
+        sources = [b.mass_properties_in_msg.source.buffer.ctypes.data for b in self._absolute]
+        return MassChecks(np.array([b.id for b in self._absolute], dtype=np.int64),
+                          np.array(sources, dtype=np.int64), np.zeros(1, dtype=np.int64),
+                          np.zeros(n_y), np.zeros((len(sources), 14)))
+
     def apply(self, t: float) -> None:
         """Every body's current mass properties into the backend."""
         for body in self._absolute:
@@ -85,8 +96,7 @@ class MassInputs:
         if mass == m0 and np.array_equal(com_B, c0) and np.array_equal(inertia, i0):
             return
         be.set_body_mass_properties(body.id, mass, com_B, inertia)
-        if not np.array_equal(com_B, c0):
-            self._com_moved(body, com_B)
+        self._changed(body, not np.array_equal(com_B, c0))
         body.mass_properties_out_msg.write(time=t, mass=mass, c_B=com_B, I_B=inertia)
 
     def write_rates(self) -> None:

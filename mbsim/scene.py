@@ -48,6 +48,7 @@ from mbsim.actuators import (
 from mbsim.backends import get_backend_class
 from mbsim.backends.base import MultibodyBackend
 from mbsim.compiled import scene_kernels as _k
+from mbsim.compiled.layouts import MASS_CHANGED_AFTER, MASS_CHANGED_BEFORE
 from mbsim.dynamic_object import DynamicObject
 from mbsim.errors import ConfigurationError, unknown_name
 from mbsim.handles import Body, Equality, Frame, FreeJoint, ScalarJoint, vector
@@ -146,7 +147,7 @@ class Scene(DynamicObject):
         self._origin, self._origin_v = np.zeros(3), np.zeros(3)
         self._q_shifted, self._v_shifted = np.zeros(self.nq), np.zeros(self.nv)
         self._constraints = JointConstraints(self._layout, self.nv)
-        self._mass_inputs = MassInputs(self.backend, self._com_moved)
+        self._mass_inputs = MassInputs(self.backend, self._mass_changed)
         for act in xml_actuators(self):
             self._actuators[act.name] = act
         eqs = vehicle.equalities
@@ -377,10 +378,11 @@ class Scene(DynamicObject):
                                 np.array([f.pos_F_B for f in frames]).reshape(-1, 3),
                                 np.array([f.quat_FB for f in frames]).reshape(-1, 4))
 
-    def _com_moved(self, body: Body, com_B: np.ndarray) -> None:
+    def _mass_changed(self, body: Body, com_moved: bool) -> None:
+        self._plan.refresh_total_mass()
         frame = self._frames.get(f"{body.name}.com")
-        if frame is not None:  # the CoM frame moves with the CoM
-            frame.pos_F_B = np.array(com_B, dtype=float)
+        if com_moved and frame is not None:  # the CoM frame moves with the CoM
+            frame.pos_F_B = self.backend.body_com_B[body.id].copy()
             self._set_frames()
 
     def _ensure_plan(self) -> None:
@@ -444,7 +446,13 @@ class Scene(DynamicObject):
             seq.run(t)
             checksum = second(bundle, t)
         if not math.isfinite(checksum):
-            self._diagnose_non_finite(t, y)
+            # Or a mass input changed (rare): the Python path applies it, from
+            # where the fused call stopped.
+            stage = self._plan.take_mass_change()
+            if stage == MASS_CHANGED_BEFORE:
+                return super().derivative(t, y)
+            if stage != MASS_CHANGED_AFTER or not math.isfinite(self._after_models(t)):
+                self._diagnose_non_finite(t, y)
         return self.ydot
 
     def run_ticks(self, until_ns: int, schedule: Callable[[], tuple | None]) -> bool:
@@ -454,8 +462,9 @@ class Scene(DynamicObject):
         per-write recorder on the tick outputs. ``schedule()`` gives the tasks
         (None: they are not all compiled) as ``(periods, ticks, firsts, stops,
         program)``, the arguments of ``_mujoco_kernels.run_ticks``; ``ticks``
-        (k,) is advanced in place. False: nothing was run; the simulation then
-        runs its Python loop."""
+        (k,) is advanced in place. False: not run to ``until_ns`` (nothing, or
+        up to a tick at which a mass input changed: ``ticks`` and the scene's
+        time say how far); the simulation then runs its Python loop."""
         return self._plan.run_ticks(until_ns, schedule)
 
     def propagate_rk(self, t0: float, h: float, n: int, y: np.ndarray, tableau: tuple,
@@ -512,7 +521,7 @@ class Scene(DynamicObject):
 
     def _publish(self, t: float) -> None:
         self._ensure_plan()
-        if self._plan.publish(t):  # kinematics and CoM; mass inputs make this False
+        if self._plan.publish(t):  # kinematics and CoM; False after a changed mass input
             self.backend.mass_matrix(self._tick_outputs[3])
             self.mass_matrix_out_msg.stamp(t)
             return

@@ -64,6 +64,9 @@ class ScenePlan:
         self.args: KernelArgs | None = None
         self._compiled: Any = None  # the backend's compiled scene, or None
         self._reason: str | None = None  # why _compiled is None (python_reason)
+        # The total mass the compiled CoM publish reads, and the mass inputs'
+        # status (MassChecks): the arrays of the last kernel_args.
+        self._total, self._mass_status = np.zeros(1), np.zeros(1, dtype=np.int64)
         #: How Scene.derivative evaluates, and until when (evaluation_plan), or None.
         self.evaluation: tuple | None = None
         # The integrator arrays of the last compiled interval; placeholders of the
@@ -97,25 +100,41 @@ class ScenePlan:
         # One compiled call per evaluation (or per fixed-step interval) where the
         # backend offers it and nothing needs Python between its phases.
         # (Model-owned states need nothing: their models write their rates.)
-        if sc._mass_inputs.active:
-            self._reason = "a body's mass properties are set by message (mass inputs)"
+        if sc._mass_inputs.has_rates:
+            self._reason = ("a body's mass properties are integrated states "
+                            "(derivative_mass_properties_in_msg), which run in Python")
         elif ks.needs_push or ls.needs_pull or ls.needs_push:
             self._reason = ("the scene's messages lie in more than one arena block, or a "
                             "per-write recorder records a kinematics output")
         else:
             self._reason = None
-        com = (sc._origin, sc._origin_v, np.array([be.total_mass()]),
-               sc.com_state_out_msg.buffer)
+        self._total = np.array([be.total_mass()])
+        com = (sc._origin, sc._origin_v, self._total, sc.com_state_out_msg.buffer)
+        mass = sc._mass_inputs.checks(len(sc.y)) if sc._mass_inputs.has_absolute else None
+        self._mass_status = np.zeros(1, dtype=np.int64) if mass is None else mass.status
         constraints = (cons.active, cons.rows, cons.buffers,
                        np.zeros((max(1, len(cons.buffers.unit)), nv)), cons.solve_tail)
         compiled = (None if self._reason else
-                    be.compiled_scene(jl.galilean, shift, publish, loads, com, constraints))
+                    be.compiled_scene(jl.galilean, shift, publish, loads, com, constraints,
+                                      mass))
         if isinstance(compiled, PythonOnly):
             self._reason, compiled = compiled.reason, None
         elif compiled is None and self._reason is None:
             self._reason = f"the {be.name} backend has no fused path"
         self._compiled = compiled
         return self.args
+
+    def refresh_total_mass(self) -> None:
+        """The backend's total mass into the compiled CoM publish (after a body's
+        mass changed)."""
+        self._total[0] = self._scene.backend.total_mass()
+
+    def take_mass_change(self) -> int:
+        """0, or where the last fused call found a mass input changed
+        (MASS_CHANGED_BEFORE or _AFTER, see mbsim.backends.fused); clears it."""
+        stage = int(self._mass_status[0])
+        self._mass_status[0] = 0
+        return stage
 
     def python_reason(self) -> str | None:
         """Why the scene's evaluations compose the backend's service calls in
@@ -191,7 +210,7 @@ class ScenePlan:
             return False
         scene, bundle = compiled
         scene.publish(bundle, t)
-        return True
+        return not self.take_mass_change()  # a changed mass input: publish in Python
 
     def run_ticks(self, until_ns: int, schedule: Callable[[], tuple | None]) -> bool:
         """See :meth:`Scene.run_ticks`."""
@@ -219,6 +238,9 @@ class ScenePlan:
         integ.n_evaluations += n_eval
         integ.n_steps += n_steps
         sc.time_ns = scene_ns
+        if status < 0:  # a mass input changed: the simulation's Python loop goes on
+            self.take_mass_change()
+            return False
         if status:  # a non-finite evaluation in the interval after scene_ns
             t0, t1 = scene_ns / NS_PER_S, int(np.min(ticks * periods)) / NS_PER_S
             self.non_finite_stage(t0, (t1 - t0) / integ.substeps(t1 - t0), status, tableau)
@@ -233,9 +255,13 @@ class ScenePlan:
         if compiled is None or not compiled[0].propagates_rk:
             return None
         scene, bundle = compiled
+        start = y.copy() if self._scene._mass_inputs.has_absolute else None
         done = scene.propagate_rk(bundle, y, t0, h, n)
         if done < 0:
             return n * len(tableau[1])
+        if self.take_mass_change():  # the integrator steps in Python, which applies it
+            y[:] = start
+            return None
         self.non_finite_stage(t0, h, done, tableau)
 
     def non_finite_stage(self, t0: float, h: float, evaluation: int, tableau: tuple

@@ -8,7 +8,12 @@ import pytest
 
 import mbsim.compiled as compiled
 from examples import rw_attitude_control as rw
+from mbsim import MassPropertiesMsg
+from mbsim.compiled.planner import CompiledUpdate, set_copy_update
 from mbsim.errors import NonFiniteError
+from mbsim.fsw.profiles import CubicProfile, ProfileInterpolator
+from mbsim.messages import InMsg, ScalarJointStateMsg
+from mbsim.model import Model
 
 
 def _run(monkeypatch: pytest.MonkeyPatch, enabled: bool, legs: tuple[float, ...],
@@ -257,3 +262,84 @@ def test_compiled_scene_capabilities_are_declared_and_used(monkeypatch, backend,
     monkeypatch.setattr(flags, "runs_ticks", False)
     setup["sim"].run(2.0)  # the Python loop, the same results
     assert not calls
+
+
+class _MassSchedule(Model):
+    """A body's mass properties whose mass is a profile's value (a compiled copy)."""
+
+    def __init__(self, mass: float, c_B: np.ndarray, I_B: np.ndarray) -> None:
+        super().__init__("mass_schedule")
+        self.mass_in_msg = InMsg(ScalarJointStateMsg, self, "mass_in_msg")
+        self.mass_properties_out_msg = MassPropertiesMsg("mass_schedule.mass_properties_out_msg")
+        self.mass_properties_out_msg.write(time=0.0, mass=mass, c_B=c_B, I_B=I_B)
+
+    def update(self, t: float) -> None:
+        out = self.mass_properties_out_msg
+        out.payload.mass[...] = self.mass_in_msg.read().state
+        out.stamp(t)
+
+    def compiled_update(self) -> CompiledUpdate:
+        out = self.mass_properties_out_msg
+        return set_copy_update(self, copies=[(self.mass_in_msg, "state", out, "mass")],
+                               stamps=[out])
+
+
+def _bus_mass_by_message(monkeypatch: pytest.MonkeyPatch, enabled: bool, change: str | None
+                         ) -> tuple[dict, list, str | None]:
+    """The RW scenario for 20 s with the bus's mass properties written by a message:
+    constant, or 10% more mass (a profile from 5 s to 7 s) written by a model in
+    the flight-software task or in the scene's dynamics task, then a moved CoM
+    written by the script at 12 s."""
+    monkeypatch.setattr(compiled, "enabled", enabled)
+    setup = rw.build("mujoco")
+    sim, scene = setup["sim"], setup["scene"]
+    bus = scene.get_body("bus")
+    m, c, inertia = scene.backend.body_mass_properties(bus.id)
+    schedule = _MassSchedule(m, c, inertia)
+    msg = schedule.mass_properties_out_msg
+    bus.mass_properties_in_msg.subscribe_to(msg)
+    com = bus.get_center_of_mass().state_out_msg.recorder()
+    sim.add_model_to_task("fsw", com, priority=-100)
+    if change:
+        profile = ProfileInterpolator(CubicProfile(m, 1.1 * m, 2.0, t_start=5.0), name="mass")
+        schedule.mass_in_msg.subscribe_to(profile.interpolated_out_msg)
+        for model in (profile, schedule):
+            if change == "fsw":
+                sim.add_model_to_task("fsw", model, priority=200)
+            else:
+                scene.add_model_to_dynamics_task(model)
+    ran = []
+    run_ticks = scene.run_ticks
+    monkeypatch.setattr(scene, "run_ticks", lambda *a: ran.append(run_ticks(*a)) or ran[-1])
+    sim.run(12.0 if change else 20.0)
+    if change:
+        msg.write(time=12.0, mass=float(bus.mass_properties_out_msg.payload.mass),
+                  c_B=c + [0.01, -0.02, 0.03], I_B=inertia)
+        sim.run(20.0)
+    rec = setup["recorders"]
+    series = {"sigma_BR": rec["guidance"].sigma_BR, "r_com": com.r_BN_N, "v_com": com.v_BN_N,
+              "com": scene.com_state_out_msg.buffer.copy(), "y": scene.y.copy(),
+              "M": scene.mass_matrix_out_msg.payload.M.copy(),
+              "mass_out": bus.mass_properties_out_msg.buffer.copy(),
+              "evaluations": scene.integrator.n_evaluations, "m0": m, "c0": c}
+    return series, ran, scene._plan.python_reason()
+
+
+@pytest.mark.parametrize("change", [None, "fsw", "dynamics"])
+def test_mass_properties_by_message_run_fused_bit_for_bit(monkeypatch, change):
+    fused, ran, reason = _bus_mass_by_message(monkeypatch, True, change)
+    python, _, _ = _bus_mass_by_message(monkeypatch, False, change)
+    for key, value in python.items():
+        np.testing.assert_array_equal(fused[key], value, err_msg=key)
+    if change:  # the changes were applied
+        assert fused["mass_out"][1] == 1.1 * fused["m0"]
+        np.testing.assert_array_equal(fused["mass_out"][2:5], fused["c0"] + [0.01, -0.02, 0.03])
+
+
+@pytest.mark.fused
+@pytest.mark.parametrize("change", [None, "fsw", "dynamics"])
+def test_mass_properties_by_message_engage_the_fused_path(monkeypatch, change):
+    _, ran, reason = _bus_mass_by_message(monkeypatch, True, change)
+    assert reason is None
+    # The compiled loop ran to the end (after the changes: in Python at each).
+    assert ran[-1] is True

@@ -24,10 +24,10 @@ from numba import typeof, types
 from numba.experimental import structref
 
 from mbsim.compiled.jit import jit, jit_inline
-from mbsim.compiled.layouts import Loads, Publish, Shift
+from mbsim.compiled.layouts import MASS_CHANGED_AFTER, MASS_CHANGED_BEFORE, Loads, Publish, Shift
 from mbsim.compiled.scene_kernels import (assemble_loads, constraint_rows, finish_scene_derivative,
     publish_kinematics, publish_kinematics_of, rk_combine, shift_to_origin, solve_constraints)
-from mbsim.compiled.interpreter import run_program
+from mbsim.compiled.interpreter import _floats_at, run_program
 
 __all__ = ["forward_kinematics", "forward_dynamics", "derivative_bundle", "scene_dynamics",
            "scene_kinematics", "propagate_rk", "run_ticks", "solve_m", "system_com"]
@@ -213,6 +213,43 @@ def _copy(dst: np.ndarray, src: np.ndarray) -> None:
 
 
 @jit_inline
+def _mass_changed(mass: tuple, stage: int) -> bool:
+    """Whether a body's mass_properties_in_msg differs from the backend's values
+    (``mass`` = (MassChecks, body_mass (nbody,), body_com_B (nbody, 3),
+    body_inertia_C_B (nbody, 3, 3))); if so ``status[0] = stage`` and the
+    caller stops: the Python path applies the change (MassInputs.apply, which
+    validates it and updates the model), so that its arithmetic has one source."""
+    checks, body_mass, com_B, inertia = mass
+    for i in range(checks.bodies.size):
+        # A MassPropertiesMsg slot: [time, mass, c_B (3), I_B (9)].
+        p, b = _floats_at(checks.sources[i], 14), checks.bodies[i]
+        same = p[1] == body_mass[b]
+        for k in range(3):
+            same = same and p[2 + k] == com_B[b, k]
+        for k in range(9):
+            same = same and p[5 + k] == inertia[b, k // 3, k % 3]
+        if not same:
+            checks.status[0] = stage
+            return True
+    return False
+
+
+@jit_inline
+def _mass_slots(checks: tuple, restore: bool) -> None:
+    """The mass inputs' message slots saved into ``checks.saved``, or restored
+    from it: an interval stopped by a mass change hands the Python path the
+    messages as they were at its start (the dynamics-task program of a later
+    stage may have written them), which the Python path then reads first."""
+    for i in range(checks.bodies.size):
+        p = _floats_at(checks.sources[i], 14)
+        for k in range(14):
+            if restore:
+                p[k] = checks.saved[i, k]
+            else:
+                checks.saved[i, k] = p[k]
+
+
+@jit_inline
 def _kinematics_part(kin: tuple, t: float) -> None:
     """:func:`scene_kinematics` ``(*kin, t)``, written out (see propagate_rk)."""
     galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
@@ -230,16 +267,19 @@ def _kinematics_part(kin: tuple, t: float) -> None:
 
 
 @jit_inline
-def _dynamics_part(program: tuple, loads: tuple, dyn: tuple, cons: tuple, v: np.ndarray,
-                   ydot: np.ndarray, t: float) -> float:
+def _dynamics_part(program: tuple, loads: tuple, dyn: tuple, cons: tuple, mass: tuple,
+                   v: np.ndarray, ydot: np.ndarray, t: float) -> float:
     """The dynamics-task program (``program``: run_program's arguments with n),
     :func:`scene_dynamics` ``(loads, *dyn)``, then the joint locks and stops in
     contact (``cons`` = (active, the rows of ``mbsim.compiled.scene_kernels.constraint_rows``,
     its buffers, a (rows, nv) work array for M^-1 rows, the force arguments of
     ``mbsim.compiled.scene_kernels.solve_constraints``), as ``JointConstraints.apply``),
-    then ydot = [v, qacc]; returns the non-finite checksum."""
+    then ydot = [v, qacc]; returns the non-finite checksum (NaN, doing nothing
+    more, when the program changed a mass input: :func:`_mass_changed`)."""
     g = program
     run_program(g[0], g[1], g[2], g[3], g[4], g[5], 0, g[6], t)
+    if _mass_changed(mass, MASS_CHANGED_AFTER):
+        return math.nan
     assemble_loads(*loads)
     m, d, qacc = dyn[0], dyn[1], dyn[8]
     forward_dynamics(m, d, loads.tau, loads.frame_wrench, dyn[2], dyn[3], dyn[4], dyn[5],
@@ -274,7 +314,7 @@ class SceneBundle(structref.StructRefProxy):
     Fields: kin (as :func:`scene_kinematics`), program, loads, dyn, cons (as
     :func:`_dynamics_part`), v, ydot, manifold, state (as :func:`propagate_rk`),
     tableau = (A, B, C, correct), work = (K, dy, ys, out), com (as
-    :func:`publish_bundle`).
+    :func:`publish_bundle`), mass (as :func:`_mass_changed`).
     """
 
 
@@ -285,16 +325,16 @@ structref.define_boxing(SceneBundleType, SceneBundle)
 def _new_scene_bundle(typ: types.TypeRef, kin: tuple, program: tuple, loads: tuple,
                       dyn: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
                       state: np.ndarray, tableau: tuple, work: tuple, com: tuple,
-                      cons: tuple) -> SceneBundle:
+                      cons: tuple, mass: tuple) -> SceneBundle:
     b = structref.new(typ)
     b.kin, b.program, b.loads, b.dyn = kin, program, loads, dyn
     b.v, b.ydot, b.manifold, b.state = v, ydot, manifold, state
-    b.tableau, b.work, b.com, b.cons = tableau, work, com, cons
+    b.tableau, b.work, b.com, b.cons, b.mass = tableau, work, com, cons, mass
     return b
 
 
 _BUNDLE_FIELDS = ("kin", "program", "loads", "dyn", "v", "ydot", "manifold", "state",
-                  "tableau", "work", "com", "cons")
+                  "tableau", "work", "com", "cons", "mass")
 
 
 def scene_bundle(*values: object) -> SceneBundle:
@@ -310,7 +350,8 @@ def propagate_bundle(b: SceneBundle, y: np.ndarray, t0: float, h: float, n_steps
     A, B, C, correct = b.tableau
     K, dy, ys, out = b.work
     return propagate_rk(y, t0, h, n_steps, A, B, C, correct, K, dy, ys, out, b.manifold,
-                        b.state, b.kin, b.program, b.loads, b.dyn, b.cons, b.v, b.ydot)
+                        b.state, b.kin, b.program, b.loads, b.dyn, b.cons, b.mass, b.v,
+                        b.ydot)
 
 
 @jit
@@ -319,8 +360,10 @@ def publish_bundle(b: SceneBundle, t: float) -> None:
     then the system CoM into the CenterOfMassStateMsg slot ``com[-1]`` (8,)
     ([time, mass, r_CN_N, v_CN_N]) with ``b.com`` = (body_mass, xipos, cvel,
     subtree_com, body_root, r_C, v_C (3,) work, origin, origin_v (3,), total
-    mass (1,), slot); see :func:`system_com`."""
-    _publish_part(b.kin, b.com, t)
+    mass (1,), slot); see :func:`system_com`. Nothing when a mass input
+    changed (:func:`_mass_changed`)."""
+    if not _mass_changed(b.mass, MASS_CHANGED_BEFORE):
+        _publish_part(b.kin, b.com, t)
 
 
 @jit_inline
@@ -339,21 +382,29 @@ def _publish_part(kin: tuple, com: tuple, t: float) -> None:
 def derivative_bundle(b: SceneBundle, t: float) -> float:
     """One whole scene evaluation at the state the ``b.kin`` views hold: the
     kinematics, the dynamics-task program, the dynamics and constraints
-    (:func:`_dynamics_part`); returns the non-finite checksum."""
+    (:func:`_dynamics_part`); returns the non-finite checksum (NaN when a mass
+    input changed: :func:`_mass_changed`)."""
+    if _mass_changed(b.mass, MASS_CHANGED_BEFORE):
+        return math.nan
     _kinematics_part(b.kin, t)
-    return _dynamics_part(b.program, b.loads, b.dyn, b.cons, b.v, b.ydot, t)
+    return _dynamics_part(b.program, b.loads, b.dyn, b.cons, b.mass, b.v, b.ydot, t)
 
 
 @jit
 def before_models_bundle(b: SceneBundle, t: float) -> None:
-    """The kinematics part of :func:`derivative_bundle` (Python models run next)."""
-    _kinematics_part(b.kin, t)
+    """The kinematics part of :func:`derivative_bundle` (Python models run next);
+    nothing when a mass input changed (after_models_bundle then says so)."""
+    if not _mass_changed(b.mass, MASS_CHANGED_BEFORE):
+        _kinematics_part(b.kin, t)
 
 
 @jit
 def after_models_bundle(b: SceneBundle, t: float) -> float:
-    """The dynamics part of :func:`derivative_bundle`; returns the checksum."""
-    return _dynamics_part(b.program, b.loads, b.dyn, b.cons, b.v, b.ydot, t)
+    """The dynamics part of :func:`derivative_bundle`; returns the checksum (NaN
+    when before_models_bundle or the Python models found a mass input changed)."""
+    if b.mass[0].status[0]:
+        return math.nan
+    return _dynamics_part(b.program, b.loads, b.dyn, b.cons, b.mass, b.v, b.ydot, t)
 
 
 @jit
@@ -361,7 +412,7 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
                  B: np.ndarray, C: np.ndarray, correct: bool, K: np.ndarray, dy: np.ndarray,
                  ys: np.ndarray, out: np.ndarray, manifold: tuple, state: np.ndarray,
                  kin: tuple, program: tuple, loads: tuple, dyn: tuple, cons: tuple,
-                 v: np.ndarray, ydot: np.ndarray, current: bool = False) -> int:
+                 mass: tuple, v: np.ndarray, ydot: np.ndarray, current: bool = False) -> int:
     """``n_steps`` explicit Runge-Kutta steps of size ``h`` from ``(t0, y)``, in place.
 
     The tableau ``A`` (s, s), ``B``, ``C`` (s,) and the stage arithmetic are
@@ -372,7 +423,10 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
     rot_v). With ``current``, the kinematics at ``(t0, y)`` were published
     already (a tick's outputs) and the first evaluation reuses them. Returns
     -1, or the number of evaluations done when one was non-finite (its state
-    left in ``state``): the caller diagnoses it.
+    left in ``state``): the caller diagnoses it; or when one found a mass
+    input changed (``mass``: :func:`_mass_changed`, which sets its status;
+    the inputs' messages restored to their values at ``t0``): the caller
+    takes the steps in Python from ``(t0, y)`` as they were.
     """
     s = B.size
     eu_y, eu_t, rot_q, rot_v = manifold
@@ -392,6 +446,10 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
     lock_v, lim_v, contact = rows
     dofs, target, sign, unit = bufs
     c0, c1, c2, c3, c4 = tail
+    checks = mass[0]
+    checks_mass = checks.bodies.size > 0
+    if checks_mass:
+        _mass_slots(checks, False)
     n_eval = 0
     for step in range(n_steps):
         t = t0 + step * h
@@ -405,6 +463,9 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
                 _copy(state, ys)
                 ti = t + C[i] * h
             n_eval += 1
+            if checks_mass and _mass_changed(mass, MASS_CHANGED_BEFORE):
+                _mass_slots(checks, True)
+                return n_eval
             if i or not (current and step == 0):
                 if galilean:
                     shift_to_origin(s0, s1, s2, s3, q_shifted, v_shifted, s6, s7)
@@ -418,6 +479,9 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
                 publish_kinematics(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9, p10, p11, p12, p13,
                                    p14, p15, p16, p17, ti)
             run_program(g0, g1, g2, g3, g4, g5, 0, g6, ti)
+            if checks_mass and _mass_changed(mass, MASS_CHANGED_AFTER):
+                _mass_slots(checks, True)
+                return n_eval
             assemble_loads(L0, L1, L2, L3, L4, L5, L6, L7, L8, L9, L10, L11, L12, L13, L14, L15,
                            L16, L17, L18, L19, tau, wrench)
             forward_dynamics(m, d, tau, wrench, fb, r_N, xipos, xfrc, qfrc, qacc_d, qacc)
@@ -449,16 +513,21 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
     its dynamics-task program run; then each task k due at t, in order:
     ``run_program(*tasks, firsts[k], stops[k], t)``, ``ticks[k] += 1``.
 
-    Returns (status, scene_ns, evaluations, steps): status 0 when done; else a
-    non-finite evaluation stopped it after ``status`` evaluations of the
-    interval ending at the next tick (its state left in ``b.state``).
+    Returns (status, scene_ns, evaluations, steps): status 0 when done; -1
+    when an evaluation found a mass input changed (``b.mass``, see
+    :func:`_mass_changed`): the scene is left at the tick ``scene_ns``, for
+    the Python loop to go on from; else a non-finite evaluation stopped it
+    after ``status`` evaluations of the interval ending at the next tick (its
+    state left in ``b.state``).
     """
     # Every field read once: reading a structref's tuple field reference-counts
     # each of its arrays, ~2 us a tick if done per call.
     A, B, C, correct = b.tableau
     K, dy, ys, out = b.work
     kin, p, loads, dyn, cons, com = b.kin, b.program, b.loads, b.dyn, b.cons, b.com
-    manifold, state, v, ydot = b.manifold, b.state, b.v, b.ydot
+    manifold, state, v, ydot, mass = b.manifold, b.state, b.v, b.ydot, b.mass
+    checks = mass[0]
+    checks_mass = checks.bodies.size > 0
     s = B.size
     m, d = kin[2], kin[3]
     n_eval, n_steps = 0, 0
@@ -479,9 +548,15 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
             interval = t - t0
             n = 1 if max_step <= 0.0 else max(1, math.ceil(interval / max_step * (1.0 - 1e-9)))
             _copy(y, state)
+            if checks_mass:
+                _copy(checks.y_start, state)
             done = propagate_rk(y, t0, interval / n, n, A, B, C, correct, K, dy, ys, out,
-                                manifold, state, kin, p, loads, dyn, cons, v, ydot, current)
+                                manifold, state, kin, p, loads, dyn, cons, mass, v, ydot,
+                                current)
             if done >= 0:
+                if checks.status[0]:  # (its evaluations are not counted: Python redoes them)
+                    _copy(state, checks.y_start)
+                    return -1, scene_ns, n_eval, n_steps
                 return done, scene_ns, n_eval + done, n_steps
             n_eval += n * s
             n_steps += n

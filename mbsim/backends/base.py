@@ -35,7 +35,7 @@ import numpy as np
 
 from mbsim.backends.fused import FusedScene
 from mbsim.compiled import scene_kernels as _k
-from mbsim.compiled.layouts import Loads, Publish, Shift
+from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
 from mbsim.errors import ConfigurationError, UnsupportedFeatureError
 
@@ -332,7 +332,8 @@ class MultibodyBackend(abc.ABC):
         return self.forward_dynamics(loads.tau, loads.frame_wrench)
 
     def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
-                       com: tuple, constraints: tuple) -> FusedScene | PythonOnly | None:
+                       com: tuple, constraints: tuple, mass_inputs: MassChecks | None = None
+                       ) -> FusedScene | PythonOnly | None:
         """The optional fused fast path for the scene's kernel arguments (see
         :mod:`mbsim.backends.fused` for them); None: this backend has none, a
         PythonOnly: not for these arguments (its reason says why); the scene

@@ -36,7 +36,18 @@ the scene keeps and the fused scene may keep views of:
 ``constraints``
     ``(active, rows, buffers, M^-1 work rows (k, nv), force outputs)``: the
     joint locks and stops of ``Scene._apply_constraints``, applied when
-    ``active`` is true.
+    ``active`` is true;
+``mass_inputs`` (optional)
+    a :class:`mbsim.compiled.layouts.MassChecks`: the bodies whose
+    ``mass_properties_in_msg`` each evaluation compares with the backend's
+    values; on a difference the fused call stops, sets ``status``
+    (MASS_CHANGED_BEFORE: before the kinematics, AFTER: after the
+    dynamics-task program) and returns a NaN checksum, ``publish`` publishes
+    nothing, ``propagate_rk`` returns its evaluations and ``run_ticks`` status
+    -1, with the state at its last tick: the scene applies the change in
+    Python (one source for its validation and arithmetic) and goes on there.
+    A backend that does not compare them returns a PythonOnly when any body
+    is listed.
 
 Which of the three optional methods an object has is said by its boolean
 class attributes ``propagates_rk``, ``publishes`` and ``runs_ticks``, so that

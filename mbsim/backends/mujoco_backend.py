@@ -19,7 +19,7 @@ import numpy as np
 from mbsim.backends import _mujoco_kernels as _k
 from mbsim.backends.base import MultibodyBackend
 from mbsim.backends.fused import no_jit
-from mbsim.compiled.layouts import Loads, Publish, Shift
+from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
 from mbsim.errors import ConfigurationError
 
@@ -124,8 +124,10 @@ class MujocoBackend(MultibodyBackend):
                             self.frame_dcm_BF, plain[3], t)
 
     def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
-                       com: tuple, constraints: tuple) -> _CompiledScene | PythonOnly:
-        return no_jit() or _CompiledScene(self, galilean, shift, publish, loads, com, constraints)
+                       com: tuple, constraints: tuple, mass_inputs: MassChecks | None = None
+                       ) -> _CompiledScene | PythonOnly:
+        return no_jit() or _CompiledScene(self, galilean, shift, publish, loads, com, constraints,
+                                          mass_inputs)
 
     def scene_dynamics(self, loads: Loads) -> np.ndarray:
         plain = self._plain_loads
@@ -205,8 +207,15 @@ class _CompiledScene:
     runs_ticks = True
 
     def __init__(self, be: MujocoBackend, galilean: bool, shift: Shift, publish: Publish,
-                 loads: Loads, com: tuple, constraints: tuple) -> None:
+                 loads: Loads, com: tuple, constraints: tuple,
+                 mass_inputs: MassChecks | None) -> None:
         self._cons = constraints
+        if mass_inputs is None:  # no body's mass properties set by message
+            none = np.zeros(0, dtype=np.int64)
+            mass_inputs = MassChecks(none, none, np.zeros(1, dtype=np.int64), np.zeros(0),
+                                     np.zeros((0, 14)))
+        # The backend's own copies are what the kernels compare the messages with.
+        self._mass = (mass_inputs, be.body_mass, be.body_com_B, be.body_inertia_C_B)
         self._com = (be.body_mass, be._xipos, be._cvel, be._subtree_com, be._body_root,
                      be._r_C, be._v_C, *com)
         self._kin = (galilean, shift, be._m, be._d, be._qpos, be._qvel, be._xpos, be._xmat,
@@ -225,7 +234,7 @@ class _CompiledScene:
         if len(self._key) != 3 or any(a is not b for a, b in zip(key, self._key)):
             self._bundle = _k.scene_bundle(self._kin, program, self._loads, self._dyn, v, ydot,
                                            manifold, state, tableau, work, self._com,
-                                           self._cons)
+                                           self._cons, self._mass)
             self._key = key
         return self._bundle
 

@@ -47,7 +47,7 @@ import pinocchio as pin
 from mbsim.backends import _pinocchio_kernels as _k
 from mbsim.backends.base import MultibodyBackend, quat_to_dcm
 from mbsim.backends.fused import no_jit
-from mbsim.compiled.layouts import Loads, Publish, Shift
+from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
 from mbsim.errors import UnsupportedFeatureError
 
@@ -215,7 +215,11 @@ class PinocchioBackend(MultibodyBackend):
         return self._qacc
 
     def compiled_scene(self, galilean: bool, shift: Shift, publish: Publish, loads: Loads,
-                       com: tuple, constraints: tuple) -> _CompiledScene | PythonOnly:
+                       com: tuple, constraints: tuple, mass_inputs: MassChecks | None = None
+                       ) -> _CompiledScene | PythonOnly:
+        if mass_inputs is not None and mass_inputs.bodies.size:
+            return PythonOnly("the pinocchio backend's fused scene does not read "
+                              "mass_properties_in_msg (the mujoco backend's does)")
         return no_jit() or _CompiledScene(self, galilean, shift, publish, loads, constraints)
 
     def mass_matrix(self, out: np.ndarray | None = None) -> np.ndarray:

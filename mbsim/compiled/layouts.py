@@ -20,7 +20,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Shift", "Publish", "Loads", "ConstraintRows", "ConstraintBuffers", "SolveTail"]
+__all__ = ["Shift", "Publish", "Loads", "ConstraintRows", "ConstraintBuffers", "SolveTail",
+           "MassChecks", "MASS_CHANGED_BEFORE", "MASS_CHANGED_AFTER"]
+
+#: :attr:`MassChecks.status` set by a fused kernel that found a body's
+#: mass_properties_in_msg different from the backend's values, before the
+#: kinematics or after the dynamics-task program (the Python path applies the
+#: change from there: mbsim.mass_inputs.MassInputs.apply).
+MASS_CHANGED_BEFORE, MASS_CHANGED_AFTER = 1, 2
 
 
 class Shift(NamedTuple):
@@ -112,3 +119,16 @@ class SolveTail(NamedTuple):
     joint_v: np.ndarray
     force_starts: np.ndarray
     force_times: np.ndarray
+
+
+class MassChecks(NamedTuple):
+    """The bodies whose ``mass_properties_in_msg`` a fused evaluation compares
+    with the backend's current values (a change is rare: constant or
+    piecewise-constant messages are the common case)."""
+
+    bodies: np.ndarray  #: (k,) int64 body ids
+    #: (k,) int64 addresses of each linked message's slot [time, mass, c_B (3), I_B (9)]
+    sources: np.ndarray
+    status: np.ndarray  #: (1,) int64: 0, else MASS_CHANGED_BEFORE or _AFTER (the kernel's find)
+    y_start: np.ndarray  #: (n_y,) work: the state at the start of a compiled tick interval
+    saved: np.ndarray  #: (k, 14) work: the slots at the start of a compiled interval
