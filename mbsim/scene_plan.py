@@ -17,6 +17,8 @@ import numpy as np
 
 from mbsim import compiled as compiled_updates
 from mbsim.compiled.layouts import (
+    MASS_CHANGED_AT_TICK,
+    MASS_CHANGED_IN_INTERVAL,
     ConstraintBuffers,
     ConstraintRows,
     Loads,
@@ -230,15 +232,24 @@ class ScenePlan:
         if plan is None:
             return False
         periods, ticks, firsts, stops, tasks = plan
-        scene, bundle = compiled
-        status, scene_ns, n_eval, n_steps = scene.run_ticks(
-            bundle, sc._y_prop, integ.max_step or 0.0, sc._tick_outputs[3],
-            sc.mass_matrix_out_msg.buffer, sc.time_ns, until_ns, periods, ticks, firsts,
-            stops, tasks)
-        integ.n_evaluations += n_eval
-        integ.n_steps += n_steps
-        sc.time_ns = scene_ns
-        if status < 0:  # a mass input changed: the simulation's Python loop goes on
+        while True:
+            scene, bundle = compiled
+            status, scene_ns, n_eval, n_steps = scene.run_ticks(
+                bundle, sc._y_prop, integ.max_step or 0.0, sc._tick_outputs[3],
+                sc.mass_matrix_out_msg.buffer, sc.time_ns, until_ns, periods, ticks, firsts,
+                stops, tasks)
+            integ.n_evaluations += n_eval
+            integ.n_steps += n_steps
+            sc.time_ns = scene_ns
+            if status != MASS_CHANGED_AT_TICK:
+                break
+            # The tick's tasks changed a mass input: applied as the next
+            # evaluation would apply it, then on in compiled code (on a new
+            # bundle when a moved CoM reallocated the frames).
+            self.take_mass_change()
+            sc._mass_inputs.apply(scene_ns / NS_PER_S)
+            compiled = self.bundle(tableau, work)
+        if status == MASS_CHANGED_IN_INTERVAL:  # the simulation's Python loop goes on
             self.take_mass_change()
             return False
         if status:  # a non-finite evaluation in the interval after scene_ns

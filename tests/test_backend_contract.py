@@ -10,8 +10,8 @@ import numba
 import numpy as np
 import pytest
 
-from examples import rw_attitude_control as rw
 import mbsim.compiled as compiled
+from examples import rw_attitude_control as rw
 from mbsim import backends
 from mbsim.backends.base import MultibodyBackend
 from mbsim.backends.fused import FusedScene, PropagatesRk, Publishes, RunsTicks

@@ -24,7 +24,8 @@ from numba import typeof, types
 from numba.experimental import structref
 
 from mbsim.compiled.jit import jit, jit_inline
-from mbsim.compiled.layouts import MASS_CHANGED_AFTER, MASS_CHANGED_BEFORE, Loads, Publish, Shift
+from mbsim.compiled.layouts import (MASS_CHANGED_AFTER, MASS_CHANGED_AT_TICK, MASS_CHANGED_BEFORE,
+    MASS_CHANGED_IN_INTERVAL, Loads, Publish, Shift)
 from mbsim.compiled.scene_kernels import (assemble_loads, constraint_rows, finish_scene_derivative,
     publish_kinematics, publish_kinematics_of, rk_combine, shift_to_origin, solve_constraints)
 from mbsim.compiled.interpreter import _floats_at, run_program
@@ -513,12 +514,12 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
     its dynamics-task program run; then each task k due at t, in order:
     ``run_program(*tasks, firsts[k], stops[k], t)``, ``ticks[k] += 1``.
 
-    Returns (status, scene_ns, evaluations, steps): status 0 when done; -1
-    when an evaluation found a mass input changed (``b.mass``, see
-    :func:`_mass_changed`): the scene is left at the tick ``scene_ns``, for
-    the Python loop to go on from; else a non-finite evaluation stopped it
-    after ``status`` evaluations of the interval ending at the next tick (its
-    state left in ``b.state``).
+    Returns (status, scene_ns, evaluations, steps): status 0 when done;
+    MASS_CHANGED_AT_TICK or _IN_INTERVAL when a mass input changed (``b.mass``,
+    see :func:`_mass_changed`): the scene is left at the tick ``scene_ns``,
+    for the Python path to go on from; else a non-finite evaluation stopped
+    it after ``status`` evaluations of the interval ending at the next tick
+    (its state left in ``b.state``).
     """
     # Every field read once: reading a structref's tuple field reference-counts
     # each of its arrays, ~2 us a tick if done per call.
@@ -547,16 +548,18 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
             t0 = scene_ns / 1000000000
             interval = t - t0
             n = 1 if max_step <= 0.0 else max(1, math.ceil(interval / max_step * (1.0 - 1e-9)))
-            _copy(y, state)
             if checks_mass:
+                if _mass_changed(mass, MASS_CHANGED_BEFORE):
+                    return MASS_CHANGED_AT_TICK, scene_ns, n_eval, n_steps
                 _copy(checks.y_start, state)
+            _copy(y, state)
             done = propagate_rk(y, t0, interval / n, n, A, B, C, correct, K, dy, ys, out,
                                 manifold, state, kin, p, loads, dyn, cons, mass, v, ydot,
                                 current)
             if done >= 0:
                 if checks.status[0]:  # (its evaluations are not counted: Python redoes them)
                     _copy(state, checks.y_start)
-                    return -1, scene_ns, n_eval, n_steps
+                    return MASS_CHANGED_IN_INTERVAL, scene_ns, n_eval, n_steps
                 return done, scene_ns, n_eval + done, n_steps
             n_eval += n * s
             n_steps += n

@@ -38,7 +38,6 @@ from mbsim.compiled import scene_kernels as _k
 from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
 from mbsim.errors import ConfigurationError, UnsupportedFeatureError
-
 from mbsim.vehicle import VehicleDescription
 
 __all__ = ["MultibodyBackend", "quat_to_dcm", "check_mass_properties"]

@@ -21,13 +21,18 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["Shift", "Publish", "Loads", "ConstraintRows", "ConstraintBuffers", "SolveTail",
-           "MassChecks", "MASS_CHANGED_BEFORE", "MASS_CHANGED_AFTER"]
+           "MassChecks", "MASS_CHANGED_BEFORE", "MASS_CHANGED_AFTER", "MASS_CHANGED_AT_TICK",
+           "MASS_CHANGED_IN_INTERVAL"]
 
 #: :attr:`MassChecks.status` set by a fused kernel that found a body's
 #: mass_properties_in_msg different from the backend's values, before the
 #: kinematics or after the dynamics-task program (the Python path applies the
 #: change from there: mbsim.mass_inputs.MassInputs.apply).
 MASS_CHANGED_BEFORE, MASS_CHANGED_AFTER = 1, 2
+#: The compiled tick loop's status when it stopped for a changed mass input:
+#: written by the tasks of the tick it stopped at (nothing of the next interval
+#: run), or by the dynamics-task program within an interval.
+MASS_CHANGED_AT_TICK, MASS_CHANGED_IN_INTERVAL = -1, -2
 
 
 class Shift(NamedTuple):
