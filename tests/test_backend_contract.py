@@ -12,7 +12,7 @@ import pytest
 
 import mbsim.compiled as compiled
 from examples import rw_attitude_control as rw
-from mbsim import backends
+from mbsim import MassPropertiesMsg, backends
 from mbsim.backends.base import MultibodyBackend
 from mbsim.backends.fused import FusedScene, PropagatesRk, Publishes, RunsTicks
 from mbsim.backends.mujoco_backend import MujocoBackend, smooth_dynamics_model
@@ -216,3 +216,29 @@ def test_the_plan_says_why_the_scene_runs_in_python(monkeypatch, backend):
         assert plan.python_reason() is None
         monkeypatch.setattr(compiled, "enabled", False)
         assert plan.python_reason() == "mbsim.compiled.enabled = False"
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "pinocchio"])
+@pytest.mark.parametrize("rates", [False, True])
+def test_the_plan_says_why_mass_inputs_run_in_python(backend, rates):
+    setup = rw.build(backend)
+    scene = setup["scene"]
+    bus = scene.get_body("bus")
+    msg = MassPropertiesMsg()
+    if rates:
+        msg.write(time=0.0, mass=0.0)
+        bus.derivative_mass_properties_in_msg.subscribe_to(msg)
+    else:
+        m, c, inertia = scene.backend.body_mass_properties(bus.id)
+        msg.write(time=0.0, mass=m, c_B=c, I_B=inertia)
+        bus.mass_properties_in_msg.subscribe_to(msg)
+    setup["sim"].run(0.2)
+    reason = scene._plan.python_reason()
+    if rates:
+        assert "derivative_mass_properties_in_msg" in reason
+    elif backend == "pinocchio":
+        assert reason.startswith("the pinocchio backend's fused scene does not read")
+    elif numba.config.DISABLE_JIT:
+        assert reason == "NUMBA_DISABLE_JIT=1: no fused path"
+    else:
+        assert reason is None

@@ -43,9 +43,11 @@ the scene keeps and the fused scene may keep views of:
     values; on a difference the fused call stops, sets ``status``
     (MASS_CHANGED_BEFORE: before the kinematics, AFTER: after the
     dynamics-task program) and returns a NaN checksum, ``publish`` publishes
-    nothing, ``propagate_rk`` returns its evaluations and ``run_ticks`` status
-    -1, with the state at its last tick: the scene applies the change in
-    Python (one source for its validation and arithmetic) and goes on there.
+    nothing, ``propagate_rk`` returns its evaluations (the state and the
+    messages as at its start) and ``run_ticks`` the status
+    MASS_CHANGED_AT_TICK or _IN_INTERVAL, with the state at its last tick:
+    the scene applies the change in Python (one source for its validation
+    and arithmetic) and goes on from there.
     A backend that does not compare them returns a PythonOnly when any body
     is listed.
 
