@@ -10,7 +10,7 @@ import mbsim.compiled as compiled
 from examples import rw_attitude_control as rw
 from mbsim import MassPropertiesMsg
 from mbsim.compiled.planner import CompiledUpdate, set_copy_update
-from mbsim.errors import NonFiniteError
+from mbsim.errors import ConfigurationError, NonFiniteError
 from mbsim.fsw.profiles import CubicProfile, ProfileInterpolator
 from mbsim.messages import InMsg, ScalarJointStateMsg
 from mbsim.model import Model
@@ -343,3 +343,21 @@ def test_mass_properties_by_message_engage_the_fused_path(monkeypatch, change):
     assert reason is None
     # The compiled loop ran to the end (after the changes: in Python at each).
     assert ran[-1] is True
+
+
+def test_invalid_mass_properties_by_message_raise_as_in_python(monkeypatch):
+    errors = {}
+    for enabled in (True, False):
+        monkeypatch.setattr(compiled, "enabled", enabled)
+        setup = rw.build("mujoco")
+        bus = setup["scene"].get_body("bus")
+        m, c, inertia = setup["scene"].backend.body_mass_properties(bus.id)
+        msg = MassPropertiesMsg("bus_mass")
+        msg.write(time=0.0, mass=m, c_B=c, I_B=inertia)
+        bus.mass_properties_in_msg.subscribe_to(msg)
+        setup["sim"].run(5.0)
+        msg.write(time=5.0, mass=-1.0, c_B=c, I_B=inertia)
+        with pytest.raises(ConfigurationError, match="body 'bus': mass must be positive") as exc:
+            setup["sim"].run(10.0)
+        errors[enabled] = str(exc.value)
+    assert errors[True] == errors[False]
