@@ -16,7 +16,10 @@ from typing import TYPE_CHECKING, Any, NamedTuple, NoReturn
 import numpy as np
 
 from mbsim import compiled as compiled_updates
+from mbsim.backends.fused import no_jit
 from mbsim.compiled.layouts import (
+    MASS_CHANGED_AT_TICK,
+    MASS_CHANGED_IN_INTERVAL,
     ConstraintBuffers,
     ConstraintRows,
     Loads,
@@ -24,7 +27,7 @@ from mbsim.compiled.layouts import (
     Shift,
     SolveTail,
 )
-from mbsim.compiled.planner import FUSED, NO_PROGRAM
+from mbsim.compiled.planner import FUSED, NO_PROGRAM, PythonOnly
 from mbsim.dynamic_object import NS_PER_S
 from mbsim.errors import IntegrationError
 from mbsim.messages import wiring_version
@@ -63,8 +66,11 @@ class ScenePlan:
         self._scene = scene
         self.args: KernelArgs | None = None
         self._compiled: Any = None  # the backend's compiled scene, or None
-        #: Why an evaluation runs (partly) in Python, when it does (see kernel_args).
-        self.python_reasons: list[str] = []
+        self._reason: str | None = None  # why _compiled is None (python_reason)
+        # The total mass the compiled CoM publish reads, and the mass inputs'
+        # status (MassChecks): the arrays of the last kernel_args.
+        self._total, self._mass_status = np.zeros(1), np.zeros(1, dtype=np.int64)
+        self._falls_back = False  # see kernel_args
         #: How Scene.derivative evaluates, and until when (evaluation_plan), or None.
         self.evaluation: tuple | None = None
         # The integrator arrays of the last compiled interval; placeholders of the
@@ -98,31 +104,63 @@ class ScenePlan:
         # One compiled call per evaluation (or per fixed-step interval) where the
         # backend offers it and nothing needs Python between its phases.
         # (Model-owned states need nothing: their models write their rates.)
-        self.python_reasons = self.phase_reasons()
-        com = (sc._origin, sc._origin_v, np.array([be.total_mass()]),
-               sc.com_state_out_msg.buffer)
+        if sc._mass_inputs.has_rates:
+            self._reason = ("a body's mass properties are integrated states "
+                            "(derivative_mass_properties_in_msg), which run in Python")
+        elif ks.needs_push or ls.needs_pull or ls.needs_push:
+            self._reason = ("the scene's messages lie in more than one arena block, or a "
+                            "per-write recorder records a kinematics output")
+        else:
+            self._reason = None
+        self._total = np.array([be.total_mass()])
+        com = (sc._origin, sc._origin_v, self._total, sc.com_state_out_msg.buffer)
+        mass = sc._mass_inputs.checks(len(sc.y)) if sc._mass_inputs.has_absolute else None
+        self._mass_status = np.zeros(1, dtype=np.int64) if mass is None else mass.status
         constraints = (cons.active, cons.rows, cons.buffers,
                        np.zeros((max(1, len(cons.buffers.unit)), nv)), cons.solve_tail)
-        self._compiled = (None if self.python_reasons else
-                          be.compiled_scene(jl.galilean, shift, publish, loads, com, constraints))
-        if self._compiled is None and not self.python_reasons:
-            self.python_reasons = [f"the {sc.backend_name} backend has no fused path "
-                                   "(it implements the service contract only)"]
+        compiled = (None if self._reason else
+                    be.compiled_scene(jl.galilean, shift, publish, loads, com, constraints,
+                                      mass))
+        # Whether _reason is a fall-back from a path the backend offers (falls_back).
+        self._falls_back = self._reason is not None
+        if isinstance(compiled, PythonOnly):
+            self._reason, compiled = compiled.reason, None
+            self._falls_back = no_jit() is None  # pure Python was asked for: no news
+        elif compiled is None and self._reason is None:
+            self._reason = f"the {be.name} backend has no fused path"
+        self._compiled = compiled
         return self.args
 
-    def phase_reasons(self) -> list[str]:
-        """Why an evaluation needs Python between its compiled phases (empty: it does not)."""
-        sc = self._scene
-        reasons = []
-        if sc._mass_inputs.active:
-            reasons.append("a body's mass properties are set by message (applied in Python)")
-        if sc._kin_slots.needs_push:
-            reasons.append("a frame or joint output has a recorder of every write, or the "
-                           "outputs lie in several arena blocks (copied in Python)")
-        if sc._load_slots.needs_pull or sc._load_slots.needs_push:
-            reasons.append("actuator inputs or joint constraint forces lie in several arena "
-                           "blocks, or a constraint force has a recorder of every write")
-        return reasons
+    def refresh_total_mass(self) -> None:
+        """The backend's total mass into the compiled CoM publish (after a body's
+        mass changed)."""
+        self._total[0] = self._scene.backend.total_mass()
+
+    def take_mass_change(self) -> int:
+        """0, or where the last fused call found a mass input changed
+        (MASS_CHANGED_BEFORE or _AFTER, see mbsim.backends.fused); clears it."""
+        stage = int(self._mass_status[0])
+        self._mass_status[0] = 0
+        return stage
+
+    def falls_back(self) -> bool:
+        """Whether :meth:`python_reason` is a fall-back from a fused path the backend
+        offers (warned of at ``Simulation.run``); not when pure Python was asked
+        for (``mbsim.compiled.enabled = False``, ``NUMBA_DISABLE_JIT=1``) or the
+        backend has no fused path."""
+        if self.args is None:
+            self.kernel_args()
+        return bool(compiled_updates.enabled) and self._falls_back
+
+    def python_reason(self) -> str | None:
+        """Why the scene's evaluations compose the backend's service calls in
+        Python instead of running its fused scene (:mod:`mbsim.backends.fused`),
+        e.g. ``"NUMBA_DISABLE_JIT=1: no fused path"``; None when they run fused."""
+        if self.args is None:
+            self.kernel_args()
+        if not compiled_updates.enabled:
+            return "mbsim.compiled.enabled = False"
+        return self._reason
 
     def describe(self) -> list[str]:
         """How an evaluation, a fixed-step interval and the tick loop run, and why
@@ -130,10 +168,9 @@ class ScenePlan:
         if self.args is None:
             self.kernel_args()
         seq = self._scene._dynamics_sequence
-        if not compiled_updates.enabled:
-            evaluation = "Python (mbsim.compiled.enabled is False)"
-        elif self.python_reasons:
-            evaluation = "Python: " + "; ".join(self.python_reasons)
+        reason = self.python_reason()
+        if reason is not None:
+            evaluation = f"Python: {reason}"
         elif all(where == FUSED for _, where, _ in seq.placements()):
             evaluation = f"compiled: {self._compiled.summary}"
         else:
@@ -151,9 +188,7 @@ class ScenePlan:
         sc = self._scene
         if self.args is None:
             self.kernel_args()
-        if not compiled_updates.enabled:
-            return "mbsim.compiled.enabled is False"
-        if self.python_reasons:
+        if self.python_reason() is not None:
             return "the evaluation is not compiled"
         if not self._compiled.runs_ticks:
             return f"the {sc.backend_name} backend's fused path has no tick loop"
@@ -232,7 +267,7 @@ class ScenePlan:
             return False
         scene, bundle = compiled
         scene.publish(bundle, t)
-        return True
+        return not self.take_mass_change()  # a changed mass input: publish in Python
 
     def run_ticks(self, until_ns: int, schedule: Callable[[], tuple | None]) -> bool:
         """See :meth:`Scene.run_ticks`."""
@@ -250,14 +285,26 @@ class ScenePlan:
         if plan is None:
             return False
         periods, ticks, firsts, stops, tasks = plan
-        scene, bundle = compiled
-        status, scene_ns, n_eval, n_steps = scene.run_ticks(
-            bundle, sc._y_prop, integ.max_step or 0.0, sc._tick_outputs[3],
-            sc.mass_matrix_out_msg.buffer, sc.time_ns, until_ns, periods, ticks, firsts,
-            stops, tasks)
-        integ.n_evaluations += n_eval
-        integ.n_steps += n_steps
-        sc.time_ns = scene_ns
+        while True:
+            scene, bundle = compiled
+            status, scene_ns, n_eval, n_steps = scene.run_ticks(
+                bundle, sc._y_prop, integ.max_step or 0.0, sc._tick_outputs[3],
+                sc.mass_matrix_out_msg.buffer, sc.time_ns, until_ns, periods, ticks, firsts,
+                stops, tasks)
+            integ.n_evaluations += n_eval
+            integ.n_steps += n_steps
+            sc.time_ns = scene_ns
+            if status != MASS_CHANGED_AT_TICK:
+                break
+            # The tick's tasks changed a mass input: applied as the next
+            # evaluation would apply it, then on in compiled code (on a new
+            # bundle when a moved CoM reallocated the frames).
+            self.take_mass_change()
+            sc._mass_inputs.apply(scene_ns / NS_PER_S)
+            compiled = self.bundle(tableau, work)
+        if status == MASS_CHANGED_IN_INTERVAL:  # the simulation's Python loop goes on
+            self.take_mass_change()
+            return False
         if status:  # a non-finite evaluation in the interval after scene_ns
             t0, t1 = scene_ns / NS_PER_S, int(np.min(ticks * periods)) / NS_PER_S
             self.non_finite_stage(t0, (t1 - t0) / integ.substeps(t1 - t0), status, tableau)
@@ -272,9 +319,13 @@ class ScenePlan:
         if compiled is None or not compiled[0].propagates_rk:
             return None
         scene, bundle = compiled
+        start = y.copy() if self._scene._mass_inputs.has_absolute else None
         done = scene.propagate_rk(bundle, y, t0, h, n)
         if done < 0:
             return n * len(tableau[1])
+        if self.take_mass_change():  # the integrator steps in Python, which applies it
+            y[:] = start
+            return None
         self.non_finite_stage(t0, h, done, tableau)
 
     def non_finite_stage(self, t0: float, h: float, evaluation: int, tableau: tuple

@@ -74,5 +74,5 @@ def test_a_scene_evaluation_in_python_is_warned_of(backend: str):
     scene.get_body("rw1").get_scalar_joint("rw1Spin").state_out_msg.recorder()
     found = _run(setup, 1.0)
     assert len(found) == 1 and found[0].startswith("scene's evaluation runs in Python")
-    assert "recorder of every write" in found[0]
-    assert "evaluation: Python: a frame or joint output" in setup["sim"].describe()
+    assert "per-write recorder records a kinematics output" in found[0]
+    assert "evaluation: Python: the scene's messages lie" in setup["sim"].describe()

@@ -7,8 +7,11 @@ A backend that only implements the service contract of
 backend may in addition return, from ``compiled_scene(galilean, shift,
 publish, loads, com, constraints)``, an object satisfying :class:`FusedScene`,
 which does the same work in as few compiled calls as the backend allows
-(``None``, the base class's answer, for a configuration its kernels do not
-cover). The results must be those of the composed path bit for bit.
+(``None``, the base class's answer: the backend has none; a
+:class:`mbsim.compiled.planner.PythonOnly` naming the reason, for a
+configuration its kernels do not cover, or :func:`no_jit`'s when numba runs
+every kernel as Python). ``ScenePlan.python_reason()`` shows the reason. The
+results must be those of the composed path bit for bit.
 
 ``compiled_scene``'s arguments are the scene's kernel argument tuples, arrays
 the scene keeps and the fused scene may keep views of:
@@ -33,7 +36,20 @@ the scene keeps and the fused scene may keep views of:
 ``constraints``
     ``(active, rows, buffers, M^-1 work rows (k, nv), force outputs)``: the
     joint locks and stops of ``Scene._apply_constraints``, applied when
-    ``active`` is true.
+    ``active`` is true;
+``mass_inputs`` (optional)
+    a :class:`mbsim.compiled.layouts.MassChecks`: the bodies whose
+    ``mass_properties_in_msg`` each evaluation compares with the backend's
+    values; on a difference the fused call stops, sets ``status``
+    (MASS_CHANGED_BEFORE: before the kinematics, AFTER: after the
+    dynamics-task program) and returns a NaN checksum, ``publish`` publishes
+    nothing, ``propagate_rk`` returns its evaluations (the state and the
+    messages as at its start) and ``run_ticks`` the status
+    MASS_CHANGED_AT_TICK or _IN_INTERVAL, with the state at its last tick:
+    the scene applies the change in Python (one source for its validation
+    and arithmetic) and goes on from there.
+    A backend that does not compare them returns a PythonOnly when any body
+    is listed.
 
 Which of the three optional methods an object has is said by its boolean
 class attributes ``propagates_rk``, ``publishes`` and ``runs_ticks``, so that
@@ -47,9 +63,22 @@ from __future__ import annotations
 
 from typing import Protocol, TypeVar, runtime_checkable
 
+import numba
 import numpy as np
 
-__all__ = ["FusedScene", "PropagatesRk", "Publishes", "RunsTicks"]
+from mbsim.compiled.planner import PythonOnly
+
+__all__ = ["FusedScene", "PropagatesRk", "Publishes", "RunsTicks", "no_jit"]
+
+
+def no_jit() -> PythonOnly | None:
+    """What ``compiled_scene`` returns under ``NUMBA_DISABLE_JIT=1``, else None.
+
+    Numba then runs every kernel as Python (to debug them step by step): the
+    service calls still work, but a fused scene's bundle (a structref) exists
+    only in compiled code, so the scene composes the service calls.
+    """
+    return PythonOnly("NUMBA_DISABLE_JIT=1: no fused path") if numba.config.DISABLE_JIT else None
 
 #: The backend's own bundle type (opaque to the scene).
 BundleT = TypeVar("BundleT")
