@@ -15,7 +15,11 @@ from examples import rw_attitude_control as rw
 from mbsim import MassPropertiesMsg, backends
 from mbsim.backends.base import MultibodyBackend
 from mbsim.backends.fused import FusedScene, PropagatesRk, Publishes, RunsTicks
-from mbsim.backends.mujoco_backend import MujocoBackend, smooth_dynamics_model
+from mbsim.backends.mujoco_backend import (
+    MujocoBackend,
+    set_body_inertia,
+    smooth_dynamics_model,
+)
 from mbsim.validate import random_state
 from mbsim.vehicle import load_vehicle
 
@@ -48,19 +52,9 @@ class ServiceOnlyBackend(MultibodyBackend):
         self._frame_root = self.vehicle.bodies.root[self.frame_body]
 
     def _mass_properties_changed(self, body_id: int) -> None:
-        m, d, b = self.model, self.data, body_id
-        # MuJoCo stores principal moments and the rotation (a quaternion) to their axes.
-        moments, axes = np.linalg.eigh(self.body_inertia_C_B[b])
-        if np.linalg.det(axes) < 0:
-            axes[:, 0] = -axes[:, 0]
-        m.body_mass[b] = self.body_mass[b]
-        m.body_ipos[b] = self.body_com_B[b]
-        m.body_inertia[b] = moments
-        mujoco.mju_mat2Quat(m.body_iquat[b], axes.ravel())
-        m.body_sameframe[b] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE  # the CoM moved off
-        qpos, qvel = d.qpos.copy(), d.qvel.copy()
-        mujoco.mj_setConst(m, d)  # leaves d at qpos0
-        d.qpos[:], d.qvel[:] = qpos, qvel
+        b = body_id
+        set_body_inertia(self.model, self.data, b, self.body_mass[b], self.body_com_B[b],
+                         self.body_inertia_C_B[b])
         self.forward_kinematics()
 
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:

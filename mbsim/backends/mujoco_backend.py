@@ -23,7 +23,7 @@ from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
 from mbsim.errors import ConfigurationError
 
-__all__ = ["MujocoBackend", "smooth_dynamics_model"]
+__all__ = ["MujocoBackend", "set_body_inertia", "smooth_dynamics_model"]
 
 _D = mujoco.mjtDisableBit
 _DISABLED = (
@@ -51,6 +51,26 @@ def smooth_dynamics_model(m: mujoco.MjModel) -> mujoco.MjModel:
     # Sleeping bodies would stop integrating; the other enable flags only add work.
     m.opt.enableflags = 0
     return m
+
+
+def set_body_inertia(m: mujoco.MjModel, d: mujoco.MjData, body_id: int, mass: float,
+                     com_B: np.ndarray, inertia_C_B: np.ndarray) -> None:
+    """A body's mass (kg), CoM ``com_B`` (3,) m and inertia ``inertia_C_B`` (3, 3)
+    kg m^2 about the CoM into MuJoCo's model, which stores principal moments and
+    the rotation to their axes; ``d`` keeps its state (kinematics not recomputed)."""
+    moments, axes = np.linalg.eigh(inertia_C_B)
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] = -axes[:, 0]
+    m.body_mass[body_id] = mass
+    m.body_ipos[body_id] = com_B
+    m.body_inertia[body_id] = moments
+    mujoco.mju_mat2Quat(m.body_iquat[body_id], axes.ravel())
+    # sameframe would make MuJoCo copy the body pose into the CoM pose.
+    m.body_sameframe[body_id] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+    # mj_setConst recomputes derived constants at qpos0 and leaves d there.
+    qpos, qvel = d.qpos.copy(), d.qvel.copy()
+    mujoco.mj_setConst(m, d)
+    d.qpos[:], d.qvel[:] = qpos, qvel
 
 
 class MujocoBackend(MultibodyBackend):
@@ -179,19 +199,8 @@ class MujocoBackend(MultibodyBackend):
                 f"body {self.vehicle.bodies.names[b]!r} was compiled as 'simple'; "
                 "load the vehicle with mbsim.vehicle.load_mjcf to change its mass properties"
             )
-        moments, axes = np.linalg.eigh(self.body_inertia_C_B[b])
-        if np.linalg.det(axes) < 0:
-            axes[:, 0] = -axes[:, 0]
-        m.body_mass[b] = self.body_mass[b]
-        m.body_ipos[b] = self.body_com_B[b]
-        m.body_inertia[b] = moments
-        mujoco.mju_mat2Quat(m.body_iquat[b], axes.ravel())
-        # sameframe would make MuJoCo copy the body pose into the CoM pose.
-        m.body_sameframe[b] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
-        # mj_setConst recomputes derived constants at qpos0 and leaves d there.
-        qpos, qvel = d.qpos.copy(), d.qvel.copy()
-        mujoco.mj_setConst(m, d)
-        d.qpos[:], d.qvel[:] = qpos, qvel
+        set_body_inertia(m, d, b, self.body_mass[b], self.body_com_B[b],
+                         self.body_inertia_C_B[b])
         self.forward_kinematics()
 
 
