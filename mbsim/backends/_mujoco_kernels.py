@@ -23,12 +23,27 @@ import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
-from mbsim.compiled.jit import jit, jit_inline
-from mbsim.compiled.layouts import (MASS_CHANGED_AFTER, MASS_CHANGED_AT_TICK, MASS_CHANGED_BEFORE,
-    MASS_CHANGED_IN_INTERVAL, Loads, Publish, Shift)
-from mbsim.compiled.scene_kernels import (assemble_loads, constraint_rows, finish_scene_derivative,
-    publish_kinematics, publish_kinematics_of, rk_combine, shift_to_origin, solve_constraints)
 from mbsim.compiled.interpreter import _floats_at, run_program
+from mbsim.compiled.jit import jit, jit_inline
+from mbsim.compiled.layouts import (
+    MASS_CHANGED_AFTER,
+    MASS_CHANGED_AT_TICK,
+    MASS_CHANGED_BEFORE,
+    MASS_CHANGED_IN_INTERVAL,
+    Loads,
+    Publish,
+    Shift,
+)
+from mbsim.compiled.scene_kernels import (
+    assemble_loads,
+    constraint_rows,
+    finish_scene_derivative,
+    publish_kinematics,
+    publish_kinematics_of,
+    rk_combine,
+    shift_to_origin,
+    solve_constraints,
+)
 
 __all__ = ["forward_kinematics", "forward_dynamics", "derivative_bundle", "scene_dynamics",
            "scene_kinematics", "propagate_rk", "run_ticks", "solve_m", "system_com"]
@@ -124,18 +139,8 @@ def scene_kinematics(galilean: bool, shift: tuple, m: int, d: int, qpos: np.ndar
     ``mbsim.compiled.scene_kernels.publish_kinematics(*publish, t)``. ``shift``
     and ``publish``: the fields of a :class:`~mbsim.compiled.layouts.Shift` and
     a :class:`~mbsim.compiled.layouts.Publish`, as plain tuples (see there)."""
-    shift, publish = Shift(*shift), Publish(*publish)
-    if galilean:
-        shift_to_origin(*shift)
-        qpos[:] = shift.q_shifted
-        qvel[:] = shift.v_shifted
-    else:
-        qpos[:] = shift.q
-        qvel[:] = shift.v
-    forward_kinematics(m, d, xpos, xmat, cvel, subtree_com, frame_body, frame_root,
-                       frame_pos_F_B, frame_dcm_BF, publish.r_N, publish.dcm_NF, publish.v_N,
-                       publish.omega_F)
-    publish_kinematics_of(publish, t)
+    _kinematics_part((galilean, Shift(*shift), m, d, qpos, qvel, xpos, xmat, cvel, subtree_com,
+                      frame_body, frame_root, frame_pos_F_B, frame_dcm_BF, Publish(*publish)), t)
 
 
 @jit
@@ -174,10 +179,7 @@ def scene_dynamics(loads: tuple, m: int, d: int, frame_body: np.ndarray, r_N: np
     ``mbsim.compiled.scene_kernels.assemble_loads(*loads)``, then :func:`forward_dynamics` under
     the generalized forces and frame wrenches it filled (``loads.tau``, ``frame_wrench``);
     ``loads``: the fields of a :class:`~mbsim.compiled.layouts.Loads` as a plain tuple."""
-    loads = Loads(*loads)
-    assemble_loads(*loads)
-    forward_dynamics(m, d, loads.tau, loads.frame_wrench, frame_body, r_N, xipos, xfrc, qfrc,
-                     qacc_d, qacc)
+    _forces_part(Loads(*loads), (m, d, frame_body, r_N, xipos, xfrc, qfrc, qacc_d, qacc))
 
 
 @jit
@@ -252,7 +254,11 @@ def _mass_slots(checks: tuple, restore: bool) -> None:
 
 @jit_inline
 def _kinematics_part(kin: tuple, t: float) -> None:
-    """:func:`scene_kinematics` ``(*kin, t)``, written out (see propagate_rk)."""
+    """The kinematics of an evaluation: with ``galilean`` the shift to the co-moving
+    origin, the state into mjData, :func:`forward_kinematics` and the frame and joint
+    messages; ``kin`` = (galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel,
+    subtree_com, frame_body, frame_root, frame_pos_F_B, frame_dcm_BF, publish).
+    :func:`propagate_rk` spells the same calls on arrays unpacked once (see there)."""
     galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
     if galilean:
         q, v, free_pos, free_vel, q_shifted, v_shifted, origin, origin_v = shift
@@ -265,6 +271,15 @@ def _kinematics_part(kin: tuple, t: float) -> None:
     forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, pub.r_N, pub.dcm_NF,
                        pub.v_N, pub.omega_F)
     publish_kinematics_of(pub, t)
+
+
+@jit_inline
+def _forces_part(loads: tuple, dyn: tuple) -> None:
+    """:func:`scene_dynamics` ``(loads, *dyn)``: the loads assembled
+    (``assemble_loads``), then :func:`forward_dynamics` under them."""
+    assemble_loads(*loads)
+    forward_dynamics(dyn[0], dyn[1], loads.tau, loads.frame_wrench, dyn[2], dyn[3], dyn[4],
+                     dyn[5], dyn[6], dyn[7], dyn[8])
 
 
 @jit_inline
@@ -281,10 +296,8 @@ def _dynamics_part(program: tuple, loads: tuple, dyn: tuple, cons: tuple, mass: 
     run_program(g[0], g[1], g[2], g[3], g[4], g[5], 0, g[6], t)
     if _mass_changed(mass, MASS_CHANGED_AFTER):
         return math.nan
-    assemble_loads(*loads)
+    _forces_part(loads, dyn)
     m, d, qacc = dyn[0], dyn[1], dyn[8]
-    forward_dynamics(m, d, loads.tau, loads.frame_wrench, dyn[2], dyn[3], dyn[4], dyn[5],
-                     dyn[6], dyn[7], qacc)
     active, rows, bufs, minv, tail = cons
     if active:
         n = constraint_rows(rows.lock_v, rows.lim_v, rows.contact, bufs.dofs, bufs.target,

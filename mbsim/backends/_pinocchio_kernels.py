@@ -20,14 +20,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from numba import typeof, types
 from numba.experimental import structref
 
-from mbsim.compiled.jit import jit
-from mbsim.compiled.scene_kernels import (assemble_loads, constraint_rows, finish_scene_derivative,
-    publish_kinematics_of, rk_combine, shift_to_origin, solve_constraints)
 from mbsim.compiled.interpreter import run_program
+from mbsim.compiled.jit import jit
+from mbsim.compiled.scene_kernels import (
+    assemble_loads,
+    constraint_rows,
+    finish_scene_derivative,
+    publish_kinematics_of,
+    rk_combine,
+    shift_to_origin,
+    solve_constraints,
+)
 
 __all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
            "mass_matrix_to_world", "SceneBundle", "scene_bundle", "before_kinematics",
