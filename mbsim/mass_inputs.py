@@ -73,7 +73,13 @@ class MassInputs:
         """The absolute inputs as a fused evaluation compares them, for a state of
         ``n_y`` (the rate inputs are states, which a fused evaluation does not
         integrate)."""
-        sources = [b.mass_properties_in_msg.source.buffer.ctypes.data for b in self._absolute]
+        sources = []
+        for b in self._absolute:
+            source = b.mass_properties_in_msg.source
+            if source is None:
+                raise ConfigurationError(f"{b.name}.mass_properties_in_msg was unlinked after the "
+                                         "scene planned its evaluation; relink it or rebuild")
+            sources.append(source.buffer.ctypes.data)
         return MassChecks(np.array([b.id for b in self._absolute], dtype=np.int64),
                           np.array(sources, dtype=np.int64), np.zeros(1, dtype=np.int64),
                           np.zeros(n_y), np.zeros((len(sources), 14)))

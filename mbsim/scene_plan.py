@@ -3,7 +3,8 @@
 Built once per plan (wiring) and state binding, because the attribute, slice
 and dict lookups they replace would cost more than the kernels' arithmetic.
 A :class:`ScenePlan` decides, for the backend's fused scene
-(:mod:`mbsim.backends.fused`), whether an evaluation is one compiled call, two around Python dynamics-task models, or Python; and
+(:mod:`mbsim.backends.fused`), whether an evaluation is one compiled call, two
+around Python dynamics-task models, or Python; and
 whether a fixed-step interval (``propagate_rk``) or the whole tick loop
 (``run_ticks``) is one compiled call.
 """
@@ -302,6 +303,8 @@ class ScenePlan:
             self.take_mass_change()
             sc._mass_inputs.apply(scene_ns / NS_PER_S)
             compiled = self.bundle(tableau, work)
+            if compiled is None:  # the change took the plan off the compiled path
+                return False  # the simulation's Python loop goes on from here
         if status == MASS_CHANGED_IN_INTERVAL:  # the simulation's Python loop goes on
             self.take_mass_change()
             return False

@@ -306,7 +306,8 @@ class MultibodyBackend(abc.ABC):
 
     def scene_kinematics(self, galilean: bool, shift: Shift, publish: Publish, t: float) -> None:
         """One evaluation's kinematics for :class:`mbsim.scene.Scene`, given its
-        kernel arguments: with ``galilean``, ``mbsim.compiled.scene_kernels.shift_to_origin(*shift)``
+        kernel arguments: with ``galilean``,
+        ``mbsim.compiled.scene_kernels.shift_to_origin(*shift)``
         and ``set_state`` of the shifted state (``shift.q_shifted``, ``v_shifted``),
         else of ``shift.q``, ``shift.v``; ``forward_kinematics()``; then
         ``mbsim.compiled.scene_kernels.publish_kinematics(*publish, t)``. A backend whose

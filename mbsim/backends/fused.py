@@ -78,7 +78,8 @@ def no_jit() -> PythonOnly | None:
     service calls still work, but a fused scene's bundle (a structref) exists
     only in compiled code, so the scene composes the service calls.
     """
-    return PythonOnly("NUMBA_DISABLE_JIT=1: no fused path") if numba.config.DISABLE_JIT else None
+    off = numba.config.DISABLE_JIT  # type: ignore[attr-defined]  # set at import from the environment
+    return PythonOnly("NUMBA_DISABLE_JIT=1: no fused path") if off else None
 
 #: The backend's own bundle type (opaque to the scene).
 BundleT = TypeVar("BundleT")

@@ -235,27 +235,32 @@ class _CompiledScene:
         self._loads = loads
         self._dyn = (be._m, be._d, be.frame_body, be.frame_r_N, be._xipos, be._xfrc, be._qfrc,
                      be._qacc_d, be._qacc)
-        self._key: tuple = ()
-        self._bundle: _k.SceneBundle | None = None
+        # The last bundle, and the arrays it was built from.
+        self._cached: tuple[tuple, _k.SceneBundle] | None = None
 
     def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
                state: np.ndarray, tableau: tuple, work: tuple) -> _k.SceneBundle:
         """The bundle of these arrays (cached while they are the same objects)."""
         key = (program, tableau, work)
-        if len(self._key) != 3 or any(a is not b for a, b in zip(key, self._key)):
-            self._bundle = _k.scene_bundle(self._kin, program, self._loads, self._dyn, v, ydot,
-                                           manifold, state, tableau, work, self._com,
-                                           self._cons, self._mass)
-            self._key = key
-        return self._bundle
+        cached = self._cached
+        if cached is None or any(a is not b for a, b in zip(key, cached[0])):
+            bundle = _k.scene_bundle(self._kin, program, self._loads, self._dyn, v, ydot,
+                                     manifold, state, tableau, work, self._com, self._cons,
+                                     self._mass)
+            cached = self._cached = (key, bundle)
+        return cached[1]
 
     @staticmethod
     def publish(bundle: _k.SceneBundle, t: float) -> None:
         _k.publish_bundle(bundle, t)
 
     @staticmethod
-    def run_ticks(bundle: _k.SceneBundle, *args: object) -> tuple:
-        return _k.run_ticks(bundle, *args)
+    def run_ticks(bundle: _k.SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
+                  M_slot: np.ndarray, scene_ns: int, until_ns: int, periods: np.ndarray,
+                  ticks: np.ndarray, firsts: np.ndarray, stops: np.ndarray,
+                  tasks: tuple) -> tuple[int, int, int, int]:
+        return _k.run_ticks(bundle, y, max_step, M, M_slot, scene_ns, until_ns, periods, ticks,
+                            firsts, stops, tasks)
 
     @staticmethod
     def derivative(bundle: _k.SceneBundle, t: float) -> float:

@@ -87,7 +87,7 @@ def _joint_model(jtype: str, axis: np.ndarray) -> pin.JointModel:
         return pin.JointModelFreeFlyer()
     if jtype == "ball":
         return pin.JointModelSpherical()
-    aligned = _UNIT_AXES.get(tuple(float(a) for a in axis))
+    aligned = _UNIT_AXES.get((float(axis[0]), float(axis[1]), float(axis[2])))
     if jtype == "hinge":
         if aligned:
             return getattr(pin, f"JointModelR{aligned}")()
@@ -123,9 +123,8 @@ class PinocchioBackend(MultibodyBackend):
                 else:
                     placement = X * pin.SE3(np.eye(3), anchor)
                     X = pin.SE3(np.eye(3), -anchor)
-                j = model.addJoint(
-                    j, _joint_model(jtype, joints.axis[k]), placement, joints.names[k] or f"joint{k}"
-                )
+                j = model.addJoint(j, _joint_model(jtype, joints.axis[k]), placement,
+                                   joints.names[k] or f"joint{k}")
                 if model.idx_qs[j] != joints.qpos_adr[k] or model.idx_vs[j] != joints.dof_adr[k]:
                     raise UnsupportedFeatureError(
                         f"joint {joints.names[k]!r}: Pinocchio reordered the state, which this "
@@ -143,7 +142,8 @@ class PinocchioBackend(MultibodyBackend):
         quat_joints = [k for k, t in enumerate(types) if t in ("free", "ball")]
         scalar = [k for k, t in enumerate(types) if t in ("hinge", "slide")]
         self._quat_idx = np.array(
-            [joints.qpos_adr[k] + (3 if types[k] == "free" else 0) + np.arange(4) for k in quat_joints],
+            [joints.qpos_adr[k] + (3 if types[k] == "free" else 0) + np.arange(4)
+             for k in quat_joints],
             dtype=int,
         ).reshape(-1, 4)
         self._scalar_q = np.ascontiguousarray(joints.qpos_adr[scalar], dtype=np.int64)
@@ -176,7 +176,8 @@ class PinocchioBackend(MultibodyBackend):
             if b == 0:
                 continue
             X = pin.SE3(self._body_R_JB[b], self._body_p_JB[b])
-            total += X.act(pin.Inertia(self.body_mass[b], self.body_com_B[b], self.body_inertia_C_B[b]))
+            total += X.act(pin.Inertia(self.body_mass[b], self.body_com_B[b],
+                                       self.body_inertia_C_B[b]))
         self.model.inertias[j] = total
         if j == 0:
             # aba and centerOfMass skip the universe; system_com adds it back.
@@ -293,21 +294,22 @@ class _CompiledScene:
                      be._quat, be._free_quat, be._free_lin, be._free_arm, be._omega_x_v)
         self._mid = (bool(be.nframes), frames, publish, loads, load_args)
         self._post_head = (be._qacc, be._quat, be._free_quat, be._free_lin, be._omega_x_v)
-        self._key: tuple = ()
-        self._bundle: _k.SceneBundle | None = None
+        # The last bundle, and the arrays it was built from.
+        self._cached: tuple[tuple, _k.SceneBundle] | None = None
         self._call = (be.model, be.data, be._q_pin, be._v_pin)
 
     def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
                state: np.ndarray, tableau: tuple, work: tuple) -> _k.SceneBundle:
         key = (program, v, ydot, tableau, work)
-        if len(self._key) != 5 or any(a is not b for a, b in zip(key, self._key)):
+        cached = self._cached
+        if cached is None or any(a is not b for a, b in zip(key, cached[0])):
             A, B, C, correct = tableau
             rk = (A, B, correct, *work, *manifold, state)
-            self._bundle = _k.scene_bundle(self._pre, self._mid, self._post_head + (v, ydot),
-                                           program, self._cons, rk)
-            self._key = key
+            bundle = _k.scene_bundle(self._pre, self._mid, self._post_head + (v, ydot),
+                                     program, self._cons, rk)
+            cached = self._cached = (key, bundle)
             self._stages = (len(B), C)
-        return self._bundle
+        return cached[1]
 
     def propagate_rk(self, bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float,
                      n: int) -> int:
