@@ -21,6 +21,7 @@ def _run(setup: dict, until: float) -> list[str]:
     return [str(w.message) for w in caught if issubclass(w.category, SlowPathWarning)]
 
 
+@pytest.mark.fused
 def test_everything_compiled_is_described_so_and_warns_of_nothing():
     setup = rw.build("mujoco")
     assert _run(setup, 1.0) == []
@@ -31,6 +32,7 @@ def test_everything_compiled_is_described_so_and_warns_of_nothing():
     assert "tick loop: compiled" in report
 
 
+@pytest.mark.fused
 def test_pinocchio_says_what_it_cannot_compile():
     setup = rw.build("pinocchio")
     assert _run(setup, 1.0) == []  # by design, not a fallback
@@ -65,6 +67,7 @@ def test_a_users_python_model_is_listed_not_warned_of():
     assert "[python] counter: a Python model (it has no compiled_update)" in setup["sim"].describe()
 
 
+@pytest.mark.fused
 @pytest.mark.parametrize("backend", ["mujoco", "pinocchio"])
 def test_a_scene_evaluation_in_python_is_warned_of(backend: str):
     setup = rw.build(backend)
