@@ -274,9 +274,13 @@ class ScenePlan:
         """See :meth:`Scene.run_ticks`."""
         sc = self._scene
         integ = sc.integrator
-        arrays = integ.fixed_step_arrays(sc)
         sc._ensure_plan()
-        if arrays is None or self.tick_loop_reason() is not None:
+        if self.tick_loop_reason() is not None:
+            return False
+        if not integ.is_prepared_for(sc):
+            integ.prepare(sc)  # as the first propagate would: the loop may start at tick 0
+        arrays = integ.fixed_step_arrays(sc)
+        if arrays is None:
             return False
         tableau, work = arrays
         compiled = self.bundle(tableau, work)

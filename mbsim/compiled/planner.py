@@ -207,7 +207,7 @@ class _Program:
         self.args = (self.ops, self.i_start, self.ints, self.f_start, self.floats, self.arena)
         self.n = len(updates)
         self.run_args = self.args + (self.n,)
-        self._checked = False
+        self._checked = _written_in_order(updates)
 
     def __call__(self, t: float) -> None:
         if self.version != wiring_version():
@@ -226,6 +226,20 @@ class _Program:
             _mk.run_program(*self.args, k, k + 1, t)
         self._checked = True
         self._changes[0] += 1
+
+
+def _written_in_order(updates: list[CompiledUpdate]) -> bool:
+    """Rule 3 for a whole program, at once: every input an update reads is written
+    already, or is an output of an earlier update of the program (whose kernel
+    stamps it before the later one reads it). Then the program's first run needs
+    no check model by model, and the tick loop can be compiled from the first tick."""
+    stamped: set[int] = set()
+    for update in updates:
+        for inp in update.inputs:
+            if not (inp.source.is_written() or id(inp.source) in stamped):
+                return False
+        stamped.update(id(msg) for msg in update.outputs)
+    return True
 
 
 # Bumped by every ModelSequence.build (every Simulation.run): programs of
