@@ -189,8 +189,9 @@ def _ratios(cfg: dict) -> list[str]:
     note = []
     if with_py:
         note = [f"Target (the issue): with the joint PIDs in Python on both sides (the rows "
-                f"'PID in Python': mbsim's `JointPID` run as a user model, its compiled update "
-                f"switched off, in its scene's dynamics task; Basilisk's `PythonJointPID` in "
+                f"'PID in Python': `PythonJointPID` of `benchmarks/python_pid.py`, JointPID's "
+                f"law as a user's Python model, in its scene's dynamics task; Basilisk's "
+                f"`PythonJointPID` in "
                 f"MJScene's dynamics task), mbsim's wall is at most {_f(PYTHON_PID_TARGET)} of "
                 f"Basilisk's, i.e. mbsim at least {_f(1 / PYTHON_PID_TARGET)}x faster.", ""]
     note += ["One evaluation alone: a Runge-Kutta step of the scenario's integrator at the end of "
@@ -335,9 +336,9 @@ METHOD = """## Method
   their updates, which gives the evaluations of the timed run. Same vehicle file,
   integrator, tolerances, gains and initial state; no visualization, one recorder.
   Basilisk's MJScene uses its own bundled MuJoCo build.
-- **mbsim, PID in Python**: the same mbsim scenario with `JointPID`'s compiled update
-  switched off (`benchmarks/worker.py`), so that its Python `update` runs at every
-  evaluation between the scene's compiled calls, as a user's own Python model does; the
+- **mbsim, PID in Python**: the same mbsim scenario with its `JointPID`s replaced by
+  `benchmarks/python_pid.py`'s `PythonJointPID` (the same law, written as a user's Python
+  model), whose `update` runs at every evaluation between the scene's compiled calls; the
   other library models stay compiled. The plain mbsim rows run the library as shipped:
   library models (gravity, navigation, guidance, MRP feedback, wheel torques, profiles,
   dynamics-task PIDs, recorders) as compiled programs (`mbsim/compiled/planner.py`), and, where

@@ -44,8 +44,8 @@ QUICK = {"quick": True, "quick_factor": 0.1, "reps": 3, "min_reps": 2, "budget_s
          "timeout_s": 300}
 SIZES = [4, 16, 64, 256]
 # Scenarios that also run with their joint PIDs as a Python model in the dynamics task,
-# on both sides (bsk_panels.py, python_pid=True; mbsim's JointPID with its compiled
-# update off): the rows "..., PID in Python".
+# on both sides (bsk_panels.py, python_pid=True; python_pid.py for mbsim): the rows
+# "..., PID in Python".
 PYTHON_PID_SCENARIOS = ("branching_panels",)
 
 

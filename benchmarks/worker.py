@@ -76,14 +76,13 @@ def job_mbsim(spec: dict) -> dict:
     t0 = now()
     from mbsim.backends import get_backend_class
 
-    if spec.get("python_pid"):
-        # The PIDs as a user's Python model: JointPID.update (Python) at every
-        # evaluation, between the scene's compiled calls, as any user model runs.
-        from mbsim.fsw import JointPID
-
-        JointPID.compiled_update = lambda self: None
-
     module = load_example(spec["scenario"])
+    if spec.get("python_pid"):
+        # The PIDs as a user's Python model (python_pid.py) at every evaluation,
+        # between the scene's compiled calls, as any user model runs.
+        from python_pid import PythonJointPID
+
+        module.JointPID = PythonJointPID
     get_backend_class(spec["backend"])  # backends are imported on demand: count it here
     out: dict = {"import_s": now() - t0, "walls": []}
     while _more_runs(out["walls"], spec):
