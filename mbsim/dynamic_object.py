@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from mbsim.compiled.interpreter import OP_NOTHING
-from mbsim.compiled.planner import PYTHON, CompiledUpdate, ModelSequence
+from mbsim.compiled.planner import CompiledUpdate, ModelSequence
 from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
 from mbsim.integrators import RK4, Integrator, Manifold
 from mbsim.messages import bump_wiring
@@ -224,8 +224,7 @@ class DynamicObject(Model):
         """Library code of this object that runs Python arithmetic where mbsim has
         a compiled path, each with its reason (warned of at ``Simulation.run``)."""
         return [f"{model.name} (dynamics task of {self.name}) runs in Python: {reason}"
-                for model, where, reason in self._dynamics_sequence.placements()
-                if where == PYTHON and hasattr(model, "compiled_update")]
+                for model, reason in self._dynamics_sequence.fallbacks()]
 
     def tangent_names(self) -> list[str]:
         names = self._config_names()

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from mbsim.compiled.planner import FUSED, PYTHON, ModelSequence, combine
+from mbsim.compiled.planner import FUSED, ModelSequence, combine
 from mbsim.dynamic_object import NS_PER_S, DynamicObject
 from mbsim.errors import (
     CheckpointError,
@@ -189,12 +189,12 @@ class Simulation:
             obj._dynamics_sequence.invalidate()
         self._warn_slow_paths()
         bar = self._progress_bar(until_ns)
-        # Ticks run in Python until every program has passed its input check
-        # (mbsim.compiled.planner, rule 3); from then on the rest of the run is
-        # one compiled call where the scene can run it. The compiled loop is
-        # tried again only when a plan changed since the last try (a program
-        # passed its check, or something was rewired), not at every tick. A
-        # progress bar wants Python's ticks.
+        # The rest of the run is one compiled call where the scene can run it and
+        # every task is one program past its input check (mbsim.compiled.planner,
+        # rule 3: most pass when built; a program reading another task's output
+        # passes at its first tick). Until then ticks run in Python, and the
+        # compiled loop is tried again only when a plan changed since the last
+        # try, not at every tick. A progress bar wants Python's ticks.
         compilable = bar is None and len(dynamic) == 1
         tried: tuple[int, ...] | None = None
         while True:
@@ -248,8 +248,7 @@ class Simulation:
         """Warn, once per simulation, of library code that runs Python arithmetic
         where mbsim has a compiled path (a user's own Python model is no news)."""
         found = [f"{getattr(model, 'name', model)} (task {task.name!r}) runs in Python: {reason}"
-                 for task in self.tasks for model, where, reason in task.sequence.placements()
-                 if where == PYTHON and hasattr(model, "compiled_update")]
+                 for task in self.tasks for model, reason in task.sequence.fallbacks()]
         for obj in self.dynamic_objects:
             found += obj.slow_paths()
         for text in found:

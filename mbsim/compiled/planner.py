@@ -402,6 +402,13 @@ class ModelSequence:
             self.build()
         return list(self._placements)
 
+    def fallbacks(self) -> list[tuple[Any, str]]:
+        """The library models (those with a ``compiled_update``) that run Python
+        arithmetic, with why: the slow paths ``Simulation.run`` warns of (a user's
+        own Python model is no news)."""
+        return [(model, reason) for model, where, reason in self.placements()
+                if where == PYTHON and hasattr(model, "compiled_update")]
+
     def run(self, t: float) -> None:
         """Update every model at time ``t`` (s)."""
         if self._wiring != wiring_version():
