@@ -39,6 +39,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from mbsim.compiled import scene_kernels as _k
+from mbsim.compiled.jit import as_python
 from mbsim.errors import ConfigurationError, IntegrationError
 
 __all__ = [
@@ -51,6 +52,8 @@ __all__ = [
     "Manifold",
     "OdeSystem",
 ]
+
+_rk_steps = as_python(_k.rk_steps)  # the one stage loop, here around system.derivative
 
 
 def _coverage(indices: np.ndarray, n: int) -> str:
@@ -208,12 +211,9 @@ class Integrator(ABC):
             self.n_steps += 1
 
     def substeps(self, interval: float) -> int:
-        """Equal fixed steps of at most ``max_step`` in ``interval`` (s). Intervals are
-        differences of float seconds: a relative slack keeps an interval of exactly
-        k max_steps at k substeps."""
-        if self.max_step is None:
-            return 1
-        return max(1, math.ceil(interval / self.max_step * (1.0 - 1e-9)))
+        """Equal fixed steps of at most ``max_step`` in ``interval`` (s), as
+        ``mbsim.compiled.scene_kernels.fixed_substeps`` counts them."""
+        return int(_k.fixed_substeps(float(interval), self.max_step or 0.0))
 
     @abstractmethod
     def step(self, system: OdeSystem, t: float, y: np.ndarray, h: float, y_out: np.ndarray
@@ -299,7 +299,6 @@ class ExplicitRungeKutta(Integrator):
         mf = system.manifold
         self._manifold = (mf.eu_y, mf.eu_t, mf.rot_q, mf.rot_v)
         self._correct = self.lie_correction and len(mf.rot_v) > 0
-        self._rows = [np.ascontiguousarray(self.A[i]) for i in range(self._stages)]
         self._tableau = (np.ascontiguousarray(self.A, dtype=float),
                          np.ascontiguousarray(self.B, dtype=float),
                          np.ascontiguousarray(self.C, dtype=float), self._correct)
@@ -318,31 +317,29 @@ class ExplicitRungeKutta(Integrator):
 
     def step(self, system: OdeSystem, t: float, y: np.ndarray, h: float, y_out: np.ndarray
              ) -> float | None:
-        C, K, dy, ys = self.C, self._K, self._dy, self._y_stage
-        eu_y, eu_t, rot_q, rot_v = self._manifold
-        correct, s = self._correct, self._stages
         compiled = getattr(system, "propagate_rk", None)
         y_out[:] = y
         done = None if compiled is None else compiled(t, h, 1, y_out, self._tableau,
                                                       self._step_work)
         if done is not None:  # the same stages in one compiled call
             self.n_evaluations += done
-        else:
-            K[0] = self._f(system, t, y)
-            # Each combination first Lie-corrects the stage before it (stage 0 needs none).
-            for i in range(1, s):
-                _k.rk_combine(y, K, self._rows[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v,
-                              correct and i >= 2)
-                K[i] = self._f(system, t + C[i] * h, ys)
-            _k.rk_combine(y, K, self.B, s, h, dy, y_out, eu_y, eu_t, rot_q, rot_v,
-                          correct and s >= 2)
+        else:  # the same stage loop, as Python around system.derivative
+            _rk_steps(self._stage, system, y_out, t, h, 1, *self._tableau, *self._step_work,
+                      *self._manifold, False)
         if self.E is None:
             return None
+        eu_y, eu_t = self._manifold[:2]
         _k.error_scale(y, y_out, self._atol, self._rtol, eu_y, eu_t, self._scale)
         err = self._error_norm(h)
         event = system.event_error(y, y_out, self._scale)
         self._event_only = event > 1.0 >= err
         return event if event > err else err
+
+    def _stage(self, system: OdeSystem, y: np.ndarray, t: float, k_out: np.ndarray,
+               first: bool) -> float:
+        """One stage's evaluation for ``rk_steps``: k_out (n_t,) = f(t, y)."""
+        k_out[:] = self._f(system, t, y)
+        return 0.0  # (a non-finite derivative raised in system.derivative)
 
     def _error_norm(self, h: float) -> float:
         """Max-norm of the scaled error estimate; ``self._err`` keeps the components."""

@@ -23,6 +23,7 @@ import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
+from mbsim.compiled.borrow import borrowed
 from mbsim.compiled.interpreter import _floats_at, run_program
 from mbsim.compiled.jit import jit, jit_inline
 from mbsim.compiled.layouts import (
@@ -37,10 +38,11 @@ from mbsim.compiled.layouts import (
 from mbsim.compiled.scene_kernels import (
     assemble_loads,
     constraint_rows,
+    copy_into,
     finish_scene_derivative,
-    publish_kinematics,
+    fixed_substeps,
     publish_kinematics_of,
-    rk_combine,
+    rk_steps,
     shift_to_origin,
     solve_constraints,
 )
@@ -208,13 +210,6 @@ def system_com(body_mass: np.ndarray, xipos: np.ndarray, cvel: np.ndarray,
     v_C[0], v_C[1], v_C[2] = vx / total, vy / total, vz / total
 
 
-@jit
-def _copy(dst: np.ndarray, src: np.ndarray) -> None:
-    # An element loop: numba's slice assignment checks for overlap (and may copy).
-    for i in range(dst.size):
-        dst[i] = src[i]
-
-
 @jit_inline
 def _mass_changed(mass: tuple, stage: int) -> bool:
     """Whether a body's mass_properties_in_msg differs from the backend's values
@@ -258,16 +253,16 @@ def _kinematics_part(kin: tuple, t: float) -> None:
     origin, the state into mjData, :func:`forward_kinematics` and the frame and joint
     messages; ``kin`` = (galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel,
     subtree_com, frame_body, frame_root, frame_pos_F_B, frame_dcm_BF, publish).
-    :func:`propagate_rk` spells the same calls on arrays unpacked once (see there)."""
+    :func:`_evaluate_stage` composes it with :func:`_dynamics_part` at each stage."""
     galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
     if galilean:
         q, v, free_pos, free_vel, q_shifted, v_shifted, origin, origin_v = shift
         shift_to_origin(q, v, free_pos, free_vel, q_shifted, v_shifted, origin, origin_v)
-        _copy(qpos, q_shifted)
-        _copy(qvel, v_shifted)
+        copy_into(qpos, q_shifted)
+        copy_into(qvel, v_shifted)
     else:
-        _copy(qpos, shift.q)
-        _copy(qvel, shift.v)
+        copy_into(qpos, shift.q)
+        copy_into(qvel, shift.v)
     forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, pub.r_N, pub.dcm_NF,
                        pub.v_N, pub.omega_F)
     publish_kinematics_of(pub, t)
@@ -323,8 +318,10 @@ class SceneBundle(structref.StructRefProxy):
 
     Why: numba unboxes every array argument of a call (~0.08 us each, ~9 us
     for a scene's tuples); a structref is unboxed once (~0.3 us). The fields
-    are views of the scene's, backend's and integrator's arrays, so the
-    bundle sees their values; rebuild it when any of them is reallocated.
+    are borrowed views (:mod:`mbsim.compiled.borrow`) of the scene's,
+    backend's and integrator's arrays, which the proxy's ``keep_alive``
+    holds, so the bundle sees their values; rebuild it when any of them is
+    reallocated.
     Fields: kin (as :func:`scene_kinematics`), program, loads, dyn, cons (as
     :func:`_dynamics_part`), v, ydot, manifold, state (as :func:`propagate_rk`),
     tableau = (A, B, C, correct), work = (K, dy, ys, out), com (as
@@ -341,9 +338,12 @@ def _new_scene_bundle(typ: types.TypeRef, kin: tuple, program: tuple, loads: tup
                       state: np.ndarray, tableau: tuple, work: tuple, com: tuple,
                       cons: tuple, mass: tuple) -> SceneBundle:
     b = structref.new(typ)
-    b.kin, b.program, b.loads, b.dyn = kin, program, loads, dyn
-    b.v, b.ydot, b.manifold, b.state = v, ydot, manifold, state
-    b.tableau, b.work, b.com, b.cons, b.mass = tableau, work, com, cons, mass
+    b.kin, b.program, b.loads, b.dyn = (borrowed(kin), borrowed(program), borrowed(loads),
+                                        borrowed(dyn))
+    b.v, b.ydot, b.manifold, b.state = (borrowed(v), borrowed(ydot), borrowed(manifold),
+                                        borrowed(state))
+    b.tableau, b.work, b.com = borrowed(tableau), borrowed(work), borrowed(com)
+    b.cons, b.mass = borrowed(cons), borrowed(mass)
     return b
 
 
@@ -355,7 +355,9 @@ def scene_bundle(*values: object) -> SceneBundle:
     """A :class:`SceneBundle` of the values of its fields, in their order."""
     typ = SceneBundleType(fields=[(n, typeof(v)) for n, v in zip(_BUNDLE_FIELDS, values,
                                                                  strict=True)])
-    return _new_scene_bundle(typ, *values)
+    bundle = _new_scene_bundle(typ, *values)
+    bundle.keep_alive = values  # its arrays are borrowed (mbsim.compiled.borrow)
+    return bundle
 
 
 @jit
@@ -427,89 +429,46 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
                  ys: np.ndarray, out: np.ndarray, manifold: tuple, state: np.ndarray,
                  kin: tuple, program: tuple, loads: tuple, dyn: tuple, cons: tuple,
                  mass: tuple, v: np.ndarray, ydot: np.ndarray, current: bool = False) -> int:
-    """``n_steps`` explicit Runge-Kutta steps of size ``h`` from ``(t0, y)``, in place.
-
-    The tableau ``A`` (s, s), ``B``, ``C`` (s,) and the stage arithmetic are
-    those of ``mbsim.integrators.ExplicitRungeKutta.step`` (``correct``: Lie
-    correction), each evaluation :func:`derivative_bundle`'s at ``state`` (the
-    scene's state vector, which ``kin`` views). Work arrays: ``K`` (s, nt),
-    ``dy`` (nt,), ``ys``, ``out`` (ny,); ``manifold`` = (eu_y, eu_t, rot_q,
-    rot_v). With ``current``, the kinematics at ``(t0, y)`` were published
-    already (a tick's outputs) and the first evaluation reuses them. Returns
-    -1, or the number of evaluations done when one was non-finite (its state
-    left in ``state``): the caller diagnoses it; or when one found a mass
-    input changed (``mass``: :func:`_mass_changed`, which sets its status;
-    the inputs' messages restored to their values at ``t0``): the caller
-    takes the steps in Python from ``(t0, y)`` as they were.
+    """``n_steps`` explicit Runge-Kutta steps of size ``h`` from ``(t0, y)``, in
+    place: ``mbsim.compiled.scene_kernels.rk_steps`` (the tableau ``A``, ``B``,
+    ``C``, ``correct``, the work arrays ``K``, ``dy``, ``ys``, ``out`` and
+    the ``manifold`` (eu_y, eu_t, rot_q, rot_v) as it takes them), each
+    evaluation :func:`_evaluate_stage`'s at ``state`` (the scene's state
+    vector, which ``kin`` views). With ``current``, the kinematics at ``(t0,
+    y)`` were published already (a tick's outputs) and the first evaluation
+    reuses them. Returns -1, or the number of evaluations done when one was
+    non-finite (its state left in ``state``): the caller diagnoses it; or when
+    one found a mass input changed (``mass``: :func:`_mass_changed`, which sets
+    its status; the inputs' messages restored to their values at ``t0``): the
+    caller takes the steps in Python from ``(t0, y)`` as they were.
     """
-    s = B.size
-    eu_y, eu_t, rot_q, rot_v = manifold
-    # The calls of _kinematics_part and _dynamics_part, on the tuples' arrays
-    # unpacked once for the interval: every array taken out of a tuple is
-    # reference-counted, ~0.5 us an evaluation for the ~100 arrays here. (Not a
-    # shared helper: a call with more than 30 arguments compiles to *args, which
-    # numba cannot inline.)
-    galilean, shift, m, d, qpos, qvel, xpos, xmat, cvel, com, body, root, pos, dcm, pub = kin
-    s0, s1, s2, s3, q_shifted, v_shifted, s6, s7 = shift
-    p0, p1, p2, p3, p4, p5, p6, p7, p8, p9, p10, p11, p12, p13, p14, p15, p16, p17 = pub
-    g0, g1, g2, g3, g4, g5, g6 = program
-    L0, L1, L2, L3, L4, L5, L6, L7, L8, L9, L10, L11, L12, L13, L14, L15, L16, L17, L18, L19, \
-        tau, wrench = loads
-    _, _, fb, r_N, xipos, xfrc, qfrc, qacc_d, qacc = dyn
-    active, rows, bufs, minv, tail = cons
-    lock_v, lim_v, contact = rows
-    dofs, target, sign, unit = bufs
-    c0, c1, c2, c3, c4 = tail
     checks = mass[0]
-    checks_mass = checks.bodies.size > 0
-    if checks_mass:
+    if checks.bodies.size:
         _mass_slots(checks, False)
-    n_eval = 0
-    for step in range(n_steps):
-        t = t0 + step * h
-        for i in range(s):
-            if i == 0:
-                _copy(state, y)
-                ti = t
-            else:
-                rk_combine(y, K, A[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v,
-                           correct and i >= 2)
-                _copy(state, ys)
-                ti = t + C[i] * h
-            n_eval += 1
-            if checks_mass and _mass_changed(mass, MASS_CHANGED_BEFORE):
-                _mass_slots(checks, True)
-                return n_eval
-            if i or not (current and step == 0):
-                if galilean:
-                    shift_to_origin(s0, s1, s2, s3, q_shifted, v_shifted, s6, s7)
-                    _copy(qpos, q_shifted)
-                    _copy(qvel, v_shifted)
-                else:
-                    _copy(qpos, s0)
-                    _copy(qvel, s1)
-                forward_kinematics(m, d, xpos, xmat, cvel, com, body, root, pos, dcm, p0, p2,
-                                   p1, p3)
-                publish_kinematics(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9, p10, p11, p12, p13,
-                                   p14, p15, p16, p17, ti)
-            run_program(g0, g1, g2, g3, g4, g5, 0, g6, ti)
-            if checks_mass and _mass_changed(mass, MASS_CHANGED_AFTER):
-                _mass_slots(checks, True)
-                return n_eval
-            assemble_loads(L0, L1, L2, L3, L4, L5, L6, L7, L8, L9, L10, L11, L12, L13, L14, L15,
-                           L16, L17, L18, L19, tau, wrench)
-            forward_dynamics(m, d, tau, wrench, fb, r_N, xipos, xfrc, qfrc, qacc_d, qacc)
-            if active:
-                n = constraint_rows(lock_v, lim_v, contact, dofs, target, sign, unit)
-                if n:
-                    _solve(m, d, minv.ctypes, unit.ctypes, n)
-                solve_constraints(minv, n, dofs, target, sign, qacc, c0, c1, c2, c3, c4, ti)
-            if not math.isfinite(finish_scene_derivative(v, qacc, ydot)):
-                return n_eval
-            _copy(K[i], ydot)
-        rk_combine(y, K, B, s, h, dy, out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
-        _copy(y, out)
-    return -1
+    eu_y, eu_t, rot_q, rot_v = manifold
+    # The stages are taken in the scene's state itself (``ys`` is not needed).
+    done = rk_steps(_evaluate_stage, (kin, program, loads, dyn, cons, mass, v, ydot), y, t0, h,
+                    n_steps, A, B, C, correct, K, dy, state, out, eu_y, eu_t, rot_q, rot_v,
+                    current)
+    if done >= 0 and checks.status[0]:
+        _mass_slots(checks, True)
+    return done
+
+
+@jit_inline
+def _evaluate_stage(ctx: tuple, state: np.ndarray, t: float, k_out: np.ndarray,
+                    current: bool) -> float:
+    """A Runge-Kutta stage's evaluation for ``mbsim.compiled.scene_kernels.rk_steps``:
+    :func:`derivative_bundle` at the stage state, in the scene's ``state``, into
+    ``k_out``; with ``current`` its kinematics were published already (a tick's)."""
+    kin, program, loads, dyn, cons, mass, v, ydot = ctx
+    if _mass_changed(mass, MASS_CHANGED_BEFORE):
+        return math.nan
+    if not current:
+        _kinematics_part(kin, t)
+    checksum = _dynamics_part(program, loads, dyn, cons, mass, v, ydot, t)
+    copy_into(k_out, ydot)
+    return checksum
 
 
 @jit
@@ -560,23 +519,23 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
         if t_ns != scene_ns:
             t0 = scene_ns / 1000000000
             interval = t - t0
-            n = 1 if max_step <= 0.0 else max(1, math.ceil(interval / max_step * (1.0 - 1e-9)))
+            n = fixed_substeps(interval, max_step)
             if checks_mass:
                 if _mass_changed(mass, MASS_CHANGED_BEFORE):
                     return MASS_CHANGED_AT_TICK, scene_ns, n_eval, n_steps
-                _copy(checks.y_start, state)
-            _copy(y, state)
+                copy_into(checks.y_start, state)
+            copy_into(y, state)
             done = propagate_rk(y, t0, interval / n, n, A, B, C, correct, K, dy, ys, out,
                                 manifold, state, kin, p, loads, dyn, cons, mass, v, ydot,
                                 current)
             if done >= 0:
                 if checks.status[0]:  # (its evaluations are not counted: Python redoes them)
-                    _copy(state, checks.y_start)
+                    copy_into(state, checks.y_start)
                     return MASS_CHANGED_IN_INTERVAL, scene_ns, n_eval, n_steps
                 return done, scene_ns, n_eval + done, n_steps
             n_eval += n * s
             n_steps += n
-            _copy(state, y)
+            copy_into(state, y)
             scene_ns = t_ns
             _publish_part(kin, com, t)
             current = True

@@ -23,21 +23,22 @@ import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
+from mbsim.compiled.borrow import borrowed
 from mbsim.compiled.interpreter import run_program
 from mbsim.compiled.jit import jit
 from mbsim.compiled.scene_kernels import (
     assemble_loads,
     constraint_rows,
+    copy_into,
     finish_scene_derivative,
     publish_kinematics_of,
-    rk_combine,
     shift_to_origin,
     solve_constraints,
 )
 
 __all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
            "mass_matrix_to_world", "SceneBundle", "scene_bundle", "before_kinematics",
-           "between", "after_dynamics", "finish", "stage_start", "step_end", "after_stage"]
+           "between", "after_dynamics", "finish"]
 
 
 @jit
@@ -209,9 +210,8 @@ class SceneBundle(structref.StructRefProxy):
     ``mbsim.compiled.interpreter.run_program``'s arguments with n); ``cons`` = the
     joint constraints (active, the rows and buffers of
     ``mbsim.compiled.scene_kernels.constraint_rows``, an (nv, nv) M^-1 work array, a (rows,
-    nv) one, the force arguments of ``solve_constraints``); ``rk`` = the
-    Runge-Kutta arrays of :func:`stage_start` (A, B, correct, K, dy, ys, out,
-    eu_y, eu_t, rot_q, rot_v, the scene's state vector).
+    nv) one, the force arguments of ``solve_constraints``). The arrays are
+    borrowed (:mod:`mbsim.compiled.borrow`); ``keep_alive`` holds them.
     """
 
 
@@ -220,18 +220,21 @@ structref.define_boxing(SceneBundleType, SceneBundle)
 
 @jit
 def _new_scene_bundle(typ: types.TypeRef, pre: tuple, mid: tuple, post: tuple,
-                      program: tuple, cons: tuple, rk: tuple) -> SceneBundle:
+                      program: tuple, cons: tuple) -> SceneBundle:
     b = structref.new(typ)
-    b.pre, b.mid, b.post, b.program, b.cons, b.rk = pre, mid, post, program, cons, rk
+    b.pre, b.mid, b.post = borrowed(pre), borrowed(mid), borrowed(post)
+    b.program, b.cons = borrowed(program), borrowed(cons)
     return b
 
 
-def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple, cons: tuple,
-                 rk: tuple) -> SceneBundle:
-    typ = SceneBundleType(fields=[("pre", typeof(pre)), ("mid", typeof(mid)),
-                                  ("post", typeof(post)), ("program", typeof(program)),
-                                  ("cons", typeof(cons)), ("rk", typeof(rk))])
-    return _new_scene_bundle(typ, pre, mid, post, program, cons, rk)
+def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple, cons: tuple
+                 ) -> SceneBundle:
+    values = (pre, mid, post, program, cons)
+    typ = SceneBundleType(fields=[(name, typeof(v)) for name, v in
+                                  zip(("pre", "mid", "post", "program", "cons"), values)])
+    bundle = _new_scene_bundle(typ, *values)
+    bundle.keep_alive = values  # its arrays are borrowed (mbsim.compiled.borrow)
+    return bundle
 
 
 @jit
@@ -272,11 +275,12 @@ def between(b: SceneBundle, t: float, what: int) -> None:
 
 
 @jit
-def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float) -> tuple:
+def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float, out: np.ndarray) -> tuple:
     """After ``pin.aba``: qacc in mbsim's layout (:func:`accelerations`), then
     the active joint-constraint rows: ``(n, checksum)``. With n = 0 the
-    evaluation is finished (:func:`finish`) and checksum is its non-finite
-    checksum; with n > 0 the rows need pin's M^-1 and :func:`finish`."""
+    evaluation is finished (:func:`finish`, ydot also into ``out`` (nt,)) and
+    checksum is its non-finite checksum; with n > 0 the rows need pin's M^-1
+    and :func:`finish`."""
     qacc, quat, fq, fl, oxv, v, ydot = b.post
     accelerations(ddq, qacc, quat, fq, fl, oxv)
     active, rows, bufs, _, _, _ = b.cons
@@ -286,14 +290,15 @@ def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float) -> tuple:
                             bufs.sign, bufs.unit)
     if n:
         return n, 0.0
-    return 0, finish(b, bufs.unit, 0, t)  # (M^-1 is not read without rows)
+    return 0, finish(b, bufs.unit, 0, t, out)  # (M^-1 is not read without rows)
 
 
 @jit
-def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float) -> float:
+def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float, out: np.ndarray) -> float:
     """The constraint forces on the ``n`` rows (``minv_pin``: pin's M^-1 (nv, nv),
     upper triangle, when n > 0), as ``JointConstraints.apply``; ydot = [v,
-    qacc]; returns the non-finite checksum."""
+    qacc], also into ``out`` (nt,: a Runge-Kutta stage's row, or ydot itself);
+    returns the non-finite checksum."""
     qacc, quat, fq, fl, oxv, v, ydot = b.post
     active, rows, bufs, minv, minv_rows, tail = b.cons
     if active:
@@ -313,51 +318,6 @@ def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float) -> float:
         # (n = 0 zeroes the constraint forces; minv_rows is not read then.)
         solve_constraints(minv_rows, n, bufs.dofs, bufs.target, bufs.sign, qacc, tail.force,
                           tail.arena, tail.joint_v, tail.force_starts, tail.force_times, t)
-    return finish_scene_derivative(v, qacc, ydot)
-
-
-# -- Runge-Kutta stages around pin's calls (see PinocchioBackend's _CompiledScene) ----
-
-@jit
-def stage_start(b: SceneBundle, y: np.ndarray, i: int, h: float) -> None:
-    """Stage i of a step from ``y`` (ny,) of size h: the previous stage's ydot
-    into K[i-1], the stage state (``mbsim.compiled.scene_kernels.rk_combine``, as
-    ``ExplicitRungeKutta.step``) into the scene's state, then pin's q, v
-    (:func:`before_kinematics`)."""
-    A, B, correct, K, dy, ys, out, eu_y, eu_t, rot_q, rot_v, state = b.rk
-    ydot = b.post[6]
-    if i == 0:
-        for k in range(state.size):
-            state[k] = y[k]
-    else:
-        for k in range(ydot.size):
-            K[i - 1, k] = ydot[k]
-        rk_combine(y, K, A[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v, correct and i >= 2)
-        for k in range(state.size):
-            state[k] = ys[k]
-    before_kinematics(b)
-
-
-@jit
-def step_end(b: SceneBundle, y: np.ndarray, h: float) -> None:
-    """The last stage's ydot into K, then y (ny,) = the step's end state."""
-    A, B, correct, K, dy, ys, out, eu_y, eu_t, rot_q, rot_v, state = b.rk
-    ydot = b.post[6]
-    s = B.size
-    for k in range(ydot.size):
-        K[s - 1, k] = ydot[k]
-    rk_combine(y, K, B, s, h, dy, out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
-    for k in range(y.size):
-        y[k] = out[k]
-
-
-@jit
-def after_stage(b: SceneBundle, ddq: np.ndarray, t: float, y: np.ndarray, next_stage: int,
-                h: float) -> tuple:
-    """:func:`after_dynamics`; when that finished the evaluation (no active
-    constraint rows) and it is finite, also the next stage's start
-    (:func:`stage_start`, if ``next_stage`` >= 0): one call between pin's."""
-    rows, checksum = after_dynamics(b, ddq, t)
-    if not rows and next_stage >= 0 and math.isfinite(checksum):
-        stage_start(b, y, next_stage, h)
-    return rows, checksum
+    checksum = finish_scene_derivative(v, qacc, ydot)
+    copy_into(out, ydot)
+    return checksum

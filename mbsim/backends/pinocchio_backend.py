@@ -39,7 +39,6 @@ linear acceleration back, ``a_N = R (a_B + omega x v_B)``.
 from __future__ import annotations
 
 import ctypes
-import math
 
 import numpy as np
 import pinocchio as pin
@@ -47,11 +46,15 @@ import pinocchio as pin
 from mbsim.backends import _pinocchio_kernels as _k
 from mbsim.backends.base import MultibodyBackend, quat_to_dcm
 from mbsim.backends.fused import no_jit
+from mbsim.compiled.jit import as_python
 from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
+from mbsim.compiled.scene_kernels import rk_steps
 from mbsim.errors import UnsupportedFeatureError
 
 __all__ = ["PinocchioBackend"]
+
+_rk_steps = as_python(rk_steps)
 
 
 def _vector_view(items: list[np.ndarray], width: int, what: str) -> np.ndarray:
@@ -303,44 +306,35 @@ class _CompiledScene:
         key = (program, v, ydot, tableau, work)
         cached = self._cached
         if cached is None or any(a is not b for a, b in zip(key, cached[0])):
-            A, B, C, correct = tableau
-            rk = (A, B, correct, *work, *manifold, state)
             bundle = _k.scene_bundle(self._pre, self._mid, self._post_head + (v, ydot),
-                                     program, self._cons, rk)
+                                     program, self._cons)
             cached = self._cached = (key, bundle)
-            self._stages = (len(B), C)
+            # rk_steps' arguments after (t0, h, n), the stages in the scene's state.
+            if tableau is not None:
+                K, dy, _, out = work
+                self._rk = (*tableau, K, dy, state, out, *manifold, False)
+            self._ydot = ydot
         return cached[1]
 
     def propagate_rk(self, bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float,
                      n: int) -> int:
-        """``n`` Runge-Kutta steps from ``(t0, y)`` in place, as
-        ``ExplicitRungeKutta.step`` takes them, each stage two compiled calls
-        around ``pin.forwardKinematics`` and one after ``pin.aba`` (no Python
-        between them but the pin calls). Returns -1, or the evaluations done
-        when one was non-finite (its state left in the scene's state)."""
+        """``n`` Runge-Kutta steps from ``(t0, y)`` in place: ``rk_steps`` (the
+        stage loop of every path) as Python, each stage two compiled calls around
+        ``pin.forwardKinematics`` and one after ``pin.aba``. Returns -1, or the
+        evaluations done when one was non-finite (its state left in the scene's
+        state)."""
+        return _rk_steps(self._evaluate_stage, bundle, y, t0, h, n, *self._rk)
+
+    def _evaluate_stage(self, bundle: _k.SceneBundle, state: np.ndarray, t: float,
+                        k_out: np.ndarray, current: bool) -> float:
+        """A stage's evaluation at the scene's ``state`` into ``k_out`` (see
+        ``rk_steps``): :meth:`derivative`'s calls."""
         model, data, q, v = self._call
-        be = self._be
-        tau, fext, frames = be._tau_pin, be._fext, be.nframes
-        s, C = self._stages
-        for step in range(n):
-            t = t0 + step * h
-            _k.stage_start(bundle, y, 0, h)
-            for i in range(s):
-                ti = t + C[i] * h if i else t
-                if frames:
-                    pin.forwardKinematics(model, data, q, v)
-                _k.between(bundle, ti, _k.ALL)
-                following = i + 1 if i + 1 < s else -1
-                rows, checksum = _k.after_stage(
-                    bundle, pin.aba(model, data, q, v, tau, fext), ti, y, following, h)
-                if rows:  # the constraint forces need pin's M^-1 first
-                    checksum = _k.finish(bundle, pin.computeMinverse(model, data, q), rows, ti)
-                    if following >= 0 and math.isfinite(checksum):
-                        _k.stage_start(bundle, y, following, h)
-                if not math.isfinite(checksum):
-                    return step * s + i + 1
-            _k.step_end(bundle, y, h)
-        return -1
+        _k.before_kinematics(bundle)
+        if self._be.nframes:
+            pin.forwardKinematics(model, data, q, v)
+        _k.between(bundle, t, _k.ALL)
+        return self._after_aba(bundle, t, k_out)
 
     def derivative(self, bundle: _k.SceneBundle, t: float) -> float:
         self.before_models(bundle, t, _k.ALL)
@@ -357,11 +351,15 @@ class _CompiledScene:
     def after_models(self, bundle: _k.SceneBundle, t: float, loads: bool = True) -> float:
         if loads:
             _k.between(bundle, t, _k.LOADS)
+        return self._after_aba(bundle, t, self._ydot)
+
+    def _after_aba(self, bundle: _k.SceneBundle, t: float, out: np.ndarray) -> float:
+        """``pin.aba`` and the rest of the evaluation, ydot also into ``out``."""
         model, data, q, v = self._call
         be = self._be
         n, checksum = _k.after_dynamics(bundle, pin.aba(model, data, q, v, be._tau_pin,
-                                                        be._fext), t)
+                                                        be._fext), t, out)
         if not n:
             return checksum
         # M^-1 at the state aba used (pin's O(n) algorithm), for the active rows.
-        return _k.finish(bundle, pin.computeMinverse(model, data, q), n, t)
+        return _k.finish(bundle, pin.computeMinverse(model, data, q), n, t, out)

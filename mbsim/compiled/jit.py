@@ -8,15 +8,17 @@ loaded by later processes in well under a second.
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
 from pathlib import Path
 
 from numba import njit
 
-__all__ = ["jit", "jit_inline", "cache_was_stale", "KERNEL_FILES"]
+__all__ = ["jit", "jit_inline", "as_python", "cache_was_stale", "KERNEL_FILES"]
 
 _PACKAGE = Path(__file__).resolve().parents[1]
 #: The source files of compiled kernels: one hash over all of them guards their caches.
 KERNEL_FILES = (_PACKAGE / "compiled" / "scene_kernels.py",
+                _PACKAGE / "compiled" / "borrow.py",
                 _PACKAGE / "compiled" / "layouts.py",
                 _PACKAGE / "compiled" / "interpreter.py",
                 _PACKAGE / "backends" / "_mujoco_kernels.py",
@@ -64,3 +66,10 @@ jit = njit(cache=True, nogil=True, error_model="numpy")
 jit_inline = njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
+
+
+def as_python(kernel: Callable) -> Callable:
+    """The Python function of a compiled kernel, for a loop that calls Python
+    (a solver only Python can call, a user's system): the same source,
+    interpreted, its compiled callees still compiled."""
+    return getattr(kernel, "py_func", kernel)

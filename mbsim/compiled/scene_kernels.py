@@ -28,6 +28,8 @@ second.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -506,6 +508,65 @@ def rk_combine(y: np.ndarray, K: np.ndarray, a: np.ndarray, n: int, h: float,
             s += a[j] * K[j, i]
         dy[i] = s
     manifold_step(y, dy, h, out, eu_y, eu_t, rot_q, rot_v)
+
+
+@jit
+def fixed_substeps(interval: float, max_step: float) -> int:
+    """Equal fixed steps of at most ``max_step`` (s; <= 0: no limit, one step)
+    in ``interval`` (s). Intervals are differences of float seconds: a relative
+    slack keeps an interval of exactly k max_steps at k substeps."""
+    if max_step <= 0.0:
+        return 1
+    return max(1, math.ceil(interval / max_step * (1.0 - 1e-9)))
+
+
+@jit
+def copy_into(dst: np.ndarray, src: np.ndarray) -> None:
+    """dst[:] = src, both (n,): an element loop (numba's slice assignment checks
+    for overlap, and may copy)."""
+    for i in range(dst.size):
+        dst[i] = src[i]
+
+
+@jit_inline
+def rk_steps(evaluate: Callable, ctx: Any, y: np.ndarray, t0: float, h: float, n_steps: int,
+             A: np.ndarray, B: np.ndarray, C: np.ndarray, correct: bool, K: np.ndarray,
+             dy: np.ndarray, ys: np.ndarray, out: np.ndarray, eu_y: np.ndarray,
+             eu_t: np.ndarray, rot_q: np.ndarray, rot_v: np.ndarray, current: bool) -> int:
+    """``n_steps`` explicit Runge-Kutta steps of size ``h`` from ``(t0, y)``, in
+    place: the one stage loop of every path (``mbsim.integrators.ExplicitRungeKutta``
+    runs it as Python around ``system.derivative``; the backends' fused paths run
+    it compiled, or as Python around their solver's calls).
+
+    Tableau ``A`` (s, s), ``B``, ``C`` (s,); with ``correct`` each stage from
+    the third on first Lie-corrects the one before it (:func:`rk_combine`).
+    Stage i's state goes into ``ys`` (ny,), then ``evaluate(ctx, ys, t_i, K[i],
+    first)`` writes its derivative into ``K[i]`` (nt,) and returns a checksum,
+    non-finite to stop; ``first`` is True for the first evaluation when
+    ``current`` (its kinematics were published already: a tick's outputs).
+    Work arrays ``dy`` (nt,), ``out`` (ny,); ``eu_y``, ``eu_t``, ``rot_q``,
+    ``rot_v``: the manifold (``mbsim.integrators.Manifold``). Returns -1, or
+    the number of evaluations done when one was non-finite (y is then the
+    state at the start of its step).
+    """
+    s = B.size
+    n_eval = 0
+    for step in range(n_steps):
+        t = t0 + step * h
+        for i in range(s):
+            if i == 0:
+                copy_into(ys, y)
+                ti = t
+            else:
+                rk_combine(y, K, A[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v,
+                           correct and i >= 2)
+                ti = t + C[i] * h
+            n_eval += 1
+            if not math.isfinite(evaluate(ctx, ys, ti, K[i], current and n_eval == 1)):
+                return n_eval
+        rk_combine(y, K, B, s, h, dy, out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
+        copy_into(y, out)
+    return -1
 
 
 @jit
