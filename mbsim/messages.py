@@ -603,7 +603,11 @@ class ActivationMsg(Message):
 
 
 class CenterOfMassStateMsg(Message):
-    """The system centre of mass C: total mass, position and velocity in N."""
+    """The system centre of mass C: total mass, position and velocity in N.
+
+    A vehicle without mass (``<mujoco/>``, a container for models with
+    continuous states) has mass 0 with C at N's origin at rest.
+    """
 
     fields = (
         Field("mass", (), "kg", "", "total mass"),

@@ -1,9 +1,20 @@
 """Time-varying mass properties, analytic mass matrices and the system CoM, both backends."""
 
+import warnings
+
 import numpy as np
 import pytest
 
-from mbsim import DOP853, RK4, ForceAtSiteMsg, MassPropertiesMsg, Scene, Simulation, TorqueAtSiteMsg
+from mbsim import (
+    DOP853,
+    RK4,
+    ForceAtSiteMsg,
+    MassPropertiesMsg,
+    Model,
+    Scene,
+    Simulation,
+    TorqueAtSiteMsg,
+)
 from mbsim.attitude import mrp_to_dcm, skew
 from mbsim.effects import FuelTank, MassFlowMsg
 
@@ -167,3 +178,30 @@ def test_fuel_tank_drains_at_the_thruster_flow(backend):
     mp = block.mass_properties_out_msg.payload
     assert abs(float(mp.mass) - 95.0) < 1e-9
     np.testing.assert_allclose(np.diag(mp.I_B), [8 + 2 * 0.75, 16 + 4 * 0.75, 24 + 6 * 0.75])
+
+
+class Decay(Model):
+    """dx/dt = -x, x(0) = 1: a user model's continuous state, the only state of its scene."""
+
+    def __init__(self):
+        super().__init__("decay")
+        self.x = self.register_state("x", (), 1.0)
+
+    def update(self, t):
+        self.x.derivative[...] = -self.x.value
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_empty_scene_publishes_a_zero_mass_com_at_the_origin_without_warnings(backend):
+    scene = Scene.from_xml_string("<mujoco/>", backend=backend, integrator=RK4())
+    decay = Decay()
+    scene.add_model_to_dynamics_task(decay)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        simulation(scene, 0.01).run(1.0)
+    assert abs(float(decay.x.value) - np.exp(-1.0)) < 1e-9
+    com = scene.com_state_out_msg.payload
+    assert float(com.mass) == 0.0
+    assert com.r_CN_N.tolist() == [0.0, 0.0, 0.0]
+    assert com.v_CN_N.tolist() == [0.0, 0.0, 0.0]
+    assert scene.com_state_out_msg.time == 1.0

@@ -194,7 +194,9 @@ def system_com(body_mass: np.ndarray, xipos: np.ndarray, cvel: np.ndarray,
                v_C: np.ndarray) -> None:
     """System CoM position ``r_C`` (3,) = subtree_com[0] and velocity ``v_C`` (3,):
     the mass-weighted velocities of the body CoMs ``xipos`` (nbody, 3), each
-    from its body's ``cvel`` about ``subtree_com[root]``; ``body_mass`` (nbody,)."""
+    from its body's ``cvel`` about ``subtree_com[root]``; ``body_mass`` (nbody,).
+    No mass at all (an empty vehicle): the origin and zero velocity, as
+    ``mbsim.messages.CenterOfMassStateMsg`` defines it."""
     total, vx, vy, vz = 0.0, 0.0, 0.0, 0.0
     for b in range(body_mass.size):
         m, c = body_mass[b], subtree_com[root[b]]
@@ -205,7 +207,10 @@ def system_com(body_mass: np.ndarray, xipos: np.ndarray, cvel: np.ndarray,
         vz += m * (cvel[b, 5] + wx * ay - wy * ax)
         total += m
     r_C[:] = subtree_com[0]
-    v_C[0], v_C[1], v_C[2] = vx / total, vy / total, vz / total
+    if total == 0.0:  # MuJoCo's subtree_com of no mass is the origin already
+        v_C[0], v_C[1], v_C[2] = 0.0, 0.0, 0.0
+    else:
+        v_C[0], v_C[1], v_C[2] = vx / total, vy / total, vz / total
 
 
 @jit

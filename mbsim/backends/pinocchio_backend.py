@@ -260,6 +260,8 @@ class PinocchioBackend(MultibodyBackend):
         pin.centerOfMass(self.model, data, self._q_pin, self._v_pin)
         moving = data.mass[0]
         total = moving + self._static_mass
+        if not total:  # an empty vehicle: CenterOfMassStateMsg defines the origin
+            return np.zeros(3), np.zeros(3)
         if not moving:  # pin's CoM of no mass is NaN
             return self._static_moment / total, np.zeros(3)
         r = (moving * data.com[0] + self._static_moment) / total
