@@ -26,6 +26,7 @@ from mbsim.messages import (
     InertialForceAtSiteMsg,
     InMsg,
     MassPropertiesMsg,
+    MassPropertiesRateMsg,
     Message,
     MessageGroup,
     Recorder,
@@ -45,6 +46,7 @@ ForceAtSiteMsgPayload = ForceAtSiteMsg.Payload
 InertialForceAtSiteMsgPayload = InertialForceAtSiteMsg.Payload
 TorqueAtSiteMsgPayload = TorqueAtSiteMsg.Payload
 MassPropertiesMsgPayload = MassPropertiesMsg.Payload
+MassPropertiesRateMsgPayload = MassPropertiesRateMsg.Payload
 
 __version__ = "0.1.0"
 
@@ -54,9 +56,10 @@ __all__ = [
     "Field", "Message", "InMsg", "MessageGroup", "Recorder",
     "FrameStateMsg", "ScalarJointStateMsg", "SingleActuatorMsg", "ForceAtSiteMsg",
     "InertialForceAtSiteMsg", "InertialForceAtSiteMsgPayload",
-    "TorqueAtSiteMsg", "MassPropertiesMsg",
+    "TorqueAtSiteMsg", "MassPropertiesMsg", "MassPropertiesRateMsg",
     "FrameStateMsgPayload", "ScalarJointStateMsgPayload", "SingleActuatorMsgPayload",
     "ForceAtSiteMsgPayload", "TorqueAtSiteMsgPayload", "MassPropertiesMsgPayload",
+    "MassPropertiesRateMsgPayload",
     "MbsimError", "MessageError", "UnlinkedInputError", "NotWrittenError", "VehicleFileError",
     "UnknownNameError", "IntegrationError", "NonFiniteError", "ConfigurationError",
 ]

@@ -18,6 +18,7 @@ from mbsim.messages import (
     InMsg,
     JointConstraintForceMsg,
     MassPropertiesMsg,
+    MassPropertiesRateMsg,
     ScalarJointStateMsg,
 )
 
@@ -140,6 +141,14 @@ class Body:
     ``mass_properties_out_msg`` (MassPropertiesMsg) holds its mass, CoM and
     inertia. Bodies with a free joint also take initial states directly
     (``set_position``, ``set_velocity``, ``set_attitude``, ``set_attitude_rate``).
+
+    Time-varying mass properties (the paper's Eq. 3), at most one of:
+
+    * ``mass_properties_in_msg`` (MassPropertiesMsg: kg, m, kg m^2): absolute
+      values, read at every evaluation (e.g. a FuelTank's output);
+    * ``derivative_mass_properties_in_msg`` (MassPropertiesRateMsg: kg/s, m/s,
+      kg m^2/s): rates, which make the mass, CoM and inertia integrated states
+      of the scene (link before ``initialize()``).
     """
 
     def __init__(self, scene: Scene, body_id: int) -> None:
@@ -149,12 +158,10 @@ class Body:
         self.mass_properties_out_msg = MassPropertiesMsg(f"{self.name}.mass_properties_out_msg")
         mass, com, inertia = scene.backend.body_mass_properties(body_id)
         self.mass_properties_out_msg.write(time=0.0, mass=mass, c_B=com, I_B=inertia)
-        # Time-varying mass properties (the paper's Eq. 3): absolute values, or rates
-        # that make the body's mass, CoM and inertia integrated states of the scene.
         self.mass_properties_in_msg = InMsg(MassPropertiesMsg, self, "mass_properties_in_msg",
                                             optional=True)
         self.derivative_mass_properties_in_msg = InMsg(
-            MassPropertiesMsg, self, "derivative_mass_properties_in_msg", optional=True)
+            MassPropertiesRateMsg, self, "derivative_mass_properties_in_msg", optional=True)
 
     def get_name(self) -> str:
         return self.name

@@ -2,8 +2,9 @@
 
 A body takes its mass, CoM and inertia either as absolute values
 (``mass_properties_in_msg``, read at every evaluation) or as rates
-(``derivative_mass_properties_in_msg``), which make them 13 integrated states
-of the scene: [mass, c_B (3), I_B (9)].
+(``derivative_mass_properties_in_msg``, MassPropertiesRateMsg: kg/s, m/s,
+kg m^2/s), which make them 13 integrated states of the scene:
+[mass, c_B (3), I_B (9)].
 """
 
 from __future__ import annotations
@@ -110,10 +111,10 @@ class MassInputs:
         for body, state in self._states.values():
             rate = body.derivative_mass_properties_in_msg.read()
             d = state.derivative
-            d[0] = rate.mass
-            d[1:4] = rate.c_B
-            if np.any(rate.I_B) or rate.mass == 0.0:
-                d[4:] = rate.I_B.ravel()
+            d[0] = rate.mass_dot
+            d[1:4] = rate.c_B_dot
+            if np.any(rate.I_B_dot) or rate.mass_dot == 0.0:
+                d[4:] = rate.I_B_dot.ravel()
             else:
                 # A mass rate alone scales the inertia with the mass (uniform depletion).
-                d[4:] = state.value[4:] * (float(rate.mass) / state.value[0])
+                d[4:] = state.value[4:] * (float(rate.mass_dot) / state.value[0])

@@ -48,6 +48,7 @@ __all__ = [
     "InertialForceAtSiteMsg",
     "JointConstraintForceMsg",
     "MassPropertiesMsg",
+    "MassPropertiesRateMsg",
     "Message",
     "MessageGroup",
     "Payload",
@@ -587,6 +588,21 @@ class MassPropertiesMsg(Message):
         Field("mass", (), "kg", "", "body mass"),
         Field("c_B", (3,), "m", "B", "centre of mass relative to B's origin"),
         Field("I_B", (3, 3), "kg m^2", "B", "inertia about the centre of mass"),
+    )
+
+
+class MassPropertiesRateMsg(Message):
+    """Rates of change of a body B's mass properties (a body's
+    ``derivative_mass_properties_in_msg``).
+
+    ``I_B_dot`` all zero with a nonzero ``mass_dot`` means uniform depletion: the
+    inertia scales with the mass, dI_B/dt = I_B mass_dot / mass.
+    """
+
+    fields = (
+        Field("mass_dot", (), "kg/s", "", "rate of the body mass"),
+        Field("c_B_dot", (3,), "m/s", "B", "rate of the CoM relative to B's origin"),
+        Field("I_B_dot", (3, 3), "kg m^2/s", "B", "rate of the inertia about the CoM"),
     )
 
 

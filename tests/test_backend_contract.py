@@ -12,7 +12,7 @@ import pytest
 
 import mbsim.compiled as compiled
 from examples import rw_attitude_control as rw
-from mbsim import MassPropertiesMsg, backends
+from mbsim import MassPropertiesMsg, MassPropertiesRateMsg, backends
 from mbsim.backends.base import MultibodyBackend
 from mbsim.backends.fused import FusedScene, PropagatesRk, Publishes, RunsTicks
 from mbsim.backends.mujoco_backend import (
@@ -218,11 +218,12 @@ def test_the_plan_says_why_mass_inputs_run_in_python(backend, rates):
     setup = rw.build(backend)
     scene = setup["scene"]
     bus = scene.get_body("bus")
-    msg = MassPropertiesMsg()
     if rates:
-        msg.write(time=0.0, mass=0.0)
-        bus.derivative_mass_properties_in_msg.subscribe_to(msg)
+        rate = MassPropertiesRateMsg()
+        rate.write(time=0.0, mass_dot=0.0)
+        bus.derivative_mass_properties_in_msg.subscribe_to(rate)
     else:
+        msg = MassPropertiesMsg()
         m, c, inertia = scene.backend.body_mass_properties(bus.id)
         msg.write(time=0.0, mass=m, c_B=c, I_B=inertia)
         bus.mass_properties_in_msg.subscribe_to(msg)

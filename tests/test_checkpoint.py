@@ -27,7 +27,7 @@ from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
 from mbsim.effects.joint_motor import JointMotor
 from mbsim.errors import CheckpointError
 from mbsim.fsw import SimpleNav
-from mbsim.messages import MassPropertiesMsg, SingleActuatorMsg
+from mbsim.messages import MassPropertiesRateMsg, SingleActuatorMsg
 
 RW = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "reaction_wheels.xml"
 BACKENDS = ["mujoco", "pinocchio"]
@@ -158,8 +158,8 @@ def test_integrated_mass_properties_split_by_a_checkpoint_is_bit_identical(backe
         bus.set_position([7e6, 0.0, 0.0])
         bus.set_velocity([0.0, 7.5e3, 0.0])
         bus.set_attitude_rate([0.01, -0.02, 0.03])
-        rate = MassPropertiesMsg("tank.rate")  # the bus loses 1 kg/s
-        rate.write(time=0.0, mass=-1.0, c_B=[0.001, 0.0, 0.0], I_B=-np.eye(3))
+        rate = MassPropertiesRateMsg("tank.rate")  # the bus loses 1 kg/s
+        rate.write(time=0.0, mass_dot=-1.0, c_B_dot=[0.001, 0.0, 0.0], I_B_dot=-np.eye(3))
         bus.derivative_mass_properties_in_msg.subscribe_to(rate)
         gravity = NBodyGravity("gravity")  # reads the bus's mass_properties_out_msg
         gravity.add_gravity_source("earth", PointMassGravityModel(mu=MU_EARTH),

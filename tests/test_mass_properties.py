@@ -10,6 +10,8 @@ from mbsim import (
     RK4,
     ForceAtSiteMsg,
     MassPropertiesMsg,
+    MassPropertiesRateMsg,
+    MessageError,
     Model,
     Scene,
     Simulation,
@@ -45,7 +47,8 @@ def test_rocket_equation(backend):
     block = scene.get_body("block")
     thrust = scene.add_force_actuator("engine", block.get_center_of_mass())
     thrust.force_in_msg.subscribe_to(constant(ForceAtSiteMsg, force_S=[F, 0.0, 0.0]))
-    block.derivative_mass_properties_in_msg.subscribe_to(constant(MassPropertiesMsg, mass=-mdot))
+    block.derivative_mass_properties_in_msg.subscribe_to(
+        constant(MassPropertiesRateMsg, mass_dot=-mdot))
     sim = simulation(scene, 10.0)
     sim.run(100.0)
     t = 100.0
@@ -58,6 +61,30 @@ def test_rocket_equation(backend):
     # A mass rate alone scales the inertia with the mass.
     np.testing.assert_allclose(np.diag(mp.I_B), np.array([10, 20, 30]) * (m0 - mdot * t) / m0,
                                rtol=1e-9)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_mass_property_rates_integrate_in_their_own_units(backend):
+    scene = Scene.from_xml_string(BLOCK, backend=backend, integrator=RK4())
+    block = scene.get_body("block")
+    I_dot = np.array([[-0.05, 0.01, 0.0], [0.01, -0.1, 0.0], [0.0, 0.0, -0.15]])  # kg m^2/s
+    block.derivative_mass_properties_in_msg.subscribe_to(constant(
+        MassPropertiesRateMsg, mass_dot=-0.5, c_B_dot=[1e-3, -2e-3, 0.0], I_B_dot=I_dot))
+    simulation(scene, 1.0).run(10.0)
+    mp = block.mass_properties_out_msg.payload
+    assert float(mp.mass) == pytest.approx(95.0, rel=1e-14)
+    np.testing.assert_allclose(mp.c_B, [1e-2, -2e-2, 0.0], rtol=1e-12, atol=1e-16)
+    np.testing.assert_allclose(mp.I_B, np.diag([10.0, 20, 30]) + 10 * I_dot, rtol=1e-12)
+
+
+def test_a_mass_rate_input_refuses_absolute_mass_properties():
+    block = Scene.from_xml_string(BLOCK).get_body("block")
+    field_units = {f.name: f.unit for f in MassPropertiesRateMsg.fields}
+    assert field_units == {"mass_dot": "kg/s", "c_B_dot": "m/s", "I_B_dot": "kg m^2/s"}
+    with pytest.raises(MessageError, match=r"block\.derivative_mass_properties_in_msg takes a "
+                                           r"MassPropertiesRateMsg, cannot subscribe it to"):
+        block.derivative_mass_properties_in_msg.subscribe_to(
+            constant(MassPropertiesMsg, mass=-1.0))
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
