@@ -37,11 +37,30 @@ class _Actuator:
     def __init__(self, scene: Scene, name: str) -> None:
         self.scene = scene
         self.name = name
+        self._unused = False
 
     def get_name(self) -> str:
         return self.name
 
+    def declare_unused(self) -> None:
+        """Declare that nothing drives this actuator, typically a ``<motor>`` of
+        the vehicle file that a scenario leaves idle: while its inputs are
+        unlinked it applies no load (whatever its control range) and
+        ``initialize()`` does not ask for them. Linking an input drives it again."""
+        self._unused = True
+        self.scene._dirty = True  # its load table leaves the actuator out
+
+    @property
+    def idle(self) -> bool:
+        """Declared unused and not linked: no inputs, no load."""
+        return self._unused and not any(inp.is_linked() for inp in self._inputs())
+
     def input_messages(self) -> Iterator[InMsg]:
+        """The inputs the actuator reads: none when :attr:`idle`."""
+        if not self.idle:
+            yield from self._inputs()
+
+    def _inputs(self) -> Iterator[InMsg]:
         for value in vars(self).values():
             if isinstance(value, InMsg):
                 yield value
@@ -135,6 +154,10 @@ def xml_actuators(scene: Scene) -> list[SingleActuator]:
                                  sites.quat[sid], published=False)
             acts.append(SingleActuator(scene, name, frame=frame, gear=a.gear[i],
                                        ctrl_range=ctrl))
+    for act in acts:
+        act.actuator_in_msg.hint = (
+            "or, if nothing drives this motor of the vehicle file, declare it unused: "
+            f"scene.get_single_actuator({act.name!r}).declare_unused()")
     return acts
 
 
@@ -158,12 +181,14 @@ class LoadTable:
     Joint actuators add ``gear * u`` to ``tau[dof]``; every frame load (site
     motors, forces, torques, inertial forces) is one row of ``load_kind``,
     ``load_frame``, ``load_starts`` (its input's slot), ``load_gear`` and the
-    control bounds. Build it from the actuators (their inputs are checked),
+    control bounds. Build it from the actuators (their inputs are checked; idle
+    ones, declared unused, are left out),
     take :meth:`input_groups` into the scene's KernelSlots, then :meth:`bind`
     to those slots.
     """
 
     def __init__(self, actuators: list[_Actuator]) -> None:
+        actuators = [a for a in actuators if not a.idle]
         for act in actuators:
             for inp in act.input_messages():
                 inp.check()

@@ -272,17 +272,21 @@ class InMsg:
         optional: If True, an unlinked input reads ``default`` instead of raising.
         default: Field values read while unlinked (optional inputs only); fields
             not given take the type's defaults.
+        hint: The other way out of a required input left unlinked, appended to
+            the error of :meth:`check` (e.g. ``"or, if ..., call x()"``).
     """
 
-    __slots__ = ("msg_type", "owner", "name", "optional", "_source", "_default", "_checked",
-                 "__weakref__")
+    __slots__ = ("msg_type", "owner", "name", "optional", "hint", "_source", "_default",
+                 "_checked", "__weakref__")
 
     def __init__(self, msg_type: type[Message], owner: Any = None, name: str = "in_msg",
-                 optional: bool = False, default: dict[str, Any] | None = None) -> None:
+                 optional: bool = False, default: dict[str, Any] | None = None,
+                 hint: str = "") -> None:
         self.msg_type = msg_type
         self.owner = owner
         self.name = name
         self.optional = optional
+        self.hint = hint
         self._source: Message | None = None
         self._default: Message | None = None
         if optional:
@@ -329,7 +333,8 @@ class InMsg:
         if self._source is None and not self.optional:
             raise UnlinkedInputError(
                 f"input {self.label} ({self.msg_type.__name__}) is not linked: call "
-                f"{self.name}.subscribe_to(<a {self.msg_type.__name__}>) before initialize()")
+                f"{self.name}.subscribe_to(<a {self.msg_type.__name__}>) before initialize()"
+                + (f", {self.hint}" if self.hint else ""))
 
     def require_written(self) -> None:
         """Raise if the input is unlinked (and required) or its message was never written."""

@@ -6,7 +6,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from mbsim import DOP853, RK4, ConfigurationError, Scene, Simulation, UnknownNameError
+from mbsim import (
+    DOP853,
+    RK4,
+    ConfigurationError,
+    Scene,
+    Simulation,
+    SingleActuatorMsg,
+    UnknownNameError,
+    UnlinkedInputError,
+)
 from mbsim.attitude import mrp_to_dcm, quat_to_dcm
 
 MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles"
@@ -33,6 +42,13 @@ def simulation(scene, period):
     sim.add_task("dynamics", period)
     sim.add_model_to_task("dynamics", scene)
     sim.initialize()
+    return sim
+
+
+def simulation_of(scene, period=0.1):
+    sim = Simulation(progress=False)
+    sim.add_task("dynamics", period)
+    sim.add_model_to_task("dynamics", scene)
     return sim
 
 
@@ -200,6 +216,45 @@ def test_unconnected_actuator_fails_at_initialize():
     sim.add_model_to_task("dynamics", scene)
     with pytest.raises(Exception, match=r"rw1Act\.actuator_in_msg"):
         sim.initialize()
+
+
+IDLE_MOTORS = """
+<mujoco><worldbody><body name="hub"><freejoint/>
+<inertial pos="0 0 0" mass="50" diaginertia="4 5 6"/>
+<site name="nozzle" pos="0.5 0 0"/>
+<body name="wheel" pos="0.2 0.1 0"><joint name="spin" type="hinge" axis="0 0 1"/>
+<inertial pos="0 0 0" mass="2" diaginertia="0.1 0.1 0.2"/></body></body></worldbody>
+<actuator><motor name="spin_motor" joint="spin" ctrllimited="true" ctrlrange="1 2"/>
+<motor name="jet" site="nozzle" gear="1 0 0 0 0 0" ctrllimited="true" ctrlrange="3 4"/>
+</actuator></mujoco>"""
+
+
+def test_an_xml_motor_nobody_drives_names_how_to_declare_it_unused():
+    sim = simulation_of(Scene.from_xml_string(IDLE_MOTORS))
+    with pytest.raises(UnlinkedInputError, match=(
+            r"spin_motor\.actuator_in_msg .* is not linked: call actuator_in_msg\.subscribe_to"
+            r".* or, if nothing drives this motor of the vehicle file, declare it unused: "
+            r"scene\.get_single_actuator\('spin_motor'\)\.declare_unused\(\)")):
+        sim.initialize()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_motors_declared_unused_apply_no_load_whatever_their_control_range(backend):
+    scene = Scene.from_xml_string(IDLE_MOTORS, backend=backend)
+    for name in ("spin_motor", "jet"):
+        scene.get_single_actuator(name).declare_unused()
+    simulation_of(scene).initialize()
+    # At rest and without loads nothing accelerates (their ranges exclude 0: a zero
+    # input would be clamped to a load).
+    assert scene.derivative(0.0, scene.y.copy())[scene.nv :].tolist() == [0.0] * scene.nv
+    # Linked later, a motor declared unused is driven again.
+    command = SingleActuatorMsg("command")
+    command.write(time=0.0, input=1.5)
+    scene.get_single_actuator("spin_motor").actuator_in_msg.subscribe_to(command)
+    scene._ensure_plan()  # as the next integration interval does
+    qdd = scene.derivative(0.0, scene.y.copy())[scene.nv :]
+    M = scene.backend.mass_matrix()
+    np.testing.assert_allclose(M @ qdd, [0, 0, 0, 0, 0, 0, 1.5], rtol=0, atol=1e-12)
 
 
 def test_duplicate_actuator_name():
