@@ -142,6 +142,7 @@ class Body:
     inertia. Bodies with a free joint also take initial states directly
     (``set_position``, ``set_velocity``, ``set_attitude``, ``set_attitude_rate``).
 
+    ``set_mass_properties(mass=, c_B=, I_B=)`` changes them (any subset).
     Time-varying mass properties (the paper's Eq. 3), at most one of:
 
     * ``mass_properties_in_msg`` (MassPropertiesMsg: kg, m, kg m^2): absolute
@@ -211,6 +212,26 @@ class Body:
 
     def set_attitude_rate(self, omega_BN_B: Any) -> None:
         self.get_free_joint().set_attitude_rate(omega_BN_B)
+
+    def set_mass_properties(self, mass: float | None = None, c_B: Any = None,
+                            I_B: Any = None) -> None:
+        """New mass properties, any subset (the others keep their values); before
+        or after ``initialize()``.
+
+        Args:
+            mass: Body mass (kg), > 0.
+            c_B: Centre of mass relative to the body origin, body axes (m), (3,).
+            I_B: Inertia about the centre of mass, body axes (kg m^2), (3, 3):
+                symmetric positive definite, principal moments obeying the
+                triangle inequality.
+
+        Not with a linked ``mass_properties_in_msg`` (which sets them at every
+        evaluation); with ``derivative_mass_properties_in_msg`` they are the
+        integrated states' values from now on.
+        """
+        m0, c0, i0 = self.scene.backend.body_mass_properties(self.id)
+        self.scene._set_mass_properties(self, m0 if mass is None else mass,
+                                        c0 if c_B is None else c_B, i0 if I_B is None else I_B)
 
     def __repr__(self) -> str:
         return f"<Body {self.name!r}>"

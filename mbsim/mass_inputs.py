@@ -94,6 +94,19 @@ class MassInputs:
             x = state.value
             self._set(body, float(x[0]), x[1:4], x[4:].reshape(3, 3), t)
 
+    def set_current(self, body: Body, mass: float, com_B: np.ndarray, inertia: np.ndarray,
+                    t: float) -> None:
+        """A body's mass properties set by the user (``Body.set_mass_properties``),
+        into its rate states if it has them, and into the backend."""
+        if body.mass_properties_in_msg.is_linked():
+            raise ConfigurationError(
+                f"{body.name}.mass_properties_in_msg is linked and sets the body's mass "
+                "properties at every evaluation: write that message instead, or unsubscribe it")
+        entry = self._states.get(body.id)
+        if entry is not None:
+            entry[1].value[:] = np.concatenate([[mass], com_B, inertia.ravel()])
+        self._set(body, mass, com_B, inertia, t)
+
     def _set(self, body: Body, mass: float, com_B: np.ndarray, inertia: np.ndarray,
              t: float) -> None:
         # Compare with the backend, not with the output message: a checkpoint

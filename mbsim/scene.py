@@ -46,7 +46,7 @@ from mbsim.actuators import (
     xml_actuators,
 )
 from mbsim.backends import get_backend_class
-from mbsim.backends.base import MultibodyBackend
+from mbsim.backends.base import MultibodyBackend, check_mass_properties
 from mbsim.compiled import scene_kernels as _k
 from mbsim.compiled.layouts import MASS_CHANGED_AFTER, MASS_CHANGED_BEFORE
 from mbsim.dynamic_object import DynamicObject
@@ -323,6 +323,12 @@ class Scene(DynamicObject):
             self._publish(self.time)
         else:
             self._v0[adr : adr + size] = values
+
+    def _set_mass_properties(self, body: Body, mass: float, c_B: Any, I_B: Any) -> None:
+        mass, c_B, I_B = check_mass_properties(body.name, mass, c_B, I_B)
+        self._mass_inputs.set_current(body, mass, c_B, I_B, self.time)
+        if self._initialized:
+            self._publish(self.time)
 
     @property
     def q(self) -> np.ndarray:

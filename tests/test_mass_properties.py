@@ -8,6 +8,7 @@ import pytest
 from mbsim import (
     DOP853,
     RK4,
+    ConfigurationError,
     ForceAtSiteMsg,
     MassPropertiesMsg,
     MassPropertiesRateMsg,
@@ -101,6 +102,70 @@ def test_doubling_mass_and_inertia_halves_angular_acceleration(backend):
         simulation(scene, 1.0).initialize()
         rates.append(scene.derivative(0.0, scene.y.copy())[scene.nv + 3 : scene.nv + 6].copy())
     np.testing.assert_allclose(rates[1], rates[0] / 2, rtol=1e-9)
+
+
+def euler_angular_acceleration(I, tau, w):
+    return np.linalg.solve(I, tau - np.cross(w, I @ w))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_set_mass_properties_before_and_after_initialize_obeys_euler(backend):
+    scene = Scene.from_xml_string(BLOCK, backend=backend, integrator=RK4())
+    block = scene.get_body("block")
+    tau, w = np.array([1.0, -2.0, 3.0]), np.array([0.3, -0.2, 0.5])
+    torque = scene.add_torque_actuator("wheel", block.get_origin())
+    torque.torque_in_msg.subscribe_to(constant(TorqueAtSiteMsg, torque_S=tau))
+    block.set_attitude([0.1, -0.2, 0.3])
+    block.set_attitude_rate(w)
+    I_1 = np.array([[12.0, 1.0, -0.5], [1.0, 18.0, 0.3], [-0.5, 0.3, 25.0]])
+    block.set_mass_properties(mass=7.0, c_B=[0.1, -0.2, 0.3], I_B=I_1)
+    sim = simulation(scene, 1.0)
+    sim.initialize()
+    mp = block.mass_properties_out_msg.payload
+    assert float(mp.mass) == 7.0 and mp.c_B.tolist() == [0.1, -0.2, 0.3]
+    assert mp.I_B.tolist() == I_1.tolist()
+    com = scene.com_state_out_msg.payload
+    np.testing.assert_allclose(com.r_CN_N, mrp_to_dcm(np.array([0.1, -0.2, 0.3])).T
+                               @ [0.1, -0.2, 0.3], rtol=0, atol=1e-15)
+    assert float(com.mass) == 7.0
+    for I in (I_1, np.diag([5.0, 6.0, 9.0])):
+        if I is not I_1:
+            block.set_mass_properties(I_B=I)  # after initialize: mass and CoM stay
+            assert float(mp.mass) == 7.0 and mp.I_B.tolist() == I.tolist()
+        omega_dot = scene.derivative(0.0, scene.y.copy())[scene.nv + 3 : scene.nv + 6]
+        expected = euler_angular_acceleration(I, tau, w)
+        assert np.max(np.abs(omega_dot - expected)) <= 1e-12 * np.max(np.abs(expected))
+
+
+def test_set_mass_properties_restarts_integrated_mass_properties_from_the_new_values():
+    scene = Scene.from_xml_string(BLOCK, integrator=RK4())
+    block = scene.get_body("block")
+    block.derivative_mass_properties_in_msg.subscribe_to(
+        constant(MassPropertiesRateMsg, mass_dot=-1.0, I_B_dot=-np.diag([0.1, 0.2, 0.3])))
+    sim = simulation(scene, 1.0)
+    sim.run(1.0)
+    block.set_mass_properties(mass=50.0, I_B=np.diag([5.0, 6.0, 7.0]))
+    sim.run(2.0)
+    mp = block.mass_properties_out_msg.payload
+    assert float(mp.mass) == pytest.approx(49.0, rel=1e-14)
+    np.testing.assert_allclose(np.diag(mp.I_B), [4.9, 5.8, 6.7], rtol=1e-14)
+
+
+def test_set_mass_properties_rejects_unphysical_values_and_linked_inputs():
+    scene = Scene.from_xml_string(BLOCK)
+    block = scene.get_body("block")
+    with pytest.raises(ConfigurationError, match=r"body 'block': mass must be positive"):
+        block.set_mass_properties(mass=0.0)
+    with pytest.raises(ConfigurationError, match=r"body 'block'.*triangle inequality"):
+        block.set_mass_properties(I_B=np.diag([1.0, 1.0, 3.0]))
+    with pytest.raises(ConfigurationError, match=r"body 'block': inertia is not positive"):
+        block.set_mass_properties(I_B=np.diag([1.0, 1.0, -1.0]))
+    with pytest.raises(ConfigurationError, match=r"body 'block': inertia tensor is not symm"):
+        block.set_mass_properties(I_B=[[1.0, 0.1, 0], [0, 1.0, 0], [0, 0, 1.0]])
+    assert block.mass_properties_out_msg.payload.mass == 100.0  # nothing changed
+    block.mass_properties_in_msg.subscribe_to(constant(MassPropertiesMsg, mass=1.0))
+    with pytest.raises(ConfigurationError, match=r"block\.mass_properties_in_msg is linked"):
+        block.set_mass_properties(mass=50.0)
 
 
 HINGED = """<mujoco><worldbody><body name="hub"><freejoint/>
