@@ -226,7 +226,15 @@ class DynamicObject(Model):
         return [f"{model.name} (dynamics task of {self.name}) runs in Python: {reason}"
                 for model, reason in self._dynamics_sequence.fallbacks()]
 
+    def state_names(self) -> list[str]:
+        """A name for every component of ``y`` (n_y,), in error messages and
+        checkpoints: the configuration's, then ``<model>.<state>`` (``[i]`` per
+        element of a state with several) for the model-owned states."""
+        return self._config_names_y() + self.tangent_names()[self.n_tc :]
+
     def tangent_names(self) -> list[str]:
+        """A name for every component of ``ydot`` (n_t,), as :meth:`state_names`
+        (the integrators' error messages name the worst one)."""
         names = self._config_names()
         for s in self._states:
             if s.size == 1:
@@ -244,7 +252,7 @@ class DynamicObject(Model):
         state derivatives, or the forward dynamics. Returns if nothing is non-finite
         (a finite overflow of the checksum in ``derivative``)."""
         names = self.tangent_names()
-        state_names = self._config_names_y() + names[self.n_tc :]
+        state_names = self.state_names()
         bad_y = [state_names[i] for i in np.flatnonzero(~np.isfinite(y))]
         if bad_y:
             raise NonFiniteError(
@@ -310,7 +318,7 @@ class DynamicObject(Model):
         return f"{label}: {', '.join(bad)}" if bad else ""
 
     def _state_summary(self, y: np.ndarray) -> str:
-        names = self._config_names_y() + self.tangent_names()[self.n_tc :]
+        names = self.state_names()
         parts = [f"{n}={v:.6g}" for n, v in zip(names, y)]
         return ", ".join(parts[:40]) + (" ..." if len(parts) > 40 else "")
 

@@ -429,11 +429,10 @@ class Scene(DynamicObject):
         return list(jl.eu_y), list(jl.eu_t), list(jl.rot_q), list(jl.rot_v)
 
     def _config_names(self) -> list[str]:
-        names_v = self._layout.names_v
-        return [f"{n} (position)" for n in names_v] + [f"{n} (rate)" for n in names_v]
+        return list(self._layout.names_dq) + list(self._layout.names_v)
 
     def _config_names_y(self) -> list[str]:
-        return list(self._layout.names_q) + [f"{n} (rate)" for n in self._layout.names_v]
+        return list(self._layout.names_q) + list(self._layout.names_v)
 
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
         # The plan is checked with two integer compares: the per-evaluation

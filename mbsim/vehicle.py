@@ -403,6 +403,7 @@ class JointLayout:
     """
 
     names_q: tuple[str, ...]  #: (nq,) name of each configuration component
+    names_dq: tuple[str, ...]  #: (nv,) name of each configuration tangent component
     names_v: tuple[str, ...]  #: (nv,) name of each velocity component
     damping: np.ndarray  #: (nv,) passive damping per dof
     stiff_q: np.ndarray  #: (k,) int, qpos index of each stiff hinge or slide
@@ -427,27 +428,33 @@ class JointLayout:
     rot_v: tuple[int, ...]
 
 
-def _state_names(vehicle: VehicleDescription) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """Names of the configuration (nq,) and velocity (nv,) components, by joint."""
-    j = vehicle.joints
-    names_q, names_v = [""] * vehicle.nq, [""] * vehicle.nv
+def _state_names(vehicle: VehicleDescription) -> tuple[tuple[str, ...], ...]:
+    """Names of the configuration (nq,), its tangent (nv,) and the velocity (nv,)
+    components: a free joint by its body (``bus.r_x``, ``bus.quat_w``,
+    ``bus.theta_x`` (rotation tangent), ``bus.v_x``, ``bus.omega_x``), a ball
+    joint by its name (``j.quat_w``, ``j.theta_x``, ``j.omega_x``), a hinge or
+    slide by its name (``j.q``, ``j.q_dot``)."""
+    j, bodies = vehicle.joints, vehicle.bodies
+    names_q, names_dq, names_v = [""] * vehicle.nq, [""] * vehicle.nv, [""] * vehicle.nv
     for i, kind in enumerate(j.type):
         name = j.names[i] or f"joint{i}"
         qa, da = int(j.qpos_adr[i]), int(j.dof_adr[i])
         if kind == "free":
+            b = int(j.body[i])
+            name = bodies.names[b] or j.names[i] or f"body{b}"
             for k, c in enumerate("xyz"):
-                names_v[da + k], names_v[da + 3 + k] = f"{name}.v_{c}", f"{name}.omega_{c}"
-                names_q[qa + k] = f"{name}.r_{c}"
-            for k, c in enumerate("wxyz"):
-                names_q[qa + 3 + k] = f"{name}.quat_{c}"
-        elif kind == "ball":
+                names_q[qa + k] = names_dq[da + k] = f"{name}.r_{c}"
+                names_v[da + k] = f"{name}.v_{c}"
+            da, qa = da + 3, qa + 3
+        if kind in ("free", "ball"):
             for k, c in enumerate("xyz"):
-                names_v[da + k] = f"{name}.omega_{c}"
+                names_dq[da + k], names_v[da + k] = f"{name}.theta_{c}", f"{name}.omega_{c}"
             for k, c in enumerate("wxyz"):
                 names_q[qa + k] = f"{name}.quat_{c}"
         else:
-            names_v[da], names_q[qa] = name, name
-    return tuple(names_q), tuple(names_v)
+            names_q[qa] = names_dq[da] = f"{name}.q"
+            names_v[da] = f"{name}.q_dot"
+    return tuple(names_q), tuple(names_dq), tuple(names_v)
 
 
 def _manifold(vehicle: VehicleDescription) -> tuple[tuple[int, ...], ...]:
@@ -497,10 +504,11 @@ def joint_layout(vehicle: VehicleDescription) -> JointLayout:
     limited = [i for i, k in enumerate(j.type) if k in ("hinge", "slide") and j.limited[i]]
     if any(j.limited[i] for i, k in enumerate(j.type) if k == "ball"):
         warnings.warn(f"{vehicle.source}: ball joint ranges are not enforced", stacklevel=3)
-    names_q, names_v = _state_names(vehicle)
+    names_q, names_dq, names_v = _state_names(vehicle)
     eu_y, eu_t, rot_q, rot_v = _manifold(vehicle)
     return JointLayout(
         names_q=names_q,
+        names_dq=names_dq,
         names_v=names_v,
         damping=damping,
         stiff_q=np.array(stiff_q, dtype=int),

@@ -428,7 +428,7 @@ def test_nan_torque_from_an_effect_stops_the_run_naming_model_time_and_state(bac
     # RK4 stages of the step from 0.3 s: the first one at t >= 0.35 s is the midpoint.
     assert "scene: non-finite value at t = 0.35 s" in text
     assert "first produced by model 'bad_motor': bad_motor.torque_out_msg.input" in text
-    assert "State: busFree.r_x=" in text and "busFree.quat_w=" in text
+    assert "State: bus.r_x=" in text and "bus.quat_w=" in text
     assert info.value.time == pytest.approx(0.35) and info.value.model == "scene"
     assert sim.time == pytest.approx(0.3)  # the tick at 0.4 s was never reached
     assert np.all(np.isfinite(scene.y))  # the state is the last accepted one
@@ -474,7 +474,7 @@ def test_adaptive_step_below_its_floor_names_the_worst_component(backend):
         sim.run(10.0)
     text = str(info.value)
     assert text.startswith("scene: RKF45 cannot meet rtol=1e-10, atol=1e-10")
-    assert "state component 'rw2Spin (rate)'" in text and "min_step = 1e-06 s" in text
+    assert "state component 'rw2Spin.q_dot'" in text and "min_step = 1e-06 s" in text
     assert scene.integrator.n_evaluations < 10_000  # it gave up, it did not loop
 
 

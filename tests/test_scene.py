@@ -257,6 +257,35 @@ def test_motors_declared_unused_apply_no_load_whatever_their_control_range(backe
     np.testing.assert_allclose(M @ qdd, [0, 0, 0, 0, 0, 0, 1.5], rtol=0, atol=1e-12)
 
 
+NAMED_STATES = """
+<mujoco><worldbody><body name="bus"><joint name="busFree" type="free"/>
+<inertial pos="0 0 0" mass="50" diaginertia="4 5 6"/>
+<body name="arm" pos="1 0 0"><joint name="shoulder" type="ball"/>
+<inertial pos="0.5 0 0" mass="2" diaginertia="0.1 0.2 0.2"/>
+<body name="tip" pos="1 0 0"><joint name="extend" type="slide" axis="1 0 0"/>
+<joint name="twist" type="hinge" axis="1 0 0"/>
+<inertial pos="0 0 0" mass="1" diaginertia="0.1 0.1 0.1"/></body></body></body>
+</worldbody></mujoco>"""
+
+
+def test_state_and_tangent_names_read_as_what_they_are():
+    scene = Scene.from_xml_string(NAMED_STATES)
+    simulation_of(scene).initialize()
+    xyz = [f"{a}_{c}" for a in ("r", "quat") for c in ("xyz" if a == "r" else "wxyz")]
+    rates = ["bus.v_x", "bus.v_y", "bus.v_z", "bus.omega_x", "bus.omega_y", "bus.omega_z",
+             "shoulder.omega_x", "shoulder.omega_y", "shoulder.omega_z",
+             "extend.q_dot", "twist.q_dot"]
+    assert scene.state_names() == (
+        [f"bus.{n}" for n in xyz] + [f"shoulder.quat_{c}" for c in "wxyz"]
+        + ["extend.q", "twist.q"] + rates)
+    assert scene.tangent_names() == (
+        ["bus.r_x", "bus.r_y", "bus.r_z", "bus.theta_x", "bus.theta_y", "bus.theta_z",
+         "shoulder.theta_x", "shoulder.theta_y", "shoulder.theta_z", "extend.q", "twist.q"]
+        + rates)
+    assert len(scene.state_names()) == len(scene.y)
+    assert len(scene.tangent_names()) == len(scene.ydot)
+
+
 def test_duplicate_actuator_name():
     scene = Scene.from_file(MODELS / "arm_thrusters.xml")
     joint = scene.get_body("arm_1_base").get_scalar_joint("arm_1_base_joint_x")
