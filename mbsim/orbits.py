@@ -17,12 +17,14 @@ __all__ = ["OrbitalElements", "elements_to_rv", "rv_to_elements"]
 
 @dataclass(frozen=True)
 class OrbitalElements:
-    a: float
-    e: float
-    i: float
-    raan: float
-    argp: float
-    f: float
+    """Classical orbital elements of a two-body orbit (SI units, angles in rad)."""
+
+    a: float  #: semi-major axis (m), negative for a hyperbola
+    e: float  #: eccentricity (-), >= 0
+    i: float  #: inclination (rad)
+    raan: float  #: right ascension of the ascending node (rad)
+    argp: float  #: argument of periapsis (rad)
+    f: float  #: true anomaly (rad)
 
 
 def _rotation_PN(raan: float, i: float, argp: float) -> np.ndarray:
@@ -38,7 +40,8 @@ def _rotation_PN(raan: float, i: float, argp: float) -> np.ndarray:
 
 
 def elements_to_rv(mu: float, oe: OrbitalElements) -> tuple[np.ndarray, np.ndarray]:
-    """``(r_BN_N (3,), v_BN_N (3,))`` of an orbit given by its elements."""
+    """``(r_BN_N (3,) m, v_BN_N (3,) m/s)`` of an orbit given by its elements,
+    about a body of gravitational parameter ``mu`` (m^3/s^2)."""
     if not mu > 0:
         raise ValueError(f"mu must be > 0 m^3/s^2, got {mu}")
     if oe.e < 0 or (oe.e < 1) != (oe.a > 0):
@@ -52,7 +55,8 @@ def elements_to_rv(mu: float, oe: OrbitalElements) -> tuple[np.ndarray, np.ndarr
 
 
 def rv_to_elements(mu: float, r_N: np.ndarray, v_N: np.ndarray) -> OrbitalElements:
-    """The elements of the orbit through ``r_N`` (m) with velocity ``v_N`` (m/s).
+    """The elements of the orbit through ``r_N`` (m) with velocity ``v_N`` (m/s)
+    about a body of gravitational parameter ``mu`` (m^3/s^2).
 
     Angles undefined for circular or equatorial orbits (argp, raan) are set to 0
     and the remaining angle is measured from the node or the x axis.

@@ -175,8 +175,8 @@ class Scene(DynamicObject):
         if gravity is not None and np.any(gravity != 0):
             warnings.warn(
                 f"{self.vehicle.source}: <option gravity=\"{' '.join(map(str, gravity))}\"> is not "
-                "applied; mbsim models gravity as an effect (mbsim.effects.NBodyGravity or "
-                "UniformGravity in the scene's dynamics task)", stacklevel=3)
+                "applied; mbsim models gravity as an effect (mbsim.effects.NBodyGravity in the "
+                "scene's dynamics task)", stacklevel=3)
     # -- handles -------------------------------------------------------------------
     def get_body(self, name: str) -> Body:
         """The body called ``name``; unknown names raise with the closest names."""

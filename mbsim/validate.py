@@ -29,7 +29,7 @@ import numpy as np
 
 from mbsim.backends import get_backend_class
 from mbsim.backends.base import MultibodyBackend
-from mbsim.vehicle import VehicleDescription, load_vehicle
+from mbsim.vehicle import VehicleDescription, explicit_gravity, load_vehicle
 
 __all__ = ["validate_model", "format_report", "describe_model", "random_state"]
 
@@ -200,9 +200,16 @@ def describe_model(source: str | os.PathLike) -> str:
     def name(names: tuple[str, ...], i: int) -> str:
         return names[i] or f"#{i}"
 
+    # MuJoCo compiles its default gravity into every file; mbsim applies none.
+    gravity = ("gravity: none applied by mbsim (add mbsim.effects.NBodyGravity to the "
+               "scene's dynamics task)")
+    written = explicit_gravity(source, False)
+    if written is not None:
+        gravity += (f"; the file's <option gravity=\"{' '.join(f'{x:g}' for x in written)}\"> "
+                    "is ignored")
     out = [
-        f"{v.source}: nq={v.nq} nv={v.nv}, {v.nbody - 1} bodies, total mass {B.mass.sum():.6g} kg, "
-        f"option gravity {np.array2string(v.option_gravity)} m/s^2",
+        f"{v.source}: nq={v.nq} nv={v.nv}, {v.nbody - 1} bodies, total mass {B.mass.sum():.6g} kg",
+        gravity,
         "",
         f"bodies{'':<20}{'parent':<20}{'mass [kg]':>12}  CoM in body frame [m]",
     ]

@@ -87,6 +87,18 @@ def test_format_report_and_describe():
         assert word in text
 
 
+def test_info_says_what_gravity_mbsim_applies(tmp_path):
+    text = describe_model(MODELS / "arm_thrusters.xml")  # the file writes no gravity
+    assert "-9.81" not in text
+    assert ("gravity: none applied by mbsim (add mbsim.effects.NBodyGravity to the "
+            "scene's dynamics task)") in text
+    path = tmp_path / "g.xml"
+    path.write_text('<mujoco><option gravity="0 0 -3.7"/><worldbody/></mujoco>')
+    assert ('gravity: none applied by mbsim (add mbsim.effects.NBodyGravity to the '
+            'scene\'s dynamics task); the file\'s <option gravity="0 0 -3.7"> is ignored'
+            ) in describe_model(path)
+
+
 # -- against MuJoCo's own computations --------------------------------------------
 
 

@@ -61,7 +61,7 @@ class CannonballDrag(Model):
         name: Model name.
         co_rotating: Whether the atmosphere rotates with the planet.
         omega_planet: Planet rotation rate (rad/s), >= 0; Earth's by default.
-        pole_N: Planet rotation axis in N components (normalised here).
+        pole_N: Planet rotation axis in N components (-, normalised here).
 
     Example::
 

@@ -202,11 +202,14 @@ class ZonalHarmonicsGravityModel(GravityModel):
     pole is neglected).
 
     Args:
-        mu: Gravitational parameter (m^3/s^2), > 0.
-        radius: Reference (equatorial) radius R of the J_n (m), > 0.
+        mu: Gravitational parameter (m^3/s^2), > 0; default Earth's (MU_EARTH).
+        radius: Reference (equatorial) radius R of the J_n (m), > 0; default
+            Earth's (R_EARTH).
         J: Zonal coefficients starting at J2: ``[J2]``, ``[J2, J3]`` or
-            ``[J2, J3, J4]`` (unnormalised, dimensionless).
-        pole_N: Direction of the body's spin axis in N components (normalised here).
+            ``[J2, J3, J4]`` (unnormalised, dimensionless); the degree is
+            ``len(J) + 1``. Default Earth's J2, J3, J4: degree 4.
+        pole_N: Direction of the body's spin axis in N components (-,
+            normalised here); default N's z axis.
     """
 
     def __init__(self, mu: float = MU_EARTH, radius: float = R_EARTH,

@@ -43,10 +43,10 @@ class JointMotor(Model):
             scene joint actuator's ``actuator_in_msg``.
 
     Args:
-        max_torque: Saturation limit tau_max (> 0; ``math.inf`` for none).
+        max_torque: Saturation limit tau_max (N m or N, > 0; ``math.inf`` for none).
         time_constant: Lag time constant T (s), > 0, or None for no lag.
         name: Model name.
-        initial_torque: Initial delivered torque (lag state), e.g. to start a
+        initial_torque: Initial delivered torque (N m or N; lag state), e.g. to start a
             run in steady state.
 
     The lag state is ``self.torque_state`` (a ContinuousState); it requires

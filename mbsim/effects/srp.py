@@ -105,7 +105,7 @@ class SolarRadiationPressure(Model):
     Args:
         name: Model name.
         sun_position_N: Constant Sun position in N (m); exclusive with ``epoch_jd``.
-        epoch_jd: Julian date (TT) of simulation time 0, to use the analytic ephemeris.
+        epoch_jd: Julian date (TT, days) of simulation time 0, to use the analytic ephemeris.
         eclipse: Whether to apply the cylindrical shadow.
         occulting_radius: Radius of the occulting body (m), > 0; Earth's by default.
         pressure_1au: Radiation pressure at 1 AU (N/m^2), >= 0.

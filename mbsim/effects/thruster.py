@@ -107,7 +107,7 @@ class Thruster(Model):
         isp: Specific impulse (s), > 0.
         name: Model name.
         direction_S: Direction of the force on the vehicle, in the site frame's
-            axes (normalised here); used by ``force_out_msg`` only.
+            axes (-, normalised here); used by ``force_out_msg`` only.
     """
 
     def __init__(self, max_thrust: float, isp: float, name: str | None = None, *,

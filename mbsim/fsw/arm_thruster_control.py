@@ -314,7 +314,7 @@ class HubPoseFeedback(Model):
         omega_t, zeta_t: translational bandwidth (rad/s) and damping ratio.
         omega_a, zeta_a: attitude bandwidth (rad/s, about I_bar) and damping ratio.
         r_ref_N: (3,) target position of the hub origin (m).
-        sigma_RN: (3,) target attitude (MRP).
+        sigma_RN: (3,) target attitude (MRP, -).
     Input:
         sc_states_in_msg (FrameStateMsg): the hub origin frame's state.
     Outputs:

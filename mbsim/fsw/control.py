@@ -86,7 +86,7 @@ class MrpFeedback(Model):
         w    = omega_RN_B + Ki z   (control_law_type 0)   or   omega   (type 1)
 
     ``L_r`` is the control torque onto the body (N m); ``L`` is a known external
-    torque (``known_torque_B``). Basilisk's delta_omega_0 is zero, as there.
+    torque (``known_torque_B``, N m, B). Basilisk's delta_omega_0 is zero, as there.
     Gains (public attributes): ``K`` (N m), ``P`` (N m s), ``Ki`` (1/(kg m^2),
     so that ``Ki z`` is a rate; ``Ki <= 0`` disables the integral term, as in
     Basilisk, whose default is ``Ki = -1``), ``integral_limit`` (N m s, per axis
