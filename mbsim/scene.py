@@ -105,6 +105,46 @@ class Scene(DynamicObject):
     task (its period is the integration interval); add effect models with
     :meth:`add_model_to_dynamics_task`.
 
+    Outputs. A message's ``payload`` holds its fields as views into the
+    message's memory (copy a value to keep it), ``time`` its last write (s).
+    *Current* outputs are written at every evaluation (each integrator stage,
+    before the dynamics task runs) and at ticks; *tick-sampled* ones only at
+    ticks (``initialize()``, the end of each integration interval, a ``set_*``
+    call after ``initialize()``): a dynamics-task model reads at every stage of
+    an interval the value of the tick that began it.
+
+    * ``frame.state_out_msg`` (FrameStateMsg; frames from ``body.get_origin()``,
+      ``get_center_of_mass()``, ``get_site(name)``): current.
+    * ``joint.state_out_msg``, ``joint.state_dot_out_msg`` (ScalarJointStateMsg,
+      rad or m, rad/s or m/s): current.
+    * ``joint.constraint_force_out_msg`` (JointConstraintForceMsg, N m or N): at
+      every evaluation *after* the dynamics task, whose models read the
+      previous evaluation's force.
+    * ``body.mass_properties_out_msg`` (MassPropertiesMsg): written when the
+      body's mass properties change: from its rate states or its
+      ``mass_properties_in_msg`` before the dynamics task (current), and again
+      after it when a model of the task (a FuelTank) wrote that input; models
+      of the task that run before such a writer read its previous value.
+    * ``com_state_out_msg`` (CenterOfMassStateMsg: total mass kg, r_CN_N m,
+      v_CN_N m/s): tick-sampled.
+    * ``mass_matrix_out_msg`` (field ``M`` (nv, nv) in kg, kg m, kg m^2, for
+      the velocity ``v`` below): tick-sampled.
+    * ``y`` (the state, :meth:`state_names`), ``q``, ``v`` (copies): current;
+      during an evaluation the stage's state, between runs the accepted one.
+      ``y = [q (nq) | v (nv) | mass-property states | model states]``: q and v
+      as :mod:`mbsim.backends.base` defines them, then 13 states
+      [mass, c_B, I_B] per body with a ``derivative_mass_properties_in_msg``,
+      then the dynamics-task models' continuous states.
+
+    State names (:meth:`state_names` for ``y``, :meth:`tangent_names` for its
+    derivative, both used by error messages): a free joint by its body,
+    ``bus.r_x`` (m), ``bus.quat_w`` .. ``bus.quat_z``, ``bus.v_x`` (m/s),
+    ``bus.omega_x`` (rad/s) and, in the tangent, ``bus.theta_x`` (the rotation
+    vector, rad); a ball joint ``j.quat_w``, ``j.theta_x``, ``j.omega_x``; a
+    hinge or slide ``j.q`` and ``j.q_dot``; a model's state ``model.state``
+    (``model.state[i]`` per element; a body's mass-property states are the
+    scene's, ``scene.bus.mass_properties[i]``).
+
     Args:
         vehicle: The compiled vehicle description.
         backend: ``"mujoco"`` or ``"pinocchio"`` (any registered backend name).
