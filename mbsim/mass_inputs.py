@@ -2,8 +2,9 @@
 
 A body takes its mass, CoM and inertia either as absolute values
 (``mass_properties_in_msg``, read at every evaluation) or as rates
-(``derivative_mass_properties_in_msg``), which make them 13 integrated states
-of the scene: [mass, c_B (3), I_B (9)].
+(``derivative_mass_properties_in_msg``, MassPropertiesRateMsg: kg/s, m/s,
+kg m^2/s), which make them 13 integrated states of the scene:
+[mass, c_B (3), I_B (9)].
 """
 
 from __future__ import annotations
@@ -93,6 +94,19 @@ class MassInputs:
             x = state.value
             self._set(body, float(x[0]), x[1:4], x[4:].reshape(3, 3), t)
 
+    def set_current(self, body: Body, mass: float, com_B: np.ndarray, inertia: np.ndarray,
+                    t: float) -> None:
+        """A body's mass properties set by the user (``Body.set_mass_properties``),
+        into its rate states if it has them, and into the backend."""
+        if body.mass_properties_in_msg.is_linked():
+            raise ConfigurationError(
+                f"{body.name}.mass_properties_in_msg is linked and sets the body's mass "
+                "properties at every evaluation: write that message instead, or unsubscribe it")
+        entry = self._states.get(body.id)
+        if entry is not None:
+            entry[1].value[:] = np.concatenate([[mass], com_B, inertia.ravel()])
+        self._set(body, mass, com_B, inertia, t)
+
     def _set(self, body: Body, mass: float, com_B: np.ndarray, inertia: np.ndarray,
              t: float) -> None:
         # Compare with the backend, not with the output message: a checkpoint
@@ -110,10 +124,10 @@ class MassInputs:
         for body, state in self._states.values():
             rate = body.derivative_mass_properties_in_msg.read()
             d = state.derivative
-            d[0] = rate.mass
-            d[1:4] = rate.c_B
-            if np.any(rate.I_B) or rate.mass == 0.0:
-                d[4:] = rate.I_B.ravel()
+            d[0] = rate.mass_dot
+            d[1:4] = rate.c_B_dot
+            if np.any(rate.I_B_dot) or rate.mass_dot == 0.0:
+                d[4:] = rate.I_B_dot.ravel()
             else:
                 # A mass rate alone scales the inertia with the mass (uniform depletion).
-                d[4:] = state.value[4:] * (float(rate.mass) / state.value[0])
+                d[4:] = state.value[4:] * (float(rate.mass_dot) / state.value[0])

@@ -48,6 +48,7 @@ __all__ = [
     "InertialForceAtSiteMsg",
     "JointConstraintForceMsg",
     "MassPropertiesMsg",
+    "MassPropertiesRateMsg",
     "Message",
     "MessageGroup",
     "Payload",
@@ -271,17 +272,21 @@ class InMsg:
         optional: If True, an unlinked input reads ``default`` instead of raising.
         default: Field values read while unlinked (optional inputs only); fields
             not given take the type's defaults.
+        hint: The other way out of a required input left unlinked, appended to
+            the error of :meth:`check` (e.g. ``"or, if ..., call x()"``).
     """
 
-    __slots__ = ("msg_type", "owner", "name", "optional", "_source", "_default", "_checked",
-                 "__weakref__")
+    __slots__ = ("msg_type", "owner", "name", "optional", "hint", "_source", "_default",
+                 "_checked", "__weakref__")
 
     def __init__(self, msg_type: type[Message], owner: Any = None, name: str = "in_msg",
-                 optional: bool = False, default: dict[str, Any] | None = None) -> None:
+                 optional: bool = False, default: dict[str, Any] | None = None,
+                 hint: str = "") -> None:
         self.msg_type = msg_type
         self.owner = owner
         self.name = name
         self.optional = optional
+        self.hint = hint
         self._source: Message | None = None
         self._default: Message | None = None
         if optional:
@@ -328,7 +333,8 @@ class InMsg:
         if self._source is None and not self.optional:
             raise UnlinkedInputError(
                 f"input {self.label} ({self.msg_type.__name__}) is not linked: call "
-                f"{self.name}.subscribe_to(<a {self.msg_type.__name__}>) before initialize()")
+                f"{self.name}.subscribe_to(<a {self.msg_type.__name__}>) before initialize()"
+                + (f", {self.hint}" if self.hint else ""))
 
     def require_written(self) -> None:
         """Raise if the input is unlinked (and required) or its message was never written."""
@@ -590,6 +596,21 @@ class MassPropertiesMsg(Message):
     )
 
 
+class MassPropertiesRateMsg(Message):
+    """Rates of change of a body B's mass properties (a body's
+    ``derivative_mass_properties_in_msg``).
+
+    ``I_B_dot`` all zero with a nonzero ``mass_dot`` means uniform depletion: the
+    inertia scales with the mass, dI_B/dt = I_B mass_dot / mass.
+    """
+
+    fields = (
+        Field("mass_dot", (), "kg/s", "", "rate of the body mass"),
+        Field("c_B_dot", (3,), "m/s", "B", "rate of the CoM relative to B's origin"),
+        Field("I_B_dot", (3, 3), "kg m^2/s", "B", "rate of the inertia about the CoM"),
+    )
+
+
 class JointConstraintForceMsg(Message):
     """Generalized force a joint lock or stop applies to its joint (N m or N)."""
 
@@ -603,7 +624,11 @@ class ActivationMsg(Message):
 
 
 class CenterOfMassStateMsg(Message):
-    """The system centre of mass C: total mass, position and velocity in N."""
+    """The system centre of mass C: total mass, position and velocity in N.
+
+    A vehicle without mass (``<mujoco/>``, a container for models with
+    continuous states) has mass 0 with C at N's origin at rest.
+    """
 
     fields = (
         Field("mass", (), "kg", "", "total mass"),

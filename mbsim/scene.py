@@ -46,7 +46,7 @@ from mbsim.actuators import (
     xml_actuators,
 )
 from mbsim.backends import get_backend_class
-from mbsim.backends.base import MultibodyBackend
+from mbsim.backends.base import MultibodyBackend, check_mass_properties
 from mbsim.compiled import scene_kernels as _k
 from mbsim.compiled.layouts import MASS_CHANGED_AFTER, MASS_CHANGED_BEFORE
 from mbsim.dynamic_object import DynamicObject
@@ -104,6 +104,46 @@ class Scene(DynamicObject):
     Build with :meth:`from_file` or :meth:`from_xml_string`; add to a simulation
     task (its period is the integration interval); add effect models with
     :meth:`add_model_to_dynamics_task`.
+
+    Outputs. A message's ``payload`` holds its fields as views into the
+    message's memory (copy a value to keep it), ``time`` its last write (s).
+    *Current* outputs are written at every evaluation (each integrator stage,
+    before the dynamics task runs) and at ticks; *tick-sampled* ones only at
+    ticks (``initialize()``, the end of each integration interval, a ``set_*``
+    call after ``initialize()``): a dynamics-task model reads at every stage of
+    an interval the value of the tick that began it.
+
+    * ``frame.state_out_msg`` (FrameStateMsg; frames from ``body.get_origin()``,
+      ``get_center_of_mass()``, ``get_site(name)``): current.
+    * ``joint.state_out_msg``, ``joint.state_dot_out_msg`` (ScalarJointStateMsg,
+      rad or m, rad/s or m/s): current.
+    * ``joint.constraint_force_out_msg`` (JointConstraintForceMsg, N m or N): at
+      every evaluation *after* the dynamics task, whose models read the
+      previous evaluation's force.
+    * ``body.mass_properties_out_msg`` (MassPropertiesMsg): written when the
+      body's mass properties change: from its rate states or its
+      ``mass_properties_in_msg`` before the dynamics task (current), and again
+      after it when a model of the task (a FuelTank) wrote that input; models
+      of the task that run before such a writer read its previous value.
+    * ``com_state_out_msg`` (CenterOfMassStateMsg: total mass kg, r_CN_N m,
+      v_CN_N m/s): tick-sampled.
+    * ``mass_matrix_out_msg`` (field ``M`` (nv, nv) in kg, kg m, kg m^2, for
+      the velocity ``v`` below): tick-sampled.
+    * ``y`` (the state, :meth:`state_names`), ``q``, ``v`` (copies): current;
+      during an evaluation the stage's state, between runs the accepted one.
+      ``y = [q (nq) | v (nv) | mass-property states | model states]``: q and v
+      as :mod:`mbsim.backends.base` defines them, then 13 states
+      [mass, c_B, I_B] per body with a ``derivative_mass_properties_in_msg``,
+      then the dynamics-task models' continuous states.
+
+    State names (:meth:`state_names` for ``y``, :meth:`tangent_names` for its
+    derivative, both used by error messages): a free joint by its body,
+    ``bus.r_x`` (m), ``bus.quat_w`` .. ``bus.quat_z``, ``bus.v_x`` (m/s),
+    ``bus.omega_x`` (rad/s) and, in the tangent, ``bus.theta_x`` (the rotation
+    vector, rad); a ball joint ``j.quat_w``, ``j.theta_x``, ``j.omega_x``; a
+    hinge or slide ``j.q`` and ``j.q_dot``; a model's state ``model.state``
+    (``model.state[i]`` per element; a body's mass-property states are the
+    scene's, ``scene.bus.mass_properties[i]``).
 
     Args:
         vehicle: The compiled vehicle description.
@@ -175,8 +215,8 @@ class Scene(DynamicObject):
         if gravity is not None and np.any(gravity != 0):
             warnings.warn(
                 f"{self.vehicle.source}: <option gravity=\"{' '.join(map(str, gravity))}\"> is not "
-                "applied; mbsim models gravity as an effect (mbsim.effects.NBodyGravity or "
-                "UniformGravity in the scene's dynamics task)", stacklevel=3)
+                "applied; mbsim models gravity as an effect (mbsim.effects.NBodyGravity in the "
+                "scene's dynamics task)", stacklevel=3)
     # -- handles -------------------------------------------------------------------
     def get_body(self, name: str) -> Body:
         """The body called ``name``; unknown names raise with the closest names."""
@@ -324,6 +364,12 @@ class Scene(DynamicObject):
         else:
             self._v0[adr : adr + size] = values
 
+    def _set_mass_properties(self, body: Body, mass: float, c_B: Any, I_B: Any) -> None:
+        mass, c_B, I_B = check_mass_properties(body.name, mass, c_B, I_B)
+        self._mass_inputs.set_current(body, mass, c_B, I_B, self.time)
+        if self._initialized:
+            self._publish(self.time)
+
     @property
     def q(self) -> np.ndarray:
         """Current configuration (nq,), a copy."""
@@ -423,11 +469,10 @@ class Scene(DynamicObject):
         return list(jl.eu_y), list(jl.eu_t), list(jl.rot_q), list(jl.rot_v)
 
     def _config_names(self) -> list[str]:
-        names_v = self._layout.names_v
-        return [f"{n} (position)" for n in names_v] + [f"{n} (rate)" for n in names_v]
+        return list(self._layout.names_dq) + list(self._layout.names_v)
 
     def _config_names_y(self) -> list[str]:
-        return list(self._layout.names_q) + [f"{n} (rate)" for n in self._layout.names_v]
+        return list(self._layout.names_q) + list(self._layout.names_v)
 
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
         # The plan is checked with two integer compares: the per-evaluation

@@ -1,9 +1,23 @@
 """Time-varying mass properties, analytic mass matrices and the system CoM, both backends."""
 
+import warnings
+
 import numpy as np
 import pytest
 
-from mbsim import DOP853, RK4, ForceAtSiteMsg, MassPropertiesMsg, Scene, Simulation, TorqueAtSiteMsg
+from mbsim import (
+    DOP853,
+    RK4,
+    ConfigurationError,
+    ForceAtSiteMsg,
+    MassPropertiesMsg,
+    MassPropertiesRateMsg,
+    MessageError,
+    Model,
+    Scene,
+    Simulation,
+    TorqueAtSiteMsg,
+)
 from mbsim.attitude import mrp_to_dcm, skew
 from mbsim.effects import FuelTank, MassFlowMsg
 
@@ -34,7 +48,8 @@ def test_rocket_equation(backend):
     block = scene.get_body("block")
     thrust = scene.add_force_actuator("engine", block.get_center_of_mass())
     thrust.force_in_msg.subscribe_to(constant(ForceAtSiteMsg, force_S=[F, 0.0, 0.0]))
-    block.derivative_mass_properties_in_msg.subscribe_to(constant(MassPropertiesMsg, mass=-mdot))
+    block.derivative_mass_properties_in_msg.subscribe_to(
+        constant(MassPropertiesRateMsg, mass_dot=-mdot))
     sim = simulation(scene, 10.0)
     sim.run(100.0)
     t = 100.0
@@ -47,6 +62,30 @@ def test_rocket_equation(backend):
     # A mass rate alone scales the inertia with the mass.
     np.testing.assert_allclose(np.diag(mp.I_B), np.array([10, 20, 30]) * (m0 - mdot * t) / m0,
                                rtol=1e-9)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_mass_property_rates_integrate_in_their_own_units(backend):
+    scene = Scene.from_xml_string(BLOCK, backend=backend, integrator=RK4())
+    block = scene.get_body("block")
+    I_dot = np.array([[-0.05, 0.01, 0.0], [0.01, -0.1, 0.0], [0.0, 0.0, -0.15]])  # kg m^2/s
+    block.derivative_mass_properties_in_msg.subscribe_to(constant(
+        MassPropertiesRateMsg, mass_dot=-0.5, c_B_dot=[1e-3, -2e-3, 0.0], I_B_dot=I_dot))
+    simulation(scene, 1.0).run(10.0)
+    mp = block.mass_properties_out_msg.payload
+    assert float(mp.mass) == pytest.approx(95.0, rel=1e-14)
+    np.testing.assert_allclose(mp.c_B, [1e-2, -2e-2, 0.0], rtol=1e-12, atol=1e-16)
+    np.testing.assert_allclose(mp.I_B, np.diag([10.0, 20, 30]) + 10 * I_dot, rtol=1e-12)
+
+
+def test_a_mass_rate_input_refuses_absolute_mass_properties():
+    block = Scene.from_xml_string(BLOCK).get_body("block")
+    field_units = {f.name: f.unit for f in MassPropertiesRateMsg.fields}
+    assert field_units == {"mass_dot": "kg/s", "c_B_dot": "m/s", "I_B_dot": "kg m^2/s"}
+    with pytest.raises(MessageError, match=r"block\.derivative_mass_properties_in_msg takes a "
+                                           r"MassPropertiesRateMsg, cannot subscribe it to"):
+        block.derivative_mass_properties_in_msg.subscribe_to(
+            constant(MassPropertiesMsg, mass=-1.0))
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -63,6 +102,70 @@ def test_doubling_mass_and_inertia_halves_angular_acceleration(backend):
         simulation(scene, 1.0).initialize()
         rates.append(scene.derivative(0.0, scene.y.copy())[scene.nv + 3 : scene.nv + 6].copy())
     np.testing.assert_allclose(rates[1], rates[0] / 2, rtol=1e-9)
+
+
+def euler_angular_acceleration(I, tau, w):
+    return np.linalg.solve(I, tau - np.cross(w, I @ w))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_set_mass_properties_before_and_after_initialize_obeys_euler(backend):
+    scene = Scene.from_xml_string(BLOCK, backend=backend, integrator=RK4())
+    block = scene.get_body("block")
+    tau, w = np.array([1.0, -2.0, 3.0]), np.array([0.3, -0.2, 0.5])
+    torque = scene.add_torque_actuator("wheel", block.get_origin())
+    torque.torque_in_msg.subscribe_to(constant(TorqueAtSiteMsg, torque_S=tau))
+    block.set_attitude([0.1, -0.2, 0.3])
+    block.set_attitude_rate(w)
+    I_1 = np.array([[12.0, 1.0, -0.5], [1.0, 18.0, 0.3], [-0.5, 0.3, 25.0]])
+    block.set_mass_properties(mass=7.0, c_B=[0.1, -0.2, 0.3], I_B=I_1)
+    sim = simulation(scene, 1.0)
+    sim.initialize()
+    mp = block.mass_properties_out_msg.payload
+    assert float(mp.mass) == 7.0 and mp.c_B.tolist() == [0.1, -0.2, 0.3]
+    assert mp.I_B.tolist() == I_1.tolist()
+    com = scene.com_state_out_msg.payload
+    np.testing.assert_allclose(com.r_CN_N, mrp_to_dcm(np.array([0.1, -0.2, 0.3])).T
+                               @ [0.1, -0.2, 0.3], rtol=0, atol=1e-15)
+    assert float(com.mass) == 7.0
+    for I in (I_1, np.diag([5.0, 6.0, 9.0])):
+        if I is not I_1:
+            block.set_mass_properties(I_B=I)  # after initialize: mass and CoM stay
+            assert float(mp.mass) == 7.0 and mp.I_B.tolist() == I.tolist()
+        omega_dot = scene.derivative(0.0, scene.y.copy())[scene.nv + 3 : scene.nv + 6]
+        expected = euler_angular_acceleration(I, tau, w)
+        assert np.max(np.abs(omega_dot - expected)) <= 1e-12 * np.max(np.abs(expected))
+
+
+def test_set_mass_properties_restarts_integrated_mass_properties_from_the_new_values():
+    scene = Scene.from_xml_string(BLOCK, integrator=RK4())
+    block = scene.get_body("block")
+    block.derivative_mass_properties_in_msg.subscribe_to(
+        constant(MassPropertiesRateMsg, mass_dot=-1.0, I_B_dot=-np.diag([0.1, 0.2, 0.3])))
+    sim = simulation(scene, 1.0)
+    sim.run(1.0)
+    block.set_mass_properties(mass=50.0, I_B=np.diag([5.0, 6.0, 7.0]))
+    sim.run(2.0)
+    mp = block.mass_properties_out_msg.payload
+    assert float(mp.mass) == pytest.approx(49.0, rel=1e-14)
+    np.testing.assert_allclose(np.diag(mp.I_B), [4.9, 5.8, 6.7], rtol=1e-14)
+
+
+def test_set_mass_properties_rejects_unphysical_values_and_linked_inputs():
+    scene = Scene.from_xml_string(BLOCK)
+    block = scene.get_body("block")
+    with pytest.raises(ConfigurationError, match=r"body 'block': mass must be positive"):
+        block.set_mass_properties(mass=0.0)
+    with pytest.raises(ConfigurationError, match=r"body 'block'.*triangle inequality"):
+        block.set_mass_properties(I_B=np.diag([1.0, 1.0, 3.0]))
+    with pytest.raises(ConfigurationError, match=r"body 'block': inertia is not positive"):
+        block.set_mass_properties(I_B=np.diag([1.0, 1.0, -1.0]))
+    with pytest.raises(ConfigurationError, match=r"body 'block': inertia tensor is not symm"):
+        block.set_mass_properties(I_B=[[1.0, 0.1, 0], [0, 1.0, 0], [0, 0, 1.0]])
+    assert block.mass_properties_out_msg.payload.mass == 100.0  # nothing changed
+    block.mass_properties_in_msg.subscribe_to(constant(MassPropertiesMsg, mass=1.0))
+    with pytest.raises(ConfigurationError, match=r"block\.mass_properties_in_msg is linked"):
+        block.set_mass_properties(mass=50.0)
 
 
 HINGED = """<mujoco><worldbody><body name="hub"><freejoint/>
@@ -167,3 +270,30 @@ def test_fuel_tank_drains_at_the_thruster_flow(backend):
     mp = block.mass_properties_out_msg.payload
     assert abs(float(mp.mass) - 95.0) < 1e-9
     np.testing.assert_allclose(np.diag(mp.I_B), [8 + 2 * 0.75, 16 + 4 * 0.75, 24 + 6 * 0.75])
+
+
+class Decay(Model):
+    """dx/dt = -x, x(0) = 1: a user model's continuous state, the only state of its scene."""
+
+    def __init__(self):
+        super().__init__("decay")
+        self.x = self.register_state("x", (), 1.0)
+
+    def update(self, t):
+        self.x.derivative[...] = -self.x.value
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_empty_scene_publishes_a_zero_mass_com_at_the_origin_without_warnings(backend):
+    scene = Scene.from_xml_string("<mujoco/>", backend=backend, integrator=RK4())
+    decay = Decay()
+    scene.add_model_to_dynamics_task(decay)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        simulation(scene, 0.01).run(1.0)
+    assert abs(float(decay.x.value) - np.exp(-1.0)) < 1e-9
+    com = scene.com_state_out_msg.payload
+    assert float(com.mass) == 0.0
+    assert com.r_CN_N.tolist() == [0.0, 0.0, 0.0]
+    assert com.v_CN_N.tolist() == [0.0, 0.0, 0.0]
+    assert scene.com_state_out_msg.time == 1.0
