@@ -7,14 +7,19 @@ compiled models) or records every write of its message (run alone at each write)
 
 from __future__ import annotations
 
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mbsim import timeseries
 from mbsim.arena import ArenaSlot, bump_wiring
 from mbsim.compiled.interpreter import OP_RECORD
 from mbsim.compiled.planner import CompiledUpdate, OwnUpdate
-from mbsim.errors import unknown_field
+from mbsim.errors import ConfigurationError, unknown_field
+
+if TYPE_CHECKING:
+    from mbsim.messages import Field
 
 __all__ = ["Recorder"]
 
@@ -28,6 +33,14 @@ class Recorder:
 
     Sampling: a recorder that is not in a task records every write of the
     message. Added to a task, it takes one sample per task tick.
+
+    Saving: :meth:`to_parquet` writes one table, a ``t`` column (s) and one float64
+    column per field component, named as the field writes it: ``sigma_BR_1`` ..
+    ``sigma_BR_3`` for a vector, ``I_B_11`` .. ``I_B_33`` (row-major) for a matrix,
+    ``state`` for a scalar; each field's unit is kept in the file's metadata
+    (:mod:`mbsim.timeseries`). ``mbsim.timeseries.read_parquet(path)`` reads it back
+    as ``{"t": times, field: history}``, bit for bit. :meth:`to_pandas` gives the
+    same columns as a DataFrame (pandas is not one of mbsim's dependencies).
 
     Args:
         msg: The :class:`~mbsim.messages.Message` recorded.
@@ -117,12 +130,31 @@ class Recorder:
         if name.startswith("_"):
             raise AttributeError(name)
         msg = self.__dict__["msg"]
-        offsets = type(msg)._offsets
-        if name not in offsets:
+        if name not in type(msg)._offsets:
             raise AttributeError(unknown_field(type(msg).__name__, name, msg.fields))
-        f = msg._field(name)
-        start = offsets[name]
+        return self._history(msg._field(name))
+
+    def _history(self, f: Field) -> np.ndarray:
+        """Field ``f``'s samples, shape (n, *f.shape) (a copy)."""
+        start = type(self.msg)._offsets[f.name]
         return self._data[: self._n, start : start + f.size].reshape(self._n, *f.shape).copy()
+
+    def series(self) -> dict[str, np.ndarray]:
+        """``{"t": times, field: history, ...}``, every field of the message in order."""
+        fields = type(self.msg).fields
+        if any(f.name == "t" for f in fields):
+            raise ConfigurationError(f"{self.name}: the message has a field named 't', which "
+                                     "is the time column of a saved table; rename the field")
+        return {"t": self.times, **{f.name: self._history(f) for f in fields}}
+
+    def to_parquet(self, path: str | Path) -> Path:
+        """Write the history to the Parquet file ``path`` (columns: see the class); returns it."""
+        units = {f.name: f.unit for f in type(self.msg).fields}
+        return timeseries.write_parquet(path, self.series(), units)
+
+    def to_pandas(self) -> Any:
+        """The history as a pandas DataFrame with the columns of :meth:`to_parquet`."""
+        return timeseries.to_pandas(self.series())
 
     def state_dict(self) -> dict[str, Any]:
         return {"data": self._data[: self._n].copy()}
