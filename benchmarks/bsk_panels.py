@@ -1,7 +1,7 @@
 """The branching-panel deployment written with Basilisk's own API (bsk 2.12.1, MJScene).
 
 Same vehicle file as mbsim's example (``mbsim/vehicles/branching_panels.xml``)
-and the same scenario (``examples/branching_panels.py``): three legs of
+and the same scenario (``mbsim/scenarios/branching_panels.py``): three legs of
 ``leg`` seconds (5400 s in the paper; shorter legs run the profiles faster,
 v_max x 5400/leg, a_max x (5400/leg)^2, as the example does); in leg k the
 panels of LEGS[k] follow trapezoidal profiles from their stowed angles to 0

@@ -1,7 +1,7 @@
 """The reaction-wheel scenario written with Basilisk's own API (bsk 2.12.1, MJScene).
 
 The same vehicle file as mbsim's example (``mbsim/vehicles/reaction_wheels.xml``),
-the same inputs (see /work/shared/NOTES.md and ``examples/rw_attitude_control.py``):
+the same inputs (see /work/shared/NOTES.md and ``mbsim/scenarios/rw_attitude_control.py``):
 orbit a = 10000 km, e = 0.01, i = 33.3 deg, RAAN = 48.2 deg, argp = 347.8 deg,
 f = 85.3 deg; sigma_BN(0) = [0.1, 0.2, -0.3], omega_BN_B(0) = [0.001, -0.01,
 0.03] rad/s; wheels at 100, 200, 300 rpm; point-mass Earth gravity on all four

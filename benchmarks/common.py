@@ -1,6 +1,6 @@
 """Helpers shared by the benchmark workers: the scenario contract, memory, end states.
 
-A scenario is ``examples/NAME.py`` with ``build(backend, ...)`` returning a dict
+A scenario is ``mbsim/scenarios/NAME.py`` with ``build(backend, ...)`` returning a dict
 with at least ``sim`` and ``scene``, and ``run(backend, x)`` whose metrics hold
 ``wall_s`` (the run alone), ``derivative_evaluations`` and ``simulated_s``;
 ``x`` is the run's one parameter (a duration, or a leg duration for a staged
@@ -63,13 +63,14 @@ def load_example(name: str) -> Any:
     try:
         module = load_scenario(name)
     except FileNotFoundError:
-        raise Unavailable(f"examples/{name}.py does not exist yet") from None
+        raise Unavailable(f"mbsim/scenarios/{name}.py does not exist yet") from None
     except Exception as exc:  # an example under construction may not import yet
         raise Unavailable(
-            f"examples/{name}.py does not import: {type(exc).__name__}: {exc}") from None
+            f"mbsim/scenarios/{name}.py does not import: {type(exc).__name__}: {exc}") from None
     missing = [f for f in ("build", "run") if not callable(getattr(module, f, None))]
     if missing:
-        raise Unavailable(f"examples/{name}.py has no {' or '.join(f + '()' for f in missing)}")
+        raise Unavailable(
+            f"mbsim/scenarios/{name}.py has no {' or '.join(f + '()' for f in missing)}")
     return module
 
 

@@ -353,7 +353,7 @@ METHOD = """## Method
   end, so the short run shows the integration error there. Basilisk's error also holds
   its modelling differences (its own MuJoCo build and attitude integration, its
   modules), not only integration error.
-- Scenarios come from `examples/NAME.py` (`mbsim.cli.load_scenario`); one whose file,
+- Scenarios come from `mbsim/scenarios/NAME.py` (`mbsim.cli.load_scenario`); one whose file,
   `build` or `run` is missing is skipped with the reason in the table above.
 - If `OPENBLAS_CORETYPE`/`OPENBLAS_L2_SIZE` are set on your machine (older OpenBLAS
   builds need them), benchmark with them unset, in that command only:

@@ -5,7 +5,7 @@
     python benchmarks/run.py --quick --sections scenarios --scenarios branching_panels \
         --out /tmp/benchmarks.md        # a part only (not for docs/benchmarks.md)
 
-For each paper scenario in examples/ (skipped, with the reason, while its file
+For each paper scenario in mbsim/scenarios/ (skipped, with the reason, while its file
 or its build/run is missing): mbsim on both backends, Basilisk 2.12.1 running
 the same scenario (branching_panels a second time with its joint PIDs as a
 Python model), the bare backend loops, and a tight reference for the

@@ -46,7 +46,7 @@ def _more_runs(walls: list[float], spec: dict) -> bool:
 
 
 def job_probe(spec: dict) -> dict:
-    from mbsim.cli import SCENARIOS
+    from mbsim.scenarios import SCENARIOS
 
     found = {}
     for name in SCENARIOS:

@@ -1,8 +1,9 @@
-"""The ``mbsim`` command line: run the paper's scenarios, validate and inspect vehicles."""
+"""The ``mbsim`` command line: run scenarios, validate and inspect vehicles."""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import importlib.util
 import json
 import sys
@@ -10,26 +11,37 @@ from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
 
-from mbsim.errors import MbsimError
-
-# The paper's scenarios, as files in the repository's examples/ folder.
-SCENARIOS = ("branching_panels", "rw_attitude_control", "arm_thrusters")
+from mbsim.errors import ConfigurationError, MbsimError
+from mbsim.scenarios import SCENARIOS
 
 
 def load_scenario(name: str) -> ModuleType:
-    """Import examples/NAME.py from the repository (beside the package) or the current folder."""
-    candidates = [Path(__file__).resolve().parents[1] / "examples", Path.cwd() / "examples"]
-    for folder in candidates:
-        path = folder / f"{name}.py"
-        if path.is_file():
-            spec = importlib.util.spec_from_file_location(f"mbsim_example_{name}", path)
-            if spec is None or spec.loader is None:
-                raise ImportError(f"cannot load {path} as a Python module", path=str(path))
-            module = importlib.util.module_from_spec(spec)
+    """The scenario module ``NAME`` of :mod:`mbsim.scenarios`, or the Python file at a path.
+
+    A path is anything ending in ``.py``; its module is registered in
+    ``sys.modules`` under ``mbsim_user_scenario_STEM`` (so that dataclasses and
+    pickling in it work as in an imported module).
+    """
+    if name.endswith(".py"):
+        path = Path(name).resolve()
+        if not path.is_file():
+            raise FileNotFoundError(f"scenario file {name} not found (from {Path.cwd()})")
+        module_name = f"mbsim_user_scenario_{path.stem}"
+        spec = importlib.util.spec_from_file_location(module_name, path)
+        if spec is None or spec.loader is None:
+            raise ImportError(f"cannot load {path} as a Python module", path=str(path))
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[module_name] = module
+        try:
             spec.loader.exec_module(module)
-            return module
-    raise FileNotFoundError(f"examples/{name}.py not found in {', '.join(map(str, candidates))}: "
-                            "run mbsim from a checkout of the repository")
+        except BaseException:
+            del sys.modules[module_name]
+            raise
+        return module
+    if name not in SCENARIOS:
+        raise FileNotFoundError(f"unknown scenario {name!r}: give one of {', '.join(SCENARIOS)} "
+                                "or the path of a Python file (ending in .py)")
+    return importlib.import_module(f"mbsim.scenarios.{name}")
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -47,17 +59,17 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run(args: argparse.Namespace, rest: list[str]) -> int:
-    if args.name not in SCENARIOS:
-        print(f"mbsim run: unknown scenario {args.name!r}; available: {', '.join(SCENARIOS)}",
-              file=sys.stderr)
-        return 2
+def _run(args: argparse.Namespace) -> int:
+    module = load_scenario(args.name)
+    if not callable(getattr(module, "main", None)):
+        raise ConfigurationError(f"{args.name} has no main(argv): define one that calls "
+                                 "mbsim.scenario.scenario_main (as mbsim/scenarios/*.py do)")
     from mbsim.compiled import jit
 
     if jit.cache_was_stale:
         print("mbsim: first run since install or update: compiling the kernels (about half a "
               "minute, included in this run's wall time; cached for later runs)", file=sys.stderr)
-    return int(load_scenario(args.name).main(rest) or 0)
+    return int(module.main(args.options) or 0)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -70,17 +82,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p = sub.add_parser("info", help="print a vehicle's bodies, joints, sites and actuators")
     p.add_argument("model", help="MJCF vehicle file")
-    p = sub.add_parser("run", help="run a paper scenario (options after the name go to it)")
-    p.add_argument("name", help=", ".join(SCENARIOS))
-    args, rest = parser.parse_known_args(argv)
-    if args.command != "run" and rest:
-        parser.error(f"unrecognized arguments: {' '.join(rest)}")
+    p = sub.add_parser("run", help="run a scenario (options after the name go to it; "
+                                   "mbsim run NAME --help lists them)")
+    p.add_argument("name", help=f"one of {', '.join(SCENARIOS)}, or the path of a scenario "
+                                "file (.py) whose main(argv) calls mbsim.scenario.scenario_main")
+    p.add_argument("options", nargs=argparse.REMAINDER,
+                   help="the scenario's options: --backend, --out, --quick")
+    args = parser.parse_args(argv)
     try:
         if args.command == "validate":
             return _validate(args)
         if args.command == "info":
             return _info(args)
-        return _run(args, rest)
+        return _run(args)
     except (MbsimError, FileNotFoundError) as exc:
         print(f"mbsim {args.command}: {exc}", file=sys.stderr)
         return 2

@@ -1,43 +1,71 @@
-"""The command line shared by the paper's scenario scripts in examples/."""
+"""The command line shared by scenarios: the paper's (:mod:`mbsim.scenarios`) and a user's.
+
+A scenario is a Python module whose ``main(argv)`` calls :func:`scenario_main`;
+``mbsim run NAME`` runs one of the paper's, ``mbsim run path/to/file.py`` a user's.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from mbsim import timeseries
+from mbsim.errors import ConfigurationError
+
 __all__ = ["scenario_main"]
+
+# The metrics every run reports; the command line prints them.
+_REQUIRED_METRICS = ("derivative_evaluations", "wall_s", "us_per_evaluation")
 
 
 def scenario_main(argv: Sequence[str] | None, *, name: str, doc: str | None,
                   run: Callable[[str, float], dict[str, Any]],
-                  plot: Callable[[dict[str, Any], Path], list[Path]],
-                  summary: Callable[[dict[str, Any]], str],
+                  units: Mapping[str, str],
+                  plot: Callable[[dict[str, Any], Path], list[Path]] | None = None,
+                  summary: Callable[[dict[str, Any]], str] | None = None,
                   full: float, quick: float, quick_help: str) -> int:
-    """Parse ``--backend``, ``--out`` and ``--quick``; run; write figures and metrics.
+    """Parse ``--backend``, ``--out`` and ``--quick``; run; write data, figures and metrics.
 
-    ``run(backend, duration)`` returns a dict whose ``"series"`` entry holds the
-    time histories (plotted, not written) and whose other entries are the
-    metrics written to ``OUT/NAME.json`` (at least ``derivative_evaluations``,
-    ``wall_s``, ``us_per_evaluation``); ``duration`` is ``full`` or ``quick``.
+    ``run(backend, x)`` (``x`` is ``full`` or, with ``--quick``, ``quick``: a duration in
+    s, or whatever single quantity sets the scenario's length) returns a dict whose
+    ``"series"`` entry holds the time histories, ``{"t": (n,) s, name: (n, ...)}``, and
+    whose other entries are the metrics, at least ``derivative_evaluations``,
+    ``wall_s`` and ``us_per_evaluation``. Written to ``OUT``:
+
+    - ``NAME.parquet``: the series, one column per component (:mod:`mbsim.timeseries`),
+      ``units`` (one per series but ``t``) in its metadata;
+    - ``NAME.json``: the metrics;
+    - the figures ``plot(result, OUT)`` returns (none without ``plot``).
+
+    ``summary(metrics)`` is the line printed after the run (none without ``summary``).
     """
     parser = argparse.ArgumentParser(prog=f"mbsim run {name}", description=doc,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--backend", default="mujoco", choices=["mujoco", "pinocchio"])
+    parser.add_argument("--backend", default="mujoco", choices=["mujoco", "pinocchio"],
+                        help="multibody backend (default mujoco)")
     parser.add_argument("--out", type=Path, default=Path("out"),
                         help="output folder (default out/)")
     parser.add_argument("--quick", action="store_true", help=quick_help)
     args = parser.parse_args(argv)
     result = run(args.backend, quick if args.quick else full)
+    missing = [k for k in ("series", *_REQUIRED_METRICS) if k not in result]
+    if missing:
+        raise ConfigurationError(f"scenario {name}: run() returned no {', '.join(missing)}; "
+                                 "add them to the dict it returns")
     args.out.mkdir(parents=True, exist_ok=True)
-    figures = plot(result, args.out)
+    data = timeseries.write_parquet(args.out / f"{name}.parquet", result["series"], units)
+    figures = plot(result, args.out) if plot is not None else []
     metrics = {k: v for k, v in result.items() if k != "series"}
     (args.out / f"{name}.json").write_text(json.dumps(metrics, indent=2))
-    print(f"{name} ({args.backend}): {summary(metrics)}; {metrics['derivative_evaluations']} "
-          f"evaluations, {metrics['wall_s']:.2f} s wall ({metrics['us_per_evaluation']:.1f} "
-          "us/evaluation)")
+    line = f"{name} ({args.backend}): "
+    if summary is not None:
+        line += f"{summary(metrics)}; "
+    print(f"{line}{metrics['derivative_evaluations']} evaluations, {metrics['wall_s']:.2f} s "
+          f"wall ({metrics['us_per_evaluation']:.1f} us/evaluation)")
+    print(f"data: {data}")
     for path in figures:
         print(f"figure: {path}")
     return 0

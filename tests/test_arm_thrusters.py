@@ -9,6 +9,7 @@ import pytest
 from mbsim import RKF45, Scene, Simulation
 from mbsim.attitude import mrp_to_dcm
 from mbsim.cli import load_scenario
+from mbsim.errors import ConfigurationError
 from mbsim.fsw.arm_thruster_control import (
     ArmJointControl,
     ArmThrusterAllocation,
@@ -18,6 +19,7 @@ from mbsim.fsw.arm_thruster_control import (
 )
 from mbsim.fsw.messages import CmdForceBodyMsg, CmdTorqueBodyMsg
 from mbsim.messages import ScalarJointStateMsg, SingleActuatorMsg, TorqueAtSiteMsg
+from mbsim.timeseries import read_parquet
 
 ex = load_scenario("arm_thrusters")
 BACKENDS = ["mujoco", "pinocchio"]
@@ -364,11 +366,12 @@ def test_quick_run_converges_as_designed(backend, quick_runs, geometry):
     assert 0.9 * pos < r["final_position_error_m"] < 1.1 * pos
     assert 0.9 * att < r["final_attitude_error_deg"] < 1.3 * att
     # Critically damped loops do not overshoot: the errors never grow.
-    assert np.all(np.diff(s["position_error_m"]) <= 1e-12)
-    assert np.all(np.diff(s["attitude_error_deg"]) <= 1e-12)
+    position_error, attitude_error = ex.pose_errors(s)
+    assert np.all(np.diff(position_error) <= 1e-12)
+    assert np.all(np.diff(attitude_error) <= 1e-12)
     # Thrusts stay within [min_thrust, max_thrust]; the joints within the cone.
     assert r["min_thrust_N"] >= ex.MIN_THRUST - 1e-12 and r["max_thrust_N"] <= ex.MAX_THRUST
-    assert np.abs(s["joint_angles_rad"]).max() < ex.CONE + math.radians(5.0)
+    assert np.abs(s["theta"]).max() < ex.CONE + math.radians(5.0)
     assert r["derivative_evaluations"] >= 6 * 600  # one RKF45 step per 0.1 s at least
 
 
@@ -386,8 +389,8 @@ def test_backends_agree(quick_runs):
     np.testing.assert_array_equal(m["t"], p["t"])
     np.testing.assert_allclose(m["r_BN_N"], p["r_BN_N"], rtol=0, atol=1e-8)
     np.testing.assert_allclose(m["sigma_BN"], p["sigma_BN"], rtol=0, atol=1e-8)
-    np.testing.assert_allclose(m["joint_angles_rad"], p["joint_angles_rad"], rtol=0, atol=1e-7)
-    np.testing.assert_allclose(m["thrust_N"], p["thrust_N"], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(m["theta"], p["theta"], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(m["T"], p["T"], rtol=0, atol=1e-8)
     n_m = quick_runs["mujoco"]["derivative_evaluations"]
     n_p = quick_runs["pinocchio"]["derivative_evaluations"]
     assert abs(n_m - n_p) <= 0.05 * n_m
@@ -405,7 +408,7 @@ def test_full_run_reaches_and_holds_the_goal():
     assert r["min_thrust_N"] > 0.0
 
 
-def test_main_writes_figures_and_metrics(tmp_path):
+def test_main_writes_data_figures_and_metrics(quick_runs, tmp_path):
     import json
 
     assert ex.main(["--backend", "pinocchio", "--quick", "--out", str(tmp_path)]) == 0
@@ -417,3 +420,20 @@ def test_main_writes_figures_and_metrics(tmp_path):
     assert metrics["backend"] == "pinocchio" and metrics["simulated_s"] == QUICK
     for name in ("arm_thrusters_errors.png", "arm_thrusters_actuators.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+    # The saved table is the fixture's run of the same scenario, bit for bit.
+    saved, expected = read_parquet(tmp_path / "arm_thrusters.parquet"), quick_runs["pinocchio"]
+    assert list(saved) == ["t", *ex.SERIES_UNITS]
+    for key, values in expected["series"].items():
+        np.testing.assert_array_equal(saved[key], values, err_msg=key)
+    assert saved["T"].shape == (601, 2) and saved["theta"].shape == (601, 8)
+
+
+def test_build_parameters_set_the_initial_state():
+    v_BN_N, omega_BN_B = [0.01, -0.02, 0.03], [0.001, 0.002, -0.003]
+    s = ex.run("mujoco", 0.1, v_BN_N=v_BN_N, omega_BN_B=omega_BN_B)["series"]
+    np.testing.assert_array_equal(s["r_BN_N"][0], ex.R0_N)
+    np.testing.assert_allclose(s["sigma_BN"][0], ex.SIGMA0, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(s["v_BN_N"][0], v_BN_N)
+    np.testing.assert_allclose(s["omega_BN_B"][0], omega_BN_B, rtol=0, atol=1e-15)
+    with pytest.raises(ConfigurationError, match="I_sc_B must be a 3 x 3 inertia"):
+        ex.build("mujoco", I_sc_B=[1.0, 2.0, 3.0])

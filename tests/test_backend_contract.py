@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 import mbsim.compiled as compiled
-from examples import rw_attitude_control as rw
 from mbsim import MassPropertiesMsg, backends
 from mbsim.backends.base import MultibodyBackend
 from mbsim.backends.fused import FusedScene, PropagatesRk, Publishes, RunsTicks
@@ -20,6 +19,7 @@ from mbsim.backends.mujoco_backend import (
     set_body_inertia,
     smooth_dynamics_model,
 )
+from mbsim.scenarios import rw_attitude_control as rw
 from mbsim.validate import random_state
 from mbsim.vehicle import load_vehicle
 

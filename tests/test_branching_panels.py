@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from mbsim.cli import load_scenario
+from mbsim.errors import ConfigurationError
 
 LEG = 1500.0
 
@@ -23,17 +24,17 @@ def test_staging_locks_and_stops(results, backend):
         for pid in panels:
             # Locked at the stowed angle until its leg starts (exact constraint).
             if before.any():
-                assert np.max(np.abs(s[pid][before] - scenario.STOWED[pid])) < 1e-6
+                assert np.max(np.abs(s[f"theta_{pid}"][before] - scenario.STOWED[pid])) < 1e-6
             # Deployed: within a few degrees of 0 when the leg ends (the PID's
             # gains are soft for panels of this inertia and it is still settling).
             end = np.argmin(np.abs(t - (leg + 1) * LEG))
-            assert abs(s[pid][end]) < np.radians(6.0)
+            assert abs(s[f"theta_{pid}"][end]) < np.radians(6.0)
     # The stops hold every panel inside its range (0..90 or 0..180 deg): an
     # arrival is an impact that leaves the joint on its limit (to round-off: a
     # panel latched at its stop holds the latched value, ~1e-20 rad from it).
     for pid in scenario.PANELS:
-        assert np.min(s[pid]) >= -1e-12
-        assert np.max(s[pid]) <= scenario.STOWED[pid] + 1e-12
+        assert np.min(s[f"theta_{pid}"]) >= -1e-12
+        assert np.max(s[f"theta_{pid}"]) <= scenario.STOWED[pid] + 1e-12
 
 
 def test_backends_agree(results):
@@ -44,4 +45,18 @@ def test_backends_agree(results):
     # per-step tolerance: measured 4e-3 rad. The accelerations themselves agree to
     # ~1e-12 (mbsim validate, tests/test_backends.py).
     for pid in load_scenario("branching_panels").PANELS:
-        assert np.max(np.abs(a[pid] - b[pid])) < 2e-2
+        assert np.max(np.abs(a[f"theta_{pid}"] - b[f"theta_{pid}"])) < 2e-2
+
+
+def test_dispersed_stowed_angles_hold_the_panels_until_their_leg():
+    scenario = load_scenario("branching_panels")
+    stowed = {pid: 1.2 + 0.05 * k for k, pid in enumerate(scenario.PANELS)}  # rad, in range
+    res = scenario.run("mujoco", 300.0, stowed=stowed)
+    s, t = res["series"], res["series"]["t"]
+    for leg, panels in enumerate(scenario.LEGS):
+        for pid in panels:
+            waiting = t <= leg * 300.0
+            assert np.max(np.abs(s[f"theta_{pid}"][waiting] - stowed[pid])) < 1e-6
+            assert s[f"theta_{pid}_ref"][0] == stowed[pid]  # the profile starts there too
+    with pytest.raises(ConfigurationError, match=r"no angle for the panels \['2n'\]"):
+        scenario.build("mujoco", stowed={pid: 1.0 for pid in scenario.PANELS[:-1]})

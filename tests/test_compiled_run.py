@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 import mbsim.compiled as compiled
-from examples import rw_attitude_control as rw
 from mbsim import MassPropertiesMsg
 from mbsim.compiled.planner import CompiledUpdate, set_copy_update
 from mbsim.errors import ConfigurationError, NonFiniteError
 from mbsim.fsw.profiles import CubicProfile, ProfileInterpolator
 from mbsim.messages import InMsg, ScalarJointStateMsg
 from mbsim.model import Model
+from mbsim.scenarios import rw_attitude_control as rw
 
 
 def _run(monkeypatch: pytest.MonkeyPatch, enabled: bool, legs: tuple[float, ...],
@@ -95,7 +95,7 @@ def test_compiled_evaluations_are_the_python_ones(monkeypatch, scenario):
     calls around the Python models, the constraint solve compiled): bit for bit."""
     import importlib
 
-    module = importlib.import_module(f"examples.{scenario}")
+    module = importlib.import_module(f"mbsim.scenarios.{scenario}")
     kwargs = {"duration": 60.0} if scenario == "arm_thrusters" else {"leg_duration": 600.0}
     results = {}
     for enabled in (True, False):

@@ -8,10 +8,10 @@ import warnings
 
 import pytest
 
-from examples import rw_attitude_control as rw
 from mbsim.errors import SlowPathWarning
 from mbsim.fsw import SimpleNav
 from mbsim.model import Model
+from mbsim.scenarios import rw_attitude_control as rw
 
 
 def _run(setup: dict, until: float) -> list[str]:

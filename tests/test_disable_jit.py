@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from examples import rw_attitude_control as rw
+from mbsim.scenarios import rw_attitude_control as rw
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = """
 import sys
 import numpy as np
-from examples import rw_attitude_control as rw
+from mbsim.scenarios import rw_attitude_control as rw
 setup = rw.build(sys.argv[1])
 setup["sim"].run(2.0)
 print(setup["scene"]._plan.python_reason())

@@ -1,9 +1,12 @@
 """The reaction-wheel attitude-control scenario on both backends, against the peer."""
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from mbsim.cli import load_scenario
+from mbsim.errors import ConfigurationError
+from mbsim.timeseries import read_parquet
 
 
 @pytest.fixture(scope="module")
@@ -36,9 +39,33 @@ def test_control_goal_and_backend_agreement(full_runs):
     np.testing.assert_allclose(a["Omega"], b["Omega"], rtol=0, atol=1e-7)
 
 
-def test_quick_mode_writes_figures_and_metrics(tmp_path):
+def test_quick_mode_writes_data_figures_and_metrics(full_runs, tmp_path):
     scenario = load_scenario("rw_attitude_control")
     assert scenario.main(["--quick", "--out", str(tmp_path)]) == 0
     for name in ("rw_attitude_control_errors.png", "rw_attitude_control_wheels.png",
                  "rw_attitude_control.json"):
         assert (tmp_path / name).stat().st_size > 0
+    path = tmp_path / "rw_attitude_control.parquet"
+    assert pq.read_schema(path).names == ["t", *(f"{name}_{i}" for name in (
+        "sigma_BR", "omega_BR_B", "u_s", "Omega") for i in (1, 2, 3))]
+    # Fixed steps: the 60 s run is the first minute of the 600 s one, bit for bit,
+    # and the file holds exactly that.
+    saved, full = read_parquet(path), full_runs["mujoco"]["series"]
+    assert len(saved["t"]) == 601 and saved["t"][-1] == 60.0
+    for key, values in full.items():
+        np.testing.assert_array_equal(saved[key], values[:601], err_msg=key)
+
+
+def test_build_parameters_set_the_initial_state():
+    scenario = load_scenario("rw_attitude_control")
+    sigma_BN, omega_BN_B, Omega = [0.2, -0.1, 0.05], [0.01, 0.02, -0.03], [10.0, -20.0, 30.0]
+    setup = scenario.build("mujoco", sigma_BN=sigma_BN, omega_BN_B=omega_BN_B, Omega=Omega)
+    setup["sim"].run(0.0)
+    rec = setup["recorders"]
+    # R = N (inertial pointing at sigma_RN = 0): the tracking error is the bus's state,
+    # through the scene's quaternion and back (round-off only).
+    np.testing.assert_allclose(rec["guidance"].sigma_BR[0], sigma_BN, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rec["guidance"].omega_BR_B[0], omega_BN_B, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal([r.state[0] for r in rec["speeds"]], Omega)
+    with pytest.raises(ConfigurationError, match="Omega must give 3 wheel speeds"):
+        scenario.build("mujoco", Omega=[1.0, 2.0])

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from examples import branching_panels, rw_attitude_control
+from mbsim.scenarios import branching_panels, rw_attitude_control
 
 
 def _series(setup: dict) -> dict[str, np.ndarray]:

@@ -22,7 +22,7 @@ fixed-rate task, e.g. 10 Hz):
    the residual torque plus the cancellation of the joint motors' reaction.
 
 The equations are in each class's docstring; the scenario
-``examples/arm_thrusters.py`` documents the whole design and its gains.
+``mbsim/scenarios/arm_thrusters.py`` documents the whole design and its gains.
 Geometry (arm layout, CoM) is given to the constructors; nothing here calls
 a scene or a backend.
 
