@@ -18,6 +18,7 @@ model-owned states. :class:`mbsim.scene.Scene` puts the multibody state there.
 from __future__ import annotations
 
 import math
+import weakref
 from typing import Any
 
 import numpy as np
@@ -28,10 +29,21 @@ from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
 from mbsim.integrators import RK4, Integrator, Manifold
 from mbsim.messages import bump_wiring
 from mbsim.model import ContinuousState, Model
+from mbsim.recorder import in_trial_stage
 
 __all__ = ["DynamicObject"]
 
 NS_PER_S = 1_000_000_000
+
+
+#: Every dynamic object alive, for Simulation.initialize to name one whose outputs
+#: are read but that no task propagates (it would hold still, silently).
+_CREATED: weakref.WeakSet[DynamicObject] = weakref.WeakSet()
+
+
+def created_dynamic_objects() -> list[DynamicObject]:
+    """The dynamic objects alive in this process."""
+    return list(_CREATED)
 
 
 class DynamicObject(Model):
@@ -48,6 +60,7 @@ class DynamicObject(Model):
 
     def __init__(self, name: str | None = None, integrator: Integrator | None = None) -> None:
         super().__init__(name)
+        _CREATED.add(self)
         self.integrator: Integrator = integrator or RK4()
         self._dynamics_models: list[tuple[int, int, Model]] = []
         self._dynamics_sequence = ModelSequence()
@@ -200,8 +213,9 @@ class DynamicObject(Model):
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt at ``(t, y)``; returns the reused buffer ``self.ydot`` (n_t,)."""
         self.y[:] = y
-        self._before_models(t)
-        self._dynamics_sequence.run(t)
+        with in_trial_stage():  # what it writes is a stage's, not the accepted state's
+            self._before_models(t)
+            self._dynamics_sequence.run(t)
         # One sum instead of np.isfinite(...).all(): a NaN or inf anywhere makes
         # it non-finite. The rare false alarm (a finite overflow) is cleared by
         # the diagnosis, which checks element by element.

@@ -7,6 +7,8 @@ compiled models) or records every write of its message (run alone at each write)
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -24,6 +26,20 @@ if TYPE_CHECKING:
 __all__ = ["Recorder"]
 
 
+#: How deep the Python code runs inside dynamic objects' trial-stage evaluations.
+_TRIAL_STAGES = [0]
+
+
+@contextlib.contextmanager
+def in_trial_stage() -> Iterator[None]:
+    """Mark the writes made inside as an integrator's trial stage's (see Recorder)."""
+    _TRIAL_STAGES[0] += 1
+    try:
+        yield
+    finally:
+        _TRIAL_STAGES[0] -= 1
+
+
 class Recorder:
     """Records a message's time history.
 
@@ -32,7 +48,11 @@ class Recorder:
     doubling, so memory is proportional to what is recorded.
 
     Sampling: a recorder that is not in a task records every write of the
-    message. Added to a task, it takes one sample per task tick.
+    message that belongs to an accepted state: the writes of a dynamic object's
+    publish at each tick and of the models that run at ticks, not the
+    integrator's trial stages (intermediate Runge-Kutta states, rejected steps),
+    unless ``trial_stages=True``. Added to a task, it takes one sample per task
+    tick.
 
     Saving: :meth:`to_parquet` writes one table, a ``t`` column (s) and one float64
     column per field component, named as the field writes it: ``sigma_BR_1`` ..
@@ -45,10 +65,14 @@ class Recorder:
     Args:
         msg: The :class:`~mbsim.messages.Message` recorded.
         max_samples: Samples kept at most (later ones are dropped); None: no limit.
+        trial_stages: Also record the writes of the integrator's trial stages
+            (a recorder in no task only; their times repeat and go back).
     """
 
-    def __init__(self, msg: Any, max_samples: int | None = None) -> None:
+    def __init__(self, msg: Any, max_samples: int | None = None,
+                 trial_stages: bool = False) -> None:
         self.msg = msg
+        self.trial_stages = trial_stages
         self.name = f"recorder of {msg.name}"
         self.max_samples = max_samples
         self._data = np.empty((16, msg._size))
@@ -106,7 +130,8 @@ class Recorder:
         return cu
 
     def _on_write(self, msg: Any) -> None:
-        self._record(msg.buffer[0])
+        if self.trial_stages or not _TRIAL_STAGES[0]:
+            self._record(msg.buffer[0])
 
     def _record(self, t: float) -> None:
         """A sample at ``t`` (s) by the kernel, after doubling full storage."""

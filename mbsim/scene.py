@@ -289,10 +289,9 @@ class Scene(DynamicObject):
             raise ConfigurationError(
                 f"an actuator named {act.name!r} exists already in {self.name}")
         self._actuators[act.name] = act
+        # Added during a run, the scene re-plans before its next evaluation
+        # (_begin_interval), by when its input must be linked: not here.
         self._dirty = True
-        if self._initialized:
-            # Added during a run: its input must be ready before the next evaluation.
-            self._rebuild()
         return act
 
     def add_joint_single_actuator(self, name: str, joint: ScalarJoint) -> SingleActuator:

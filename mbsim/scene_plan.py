@@ -29,6 +29,7 @@ from mbsim.compiled.layouts import (
     SolveTail,
 )
 from mbsim.compiled.planner import FUSED, NO_PROGRAM, PythonOnly
+from mbsim.compiled.scene_kernels import tick_ns
 from mbsim.dynamic_object import NS_PER_S
 from mbsim.errors import IntegrationError
 from mbsim.messages import wiring_version
@@ -313,7 +314,8 @@ class ScenePlan:
             self.take_mass_change()
             return False
         if status:  # a non-finite evaluation in the interval after scene_ns
-            t0, t1 = scene_ns / NS_PER_S, int(np.min(ticks * periods)) / NS_PER_S
+            t1_ns = min(tick_ns(int(k), float(p)) for k, p in zip(ticks, periods))
+            t0, t1 = scene_ns / NS_PER_S, t1_ns / NS_PER_S
             self.non_finite_stage(t0, (t1 - t0) / integ.substeps(t1 - t0), status, tableau)
         return True
 

@@ -29,8 +29,10 @@ from typing import Any
 
 import numpy as np
 
+from mbsim.compiled.jit import as_python
 from mbsim.compiled.planner import FUSED, ModelSequence, combine
-from mbsim.dynamic_object import NS_PER_S, DynamicObject
+from mbsim.compiled.scene_kernels import tick_ns
+from mbsim.dynamic_object import NS_PER_S, DynamicObject, created_dynamic_objects
 from mbsim.errors import (
     CheckpointError,
     ConfigurationError,
@@ -42,6 +44,8 @@ from mbsim.messages import Message, Recorder, wiring_version
 from mbsim.model import Model
 
 __all__ = ["Simulation", "Task", "seconds_to_ns"]
+
+_tick_ns = as_python(tick_ns)  # the compiled tick loop runs the same function
 
 
 def seconds_to_ns(seconds: float, what: str = "time") -> int:
@@ -56,20 +60,19 @@ class Task:
     """A group of models run together at a fixed period."""
 
     name: str
-    period_ns: int
+    period_ns: int  # the period rounded to ns (tick times round k period, see next_ns)
     priority: int = 0
     order: int = 0
     entries: list[tuple[int, int, Any]] = field(default_factory=list)
     ticks: int = 0  # ticks already run
     sequence: ModelSequence = field(default_factory=ModelSequence)  # built by Simulation.run
 
-    @property
-    def period(self) -> float:
-        return self.period_ns / NS_PER_S
+    period: float = 0.0  # s, as given
 
     @property
     def next_ns(self) -> int:
-        return self.ticks * self.period_ns
+        """Time (ns) of the next tick: ``tick_ns(ticks, period)``."""
+        return _tick_ns(self.ticks, self.period)
 
     @property
     def models(self) -> list[Any]:
@@ -102,9 +105,11 @@ class Simulation:
         period_ns = seconds_to_ns(period, f"period of task {name!r}")
         if period_ns == 0:
             raise ConfigurationError(f"period of task {name!r} must be > 0 s, got {period!r}")
-        task = Task(name, period_ns, priority, len(self.tasks))
+        task = Task(name, period_ns, priority, len(self.tasks), period=float(period))
         if self._initialized:
             task.ticks = -(-self.time_ns // period_ns)
+            while task.next_ns < self.time_ns:  # (k period_ns may round below k period)
+                task.ticks += 1
         self.tasks.append(task)
         self.tasks.sort(key=lambda t: (-t.priority, t.order))
         return task
@@ -162,6 +167,7 @@ class Simulation:
             raise ConfigurationError("the simulation has no tasks: add_task(name, period) first")
         for model in self.models:
             self._check_inputs(model)
+        self._check_sources_propagated()
         # Dynamic objects first: their outputs (kinematics) exist before anybody reads them.
         for obj in self.dynamic_objects:
             obj.reset(0.0)
@@ -169,6 +175,31 @@ class Simulation:
             if not isinstance(model, DynamicObject):
                 model.reset(0.0)
         self._initialized = True
+
+    def _check_sources_propagated(self) -> None:
+        """Raise if a model or recorder here reads a dynamic object that no task
+        propagates: its outputs would hold their initial values, silently."""
+        ours = set(map(id, self.dynamic_objects))
+        writers = {id(msg): obj for obj in created_dynamic_objects() if id(obj) not in ours
+                   for msg in obj.output_messages()}
+        if not writers:
+            return
+        readers: list[tuple[str, Any]] = []
+        for model in self.models:
+            if isinstance(model, Recorder):
+                readers.append((model.name, model.msg))
+            elif isinstance(model, Model):
+                readers += [(inp.label, inp.source) for inp in model.input_messages()]
+            if isinstance(model, DynamicObject):
+                readers += [(inp.label, inp.source) for _, _, m in model._dynamics_models
+                            for inp in m.input_messages()]
+        for reader, source in readers:
+            obj = writers.get(id(source))
+            if obj is not None:
+                raise ConfigurationError(
+                    f"{reader} reads {source.name!r} of {obj.name!r}, which no task "
+                    f"propagates: add it to a task (sim.add_model_to_task(TASK, {obj.name}))"
+                    f" or its state never moves")
 
     def run(self, until: float) -> None:
         """Run every tick up to and including ``until`` (s)."""
@@ -280,7 +311,7 @@ class Simulation:
                 return None
             args, firsts, stops, program = combined
             kept.append(program)
-            periods = np.array([task.period_ns for task in tasks], dtype=np.int64)
+            periods = np.array([task.period for task in tasks])
             return periods, ticks, firsts, stops, args
 
         try:

@@ -365,3 +365,35 @@ def test_initial_quaternions_are_normalised_as_mujoco_does_to_the_bit():
             mujoco.mj_normalizeQuat(model, expected)
             _normalize_quaternions(ours, scene._layout.rot_q)
             np.testing.assert_array_equal(ours, expected)
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "pinocchio"])
+def test_an_actuator_added_after_initialize_drives_its_joint(backend):
+    """A wheel torqued by an actuator added after 1 s at rest moves as one added
+    before the run does over its first second (no gravity: the system is autonomous
+    and at rest, so the idle second changes nothing)."""
+    from mbsim import SingleActuatorMsg
+
+    def scene_and_sim():
+        scene = Scene.from_file(MODELS / "reaction_wheels.xml", backend=backend)
+        sim = Simulation()
+        sim.add_task("fsw", 0.1)
+        sim.add_model_to_task("fsw", scene)
+        return scene, sim
+
+    torque = SingleActuatorMsg(name="torque")
+    torque.write(None, 0.0, input=0.01)
+    late, sim = scene_and_sim()
+    sim.initialize()
+    y0 = late.y.copy()
+    sim.run(1.0)
+    np.testing.assert_array_equal(late.y, y0)
+    wheel = late.get_body("rw1").get_scalar_joint("rw1Spin")
+    late.add_joint_single_actuator("late", wheel).actuator_in_msg.subscribe_to(torque)
+    sim.run(2.0)
+    early, sim0 = scene_and_sim()
+    wheel0 = early.get_body("rw1").get_scalar_joint("rw1Spin")
+    early.add_joint_single_actuator("late", wheel0).actuator_in_msg.subscribe_to(torque)
+    sim0.run(1.0)
+    assert abs(late.y[late.nq:]).max() > 1e-3
+    np.testing.assert_allclose(late.y, early.y, rtol=1e-12, atol=1e-15)

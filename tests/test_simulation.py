@@ -93,3 +93,49 @@ def test_unknown_task_lists_close_names():
     sim.add_task("dynamics", 1.0)
     with pytest.raises(KeyError, match="dynamics"):
         sim.add_model_to_task("dynamic", Logger("a", []))
+
+
+def test_last_tick_of_an_inexact_period_runs_at_until():
+    # T/50 rounds to a nanosecond count 0.28 ns above the exact period: fifty
+    # of them sum to 14 ns past T. Tick times round k T/50 once, so tick 50 is T.
+    T = 5828.516637686
+    log = []
+    sim = Simulation()
+    sim.add_task("orbit", T / 50)
+    sim.add_model_to_task("orbit", Logger("sample", log))
+    sim.run(T)
+    times = [t for t, _ in log]
+    assert len(times) == 51
+    assert sim.time_ns == round(T * 1e9)
+    assert times[-1] == round(T, 9)
+
+
+def test_a_scene_in_no_task_is_named_at_initialize():
+    from mbsim import Scene
+    from mbsim.recorder import Recorder
+
+    scene = Scene.from_file("mbsim/vehicles/reaction_wheels.xml")
+    sim = Simulation()
+    sim.add_task("fsw", 0.1)
+    rec = Recorder(scene.get_body("bus").get_center_of_mass().state_out_msg)
+    sim.add_model_to_task("fsw", rec)
+    with pytest.raises(ConfigurationError, match="no task propagates"):
+        sim.initialize()
+
+
+def test_a_recorder_in_no_task_records_accepted_states_only():
+    from mbsim import RK4, Scene
+    from mbsim.recorder import Recorder
+
+    scene = Scene.from_file("mbsim/vehicles/reaction_wheels.xml", integrator=RK4())
+    msg = scene.get_body("bus").get_center_of_mass().state_out_msg
+    every = Recorder(msg)
+    trials = Recorder(msg, trial_stages=True)
+    sim = Simulation()
+    sim.add_task("fsw", 0.5)
+    sim.add_model_to_task("fsw", scene)
+    sim.run(2.0)
+    # One write a tick (the initial one included), times strictly increasing.
+    np.testing.assert_array_equal(every.times, [0.0, 0.5, 1.0, 1.5, 2.0])
+    # RK4: four stage evaluations a step, at t, t + h/2 (twice) and t + h.
+    assert len(trials) == len(every) + 4 * 4

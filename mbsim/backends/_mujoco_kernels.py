@@ -45,6 +45,7 @@ from mbsim.compiled.scene_kernels import (
     rk_steps,
     shift_to_origin,
     solve_constraints,
+    tick_ns,
 )
 
 __all__ = ["forward_kinematics", "forward_dynamics", "derivative_bundle", "scene_dynamics",
@@ -483,7 +484,8 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
     """``mbsim.simulation.Simulation.run`` for one scene and fully compiled tasks.
 
     Tick by tick up to ``until_ns`` (integer ns), exactly as the Python loop
-    does: the next tick t = min(ticks * periods); the scene propagated from
+    does: the next tick t = min(tick_ns(ticks, periods)) (``periods`` (k,) in
+    s); the scene propagated from
     ``scene_ns`` to t in equal fixed steps of at most ``max_step`` (s; <= 0:
     one) (``mbsim.integrators.Integrator.propagate``, with ``y`` (ny,) its
     work copy of the state ``b.state``), its outputs published (kinematics,
@@ -515,9 +517,9 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
     # state may have been set, or a stage evaluated, since the last tick.
     current = False
     while True:
-        t_ns = ticks[0] * periods[0]
+        t_ns = tick_ns(ticks[0], periods[0])
         for k in range(1, ticks.size):
-            t_ns = min(t_ns, ticks[k] * periods[k])
+            t_ns = min(t_ns, tick_ns(ticks[k], periods[k]))
         if t_ns > until_ns:
             return 0, scene_ns, n_eval, n_steps
         t = t_ns / 1000000000
@@ -548,7 +550,7 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
             M_slot[0] = t
             run_program(p[0], p[1], p[2], p[3], p[4], p[5], 0, p[6], t)
         for k in range(ticks.size):
-            if ticks[k] * periods[k] == t_ns:
+            if tick_ns(ticks[k], periods[k]) == t_ns:
                 run_program(tasks[0], tasks[1], tasks[2], tasks[3], tasks[4], tasks[5],
                             firsts[k], stops[k], t)
                 ticks[k] += 1

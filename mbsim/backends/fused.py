@@ -184,7 +184,7 @@ class RunsTicks(FusedScene[BundleT], Protocol):
         ``max_step`` (s; <= 0: one step) on ``y`` (n_y,), the integrator's
         copy of ``state``; its outputs published (:meth:`Publishes.publish`
         and the mass matrix ``M`` (nv, nv) with its message slot ``M_slot``);
-        then each task k (int64 (k,) ``periods`` in ns, ``ticks`` advanced in
+        then each task k (float64 (k,) ``periods`` in s, ``ticks`` advanced in
         place) due at the tick runs ``run_program(*tasks, firsts[k], stops[k],
         t)``. Returns ``(status, scene_ns, evaluations, steps)``: status 0
         when done, else the evaluations of the interval ending at the next

@@ -511,6 +511,15 @@ def rk_combine(y: np.ndarray, K: np.ndarray, a: np.ndarray, n: int, h: float,
 
 
 @jit
+def tick_ns(k: int, period: float) -> int:
+    """Time (integer ns) of tick ``k`` of a task of ``period`` (s): k period
+    rounded once, so that rounding does not accumulate over the ticks (tick 50
+    of a period T/50 is at T, as ``until = T`` is, not 25 ns after it). The
+    Python tick loop and the compiled one both count ticks with it."""
+    return round(k * period * 1e9)
+
+
+@jit
 def fixed_substeps(interval: float, max_step: float) -> int:
     """Equal fixed steps of at most ``max_step`` (s; <= 0: no limit, one step)
     in ``interval`` (s). Intervals are differences of float seconds: a relative
