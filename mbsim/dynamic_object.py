@@ -18,7 +18,7 @@ model-owned states. :class:`mbsim.scene.Scene` puts the multibody state there.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -27,11 +27,25 @@ from mbsim.compiled.planner import CompiledUpdate, ModelSequence
 from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
 from mbsim.integrators import RK4, Integrator, Manifold
 from mbsim.messages import bump_wiring
-from mbsim.model import ContinuousState, Model
+from mbsim.model import SWITCH_TIME_TOLERANCE, ContinuousState, Model, SwitchingModel
 
 __all__ = ["DynamicObject"]
 
 NS_PER_S = 1_000_000_000
+
+
+def _announces_switches(model: Model) -> TypeGuard[SwitchingModel]:
+    """Whether ``model`` announces switch times (:class:`mbsim.model.Model`, item 7)."""
+    if not callable(getattr(model, "next_switch_time", None)):
+        return False
+    missing = [hook for hook in ("begin_segment", "end_segment")
+               if not callable(getattr(model, hook, None))]
+    if missing:
+        raise ConfigurationError(
+            f"{model.name} defines next_switch_time but not {' and '.join(missing)}: a model "
+            "announcing switch times holds its outputs on each segment between them "
+            "(mbsim.model.Model, item 7); define both hooks, or remove next_switch_time")
+    return True
 
 
 class DynamicObject(Model):
@@ -51,6 +65,7 @@ class DynamicObject(Model):
         self.integrator: Integrator = integrator or RK4()
         self._dynamics_models: list[tuple[int, int, Model]] = []
         self._dynamics_sequence = ModelSequence()
+        self._switching: list[SwitchingModel] = []  # dynamics-task models with switch times
         self._states: list[ContinuousState] = []
         self._initialized = False
         self.time_ns = 0
@@ -73,12 +88,14 @@ class DynamicObject(Model):
                 f"add_model_to_dynamics_task expects a Model, got {type(model).__name__}")
         if any(m is model for _, _, m in self._dynamics_models):
             raise ConfigurationError(f"{model.name} is already in {self.name}'s dynamics task")
+        _announces_switches(model)  # a half-defined protocol raises before anything changes
         if self._initialized and model.continuous_states:
             raise ConfigurationError(
                 f"{model.name} owns continuous states; add it before initialize()")
         self._dynamics_models.append((-priority, len(self._dynamics_models), model))
         self._dynamics_models.sort(key=lambda e: (e[0], e[1]))
         self._dynamics_sequence = ModelSequence(m for _, _, m in self._dynamics_models)
+        self._switching = [m for _, _, m in self._dynamics_models if _announces_switches(m)]
         if self._initialized:
             for inp in model.input_messages():
                 inp.check()
@@ -87,6 +104,12 @@ class DynamicObject(Model):
     @property
     def dynamics_models(self) -> list[Model]:
         return [m for _, _, m in self._dynamics_models]
+
+    @property
+    def switching_models(self) -> list[SwitchingModel]:
+        """The dynamics-task models that announce switch times, in task order:
+        every interval is split at them (see :meth:`propagate_to`)."""
+        return list(self._switching)
 
     @property
     def time(self) -> float:
@@ -160,7 +183,12 @@ class DynamicObject(Model):
         return CompiledUpdate(OP_NOTHING, self)
 
     def propagate_to(self, t_ns: int) -> None:
-        """Integrate from the current time to ``t_ns`` (integer ns) and publish."""
+        """Integrate from the current time to ``t_ns`` (integer ns) and publish.
+
+        When dynamics-task models announce switch times (:class:`mbsim.model.Model`,
+        item 7), the interval is integrated in segments between them, each on its
+        own (fixed-step methods take equal substeps of at most ``max_step`` in each
+        segment), so that no step straddles a switch."""
         if t_ns == self.time_ns:
             return
         if t_ns < self.time_ns:
@@ -168,8 +196,12 @@ class DynamicObject(Model):
         self._begin_interval()
         y = self._y_prop
         y[:] = self.y
+        t0, t1 = self.time_ns / NS_PER_S, t_ns / NS_PER_S
         try:
-            self.integrator.propagate(self, self.time_ns / NS_PER_S, t_ns / NS_PER_S, y)
+            if self._switching:
+                self._propagate_segments(t0, t1, y)
+            else:
+                self.integrator.propagate(self, t0, t1, y)
         except IntegrationError as exc:
             exc.args = (f"{self.name}: {exc.args[0]}",)
             raise
@@ -182,6 +214,32 @@ class DynamicObject(Model):
         # (Basilisk's "extra EoM call"). Not at initialization: flight software
         # has not written its commands yet.
         self._dynamics_sequence.run(t)
+
+    def _propagate_segments(self, t0: float, t1: float, y: np.ndarray) -> None:
+        """Integrate ``y`` in place from ``t0`` to ``t1`` (s) in segments ending at
+        the switch times of ``self._switching``, each bracketed by their segment
+        hooks. A switch within SWITCH_TIME_TOLERANCE of ``t1`` is taken at ``t1``
+        (the models do not announce one that close to a segment's start)."""
+        t_a = t0
+        while t_a < t1:
+            t_b = t1
+            for model in self._switching:
+                t_s = model.next_switch_time(t_a)
+                if not t_s > t_a + SWITCH_TIME_TOLERANCE:  # also NaN
+                    raise ConfigurationError(
+                        f"{model.name}.next_switch_time({t_a!r}) returned {t_s!r}; it must "
+                        f"return a time later than t + {SWITCH_TIME_TOLERANCE} s, or inf "
+                        "(mbsim.model.Model, item 7)")
+                if t_s < t_b - SWITCH_TIME_TOLERANCE:
+                    t_b = t_s
+            for model in self._switching:
+                model.begin_segment(t_a, t_b)
+            try:
+                self.integrator.propagate(self, t_a, t_b, y)
+            finally:
+                for model in self._switching:
+                    model.end_segment()
+            t_a = t_b
 
     def _begin_interval(self) -> None:
         """Hook run once per interval before integration (rewiring checks)."""
@@ -218,6 +276,10 @@ class DynamicObject(Model):
         for model, where, reason in self._dynamics_sequence.placements():
             lines.append(f"  dynamics task: [{where}] {model.name}"
                          + (f": {reason}" if reason else ""))
+        if self._switching:
+            lines.append("  intervals: split at the switch times of "
+                         + ", ".join(m.name for m in self._switching)
+                         + " (next_switch_time), each segment integrated on its own")
         return lines
 
     def slow_paths(self) -> list[str]:

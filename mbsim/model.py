@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from mbsim.errors import ConfigurationError
 from mbsim.messages import InMsg, Message
 
-__all__ = ["Model", "ContinuousState"]
+__all__ = ["Model", "ContinuousState", "SwitchingModel", "SWITCH_TIME_TOLERANCE"]
+
+#: Switch times closer than this (s) to a segment's start or to a tick are taken
+#: to be there (contract item 7). Simulation times are integer nanoseconds, so a
+#: switch within half of one of a tick is that tick up to float rounding.
+SWITCH_TIME_TOLERANCE = 0.5e-9
 
 
 class ContinuousState:
@@ -51,6 +56,16 @@ class ContinuousState:
         return f"<ContinuousState {self.label} {self.value.tolist()}>"
 
 
+class SwitchingModel(Protocol):
+    """A dynamics-task model that announces its switch times (:class:`Model`, item 7)."""
+
+    name: str
+
+    def next_switch_time(self, t: float) -> float: ...
+    def begin_segment(self, t_a: float, t_b: float) -> None: ...
+    def end_segment(self) -> None: ...
+
+
 class Model:
     """Base class of every model: effects, flight software, recorders.
 
@@ -80,6 +95,21 @@ class Model:
        for library models whose update is fixed arithmetic on messages (see
        :mod:`mbsim.compiled.planner` for its rules); their ``update`` then runs
        that kernel (``OwnUpdate``). User models need not have one.
+    7. Optionally, a dynamics-task model whose outputs jump at times it knows
+       in advance (a thruster's pulse edges) announces them, so that no
+       integration step straddles a jump and the integral of its output is
+       exact: ``next_switch_time(t)`` returns the earliest switch time (s)
+       later than ``t + SWITCH_TIME_TOLERANCE``, or ``math.inf``; and
+       ``begin_segment(t_a, t_b)`` / ``end_segment()`` bracket the integration
+       of each segment [t_a, t_b] (s) between switches, during which the model
+       holds its outputs at their value inside the segment, so that the
+       evaluations at its ends do not see the other side of a switch. The
+       dynamic object (``DynamicObject.propagate_to``) splits every interval
+       between ticks at these times, querying them at the start of each
+       segment: they must be known then (from messages written at a tick, or
+       time-tagged). A switch within ``SWITCH_TIME_TOLERANCE`` of a segment's
+       start or of the interval's end (a tick) is taken to be there. Define
+       all three methods or none (:class:`SwitchingModel`).
     """
 
     def __init__(self, name: str | None = None) -> None:

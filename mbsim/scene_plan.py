@@ -202,6 +202,10 @@ class ScenePlan:
             return "a system output has a recorder of every write"
         if any(eq.active_in_msg.is_linked() for eq in sc._equalities.values()):
             return "an equality is switched by message"
+        if sc.switching_models:
+            names = ", ".join(m.name for m in sc.switching_models)
+            return (f"switch times announced by {names}: each interval is split at them "
+                    "(DynamicObject.propagate_to)")
         return None
 
     def compiled_program(self, split: bool = False) -> tuple | None:

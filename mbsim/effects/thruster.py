@@ -12,26 +12,25 @@ command written by a fixed-rate FSW task at t_c is first seen by the
 dynamics-task evaluations of the next interval, whose first evaluation is at
 t = t_c exactly. The thruster takes the pulse start from the command's write
 time stamp, not from when it first sees it, so the pulse is
-``[t_c, t_c + on_time]`` whatever the integrator's substeps are. The thruster
-keeps no state: on/off is a function of (t, the latest command), so rejected
-adaptive steps, trial stages and checkpoints need nothing special.
+``[t_c, t_c + on_time)`` whatever the integrator's substeps are. The thruster
+keeps no state but the segment it is held on: on/off is a function of (t, the
+latest command), so rejected adaptive steps, trial stages and checkpoints need
+nothing special.
 
-Switch-off inside an integrator step. The thruster sees the substep (stage)
-time t, and its thrust is discontinuous at t_c + on_time. A Runge-Kutta step
-that contains the switch-off integrates the discontinuity with an impulse
-error of at most ``F_max * h`` (h that step's size; F_max h / 3 for RK4 with
-the switch-off mid-step). The on-interval is closed, so the last stage of a
-step ending exactly at the switch-off still fires; this makes continuous
-firing exact (``on_time`` equal to the FSW period, renewed at every tick: the
-command written at the tick governs the next step). A pulse ending exactly
-on a step boundary with no new command written there costs the weight of
-the next step's first stage (F_max h / 6 for RK4).
-
-Exact pulses. An integrator driver can split its steps at
-:meth:`Thruster.next_switch_time` and bracket each segment with
-:meth:`Thruster.begin_segment` / :meth:`Thruster.end_segment`: the thrust is
-then constant on each segment (its value at the segment's midpoint) and the
-impulse is exact to round-off. mbsim's DynamicObject does not do this yet.
+Exact pulses. The on-interval is half-open, ``t_c <= t < t_c + on_time``: at
+its switch-off the thruster is off, so the outputs written at a tick where a
+pulse ends (after the propagation to it) read 0. The thruster announces both
+edges with :meth:`Thruster.next_switch_time` (the switch-on matters for a
+time-tagged command, written with a later time stamp than the tick), and the
+dynamic object integrates each interval in segments between them, bracketed by
+:meth:`Thruster.begin_segment` / :meth:`Thruster.end_segment` (the protocol of
+:class:`mbsim.model.Model`, item 7). On a segment the thrust is constant, its
+value at the segment's start, so no Runge-Kutta step integrates a
+discontinuity and the impulse is thrust x on-time to round-off, for any
+on-time and any integrator. Rounding rule: an edge within
+``SWITCH_TIME_TOLERANCE`` (0.5 ns) after t counts as already passed at t, in
+the thrust at t and in the next switch time alike: a pulse whose end is a tick
+up to float rounding (``0.1 + 0.2``) is off at that tick.
 """
 
 from __future__ import annotations
@@ -50,13 +49,9 @@ from mbsim.messages import (
     Message,
     SingleActuatorMsg,
 )
-from mbsim.model import Model
+from mbsim.model import SWITCH_TIME_TOLERANCE, Model
 
 __all__ = ["Thruster", "ThrusterOnTimeCmdMsg", "MassFlowMsg", "G0"]
-
-# Simulation times are integer nanoseconds; integrator stage times are floats
-# computed from them. Half a nanosecond absorbs their rounding at a switch-off.
-_TIME_EPS = 0.5e-9
 
 
 class ThrusterOnTimeCmdMsg(Message):
@@ -64,8 +59,9 @@ class ThrusterOnTimeCmdMsg(Message):
 
     The thruster fires at full thrust from the message's write time (``time``
     argument of ``write``; a model writes it with its ``update(t)`` time) for
-    ``on_time`` seconds; ``on_time <= 0`` means off. Each write replaces the
-    previous command, including a pulse still in progress.
+    ``on_time`` seconds; ``on_time <= 0`` means off. A later time stamp than
+    the writer's tick time-tags the pulse: it starts then. Each write replaces
+    the previous command, including a pulse still in progress.
     """
 
     fields = (Field("on_time", (), "s", "", "firing duration from the write time"),)
@@ -83,7 +79,7 @@ class Thruster(Model):
     Commands (link exactly one):
 
     * ``on_time_cmd_in_msg`` (:class:`ThrusterOnTimeCmdMsg`), pulse mode:
-      :math:`F(t) = F_{max}` for :math:`t_c \le t \le t_c + T_{on}`, else 0,
+      :math:`F(t) = F_{max}` for :math:`t_c \le t < t_c + T_{on}`, else 0,
       with :math:`t_c` the command's write time and :math:`T_{on} > 0` its
       on-time (zero-order hold of the command; see the module notes on timing).
     * ``thrust_cmd_in_msg`` (SingleActuatorMsg, N), direct mode:
@@ -99,8 +95,8 @@ class Thruster(Model):
     * ``mass_flow_out_msg`` (:class:`MassFlowMsg`):
       :math:`\dot m = F / (I_{sp} g_0)` (kg/s), for a fuel-tank model.
 
-    Run it in the scene's dynamics task, so that the pulse edges are seen at
-    substep resolution.
+    Run it in the scene's dynamics task: the scene then splits its integration
+    at the pulse edges (see the module notes on exact pulses).
 
     Args:
         max_thrust: F_max (N), > 0.
@@ -130,45 +126,61 @@ class Thruster(Model):
         self._thrust = self.thrust_out_msg.payload.input
         self._force = self.force_out_msg.payload.force_S
         self._mdot = self.mass_flow_out_msg.payload.mdot
-        self._segment_mid: float | None = None
+        self._segment_start: float | None = None
         self._write(0.0, 0.0)
 
     # -- commands ------------------------------------------------------------------
     def thrust_at(self, t: float) -> float:
         """Commanded thrust (N) at time t (s), from the currently linked command."""
-        src = self.on_time_cmd_in_msg._source
-        if src is not None:
-            t_c = src.buffer[0]  # write time; NaN if never written -> off
-            on_time = float(src.payload.on_time)
-            if on_time > 0.0 and t_c <= t <= t_c + on_time + _TIME_EPS:
-                return self.max_thrust
-            return 0.0
+        edges = self._pulse_edges()
+        if edges is not None:
+            # An edge within SWITCH_TIME_TOLERANCE after t has passed (module notes).
+            t_on, t_off = edges
+            t_late = t + SWITCH_TIME_TOLERANCE
+            return self.max_thrust if t_on <= t_late < t_off else 0.0
         u = float(self.thrust_cmd_in_msg.read().input)
         return min(max(u, 0.0), self.max_thrust) if u == u else u  # NaN propagates
 
     def next_switch_time(self, t: float) -> float:
-        """The next time after t (s) at which the thrust switches, or inf.
+        """The first pulse edge (s) later than t + SWITCH_TIME_TOLERANCE, or inf.
 
-        Pulse mode: the end of the current pulse (commands arrive only at task
-        ticks, which already bound the integration intervals). Direct mode: inf.
+        Pulse mode: the pulse start (of a time-tagged command) or its end.
+        Direct mode: inf (the thrust follows its command at every evaluation).
         """
+        edges = self._pulse_edges()
+        if edges is not None:
+            t_late = t + SWITCH_TIME_TOLERANCE
+            for edge in edges:
+                if edge > t_late:
+                    return edge
+        return math.inf
+
+    def _pulse_edges(self) -> tuple[float, float] | None:
+        """(t_on, t_off) (s) of the latest on-time command, (inf, inf) when it is
+        off (never written, or on_time <= 0); None in direct mode."""
         src = self.on_time_cmd_in_msg._source
         if src is None:
-            return math.inf
-        t_off = src.buffer[0] + float(src.payload.on_time)
-        return t_off if t_off > t else math.inf
+            return None
+        t_c = float(src.buffer[0])  # write time; NaN if never written
+        on_time = float(src.payload.on_time)
+        if not (on_time > 0.0 and math.isfinite(t_c)):
+            return math.inf, math.inf
+        return t_c, t_c + on_time
 
     def begin_segment(self, t_a: float, t_b: float) -> None:
-        """Hold the thrust constant at its value at (t_a + t_b)/2 until end_segment().
+        """Hold the thrust at its value at t_a (s) until end_segment().
 
-        For an integrator driver that splits steps at :meth:`next_switch_time`:
-        on each segment the thrust is then constant and the impulse exact.
+        The dynamic object calls it for each segment [t_a, t_b] (s) between the
+        times of :meth:`next_switch_time` (:class:`mbsim.model.Model`, item 7),
+        so no edge lies inside the segment: the thrust at t_a (edges within the
+        tolerance after it passed) is the thrust on the whole segment, also at
+        its end t_b, and its impulse is exact.
         """
-        self._segment_mid = 0.5 * (t_a + t_b)
+        self._segment_start = t_a
 
     def end_segment(self) -> None:
         """Return to evaluating the thrust at each evaluation's time."""
-        self._segment_mid = None
+        self._segment_start = None
 
     # -- lifecycle -------------------------------------------------------------------
     def reset(self, t: float) -> None:
@@ -183,11 +195,11 @@ class Thruster(Model):
                 f"{self.name}: no command linked: subscribe on_time_cmd_in_msg (a "
                 "ThrusterOnTimeCmdMsg, pulse mode) or thrust_cmd_in_msg (a SingleActuatorMsg "
                 "in N, direct mode) before initialize()")
-        self._segment_mid = None
+        self._segment_start = None
         self._write(0.0, t)
 
     def update(self, t: float) -> None:
-        f = self.thrust_at(t if self._segment_mid is None else self._segment_mid)
+        f = self.thrust_at(t if self._segment_start is None else self._segment_start)
         self._write(f, t)
 
     def _write(self, f: float, t: float) -> None:
@@ -199,10 +211,10 @@ class Thruster(Model):
         self.mass_flow_out_msg.stamp(t)
 
     def state_dict(self) -> dict[str, Any]:
-        return {"segment_mid": self._segment_mid}
+        return {"segment_start": self._segment_start}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self._segment_mid = state["segment_mid"]
+        self._segment_start = state["segment_start"]
 
     def __repr__(self) -> str:
         return f"<Thruster {self.name!r} F_max={self.max_thrust} N Isp={self.isp} s>"
