@@ -88,14 +88,19 @@ class JointConstraints:
         contact[qs <= self._lim_lo + _k.STOP_BAND] = 1
         contact[~self._lim_free] = 0
 
-    def apply(self, qacc: np.ndarray, t: float, backend: MultibodyBackend) -> None:
+    def apply(self, qacc: np.ndarray, t: float, backend: MultibodyBackend,
+              force: np.ndarray | None = None) -> None:
         """The locks and the stops in contact on ``qacc`` (in place), at the
-        state ``backend`` holds; the forces into :attr:`force` and its messages."""
+        state ``backend`` holds; the forces into :attr:`force` and its messages,
+        or with ``force`` (nv,) into that alone (a tick's diagnostic, which must
+        not rewrite the evaluations' messages)."""
         buffers = self.buffers
         n = _k.constraint_rows(*self.rows, *buffers)
         minv = backend.solve_mass_matrix(buffers.unit[:n]) if n else buffers.unit
+        tail = (self.solve_tail if force is None
+                else SolveTail(force, force, _NO_INDEX, _NO_INDEX, _NO_INDEX))
         _k.solve_constraints(minv, n, buffers.dofs, buffers.target, buffers.sign, qacc,
-                             *self.solve_tail, t)
+                             *tail, t)
 
     def accept_step(self, t: float, q: np.ndarray, v: np.ndarray, h: float, frequency: float,
                     backend: MultibodyBackend,

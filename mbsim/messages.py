@@ -57,6 +57,7 @@ __all__ = [
     "SingleActuatorMsg",
     "TorqueAtSiteMsg",
     "bump_wiring",
+    "generalized_forces_msg_type",
     "mass_matrix_msg_type",
     "wiring_version",
 ]
@@ -648,3 +649,46 @@ def mass_matrix_msg_type(nv: int) -> type[Message]:
             "fields": (Field("M", (nv, nv), "kg | kg m | kg m^2", "", "mass matrix"),),
         })
     return _MASS_MATRIX_TYPES[nv]
+
+
+_GENERALIZED_FORCES_TYPES: dict[int, type[Message]] = {}
+
+_GENERALIZED_FORCES_DOC = """A scene's generalized forces by kind, and the acceleration they give.
+
+Each field is (nv,), row i dual to the scene's velocity component v[i]
+(``scene.tangent_names()[nv + i]`` names it): N m for a hinge, N for a slide.
+The kinds add up to the equation of motion, with M the mass matrix
+(``mass_matrix_out_msg``)::
+
+    M qacc = tau_actuator + tau_passive + tau_external + tau_constraint - tau_bias
+
+A free joint's six rows are [force (N) in world axes N, torque (N m) about the
+body origin in body axes B], dual to v = [v_BN_N, omega_BN_B] (power
+tau . v, MuJoCo's ``qfrc`` convention); its qacc rows are the world-frame
+acceleration of the body origin (m/s^2) and d omega_BN_B / dt (rad/s^2).
+"""
+
+
+def generalized_forces_msg_type(nv: int) -> type[Message]:
+    """The message type of a scene's generalized forces for nv velocities
+    (cached per size; its docstring states the convention)."""
+    if nv not in _GENERALIZED_FORCES_TYPES:
+        unit = "N m | N"
+        _GENERALIZED_FORCES_TYPES[nv] = type(f"GeneralizedForcesMsg{nv}", (Message,), {
+            "__doc__": _GENERALIZED_FORCES_DOC,
+            "fields": (
+                Field("tau_actuator", (nv,), unit, "v", "joint actuators: gear times the "
+                      "clamped input, on the joint's dof"),
+                Field("tau_passive", (nv,), unit, "v", "joint damping and stiffness: "
+                      "-damping v - stiffness (q - springref)"),
+                Field("tau_external", (nv,), unit, "v", "every frame load (site motors, "
+                      "force, torque and inertial-force actuators: gravity, thrusters, ...) "
+                      "as generalized forces, J^T w"),
+                Field("tau_constraint", (nv,), unit, "v", "joint locks and stops in contact, "
+                      "and the weld and connect equalities MuJoCo solves"),
+                Field("tau_bias", (nv,), unit, "v", "Coriolis and centrifugal forces, on the "
+                      "left side: M qacc + tau_bias = the other kinds"),
+                Field("qacc", (nv,), "rad/s^2 | m/s^2", "v", "the acceleration dv/dt"),
+            ),
+        })
+    return _GENERALIZED_FORCES_TYPES[nv]

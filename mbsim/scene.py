@@ -16,9 +16,10 @@ operation per kind of message (see :class:`mbsim.messages.MessageGroup`).
 The scene wires its parts to the DynamicObject hooks: the handles
 (:mod:`mbsim.handles`), the actuators and their load table
 (:mod:`mbsim.actuators`), joint locks and stops (:mod:`mbsim.joint_constraints`),
-time-varying mass properties (:mod:`mbsim.mass_inputs`) and the plan of the
-compiled evaluation (:mod:`mbsim.scene_plan`); what it reads of the vehicle
-file is in :mod:`mbsim.vehicle`.
+time-varying mass properties (:mod:`mbsim.mass_inputs`), the plan of the
+compiled evaluation (:mod:`mbsim.scene_plan`) and the generalized forces it
+publishes at ticks (:mod:`mbsim.generalized_forces`); what it reads of the
+vehicle file is in :mod:`mbsim.vehicle`.
 
 The configuration update ``q ⊕ h v`` follows MuJoCo's convention for every
 backend (translation in the world frame, rotation by the body-frame rate,
@@ -51,6 +52,7 @@ from mbsim.compiled import scene_kernels as _k
 from mbsim.compiled.layouts import MASS_CHANGED_AFTER, MASS_CHANGED_BEFORE
 from mbsim.dynamic_object import DynamicObject
 from mbsim.errors import ConfigurationError, unknown_name
+from mbsim.generalized_forces import GeneralizedForces
 from mbsim.handles import Body, Equality, Frame, FreeJoint, ScalarJoint, vector
 from mbsim.integrators import Integrator
 from mbsim.joint_constraints import JointConstraints
@@ -59,6 +61,7 @@ from mbsim.messages import (
     CenterOfMassStateMsg,
     InMsg,
     KernelSlots,
+    Message,
     MessageGroup,
     mass_matrix_msg_type,
     wiring_version,
@@ -129,6 +132,17 @@ class Scene(DynamicObject):
       v_CN_N m/s): tick-sampled.
     * ``mass_matrix_out_msg`` (field ``M`` (nv, nv) in kg, kg m, kg m^2, for
       the velocity ``v`` below): tick-sampled.
+    * ``generalized_forces_out_msg`` (fields ``tau_actuator``, ``tau_passive``,
+      ``tau_external``, ``tau_constraint``, ``tau_bias``, ``qacc``, each (nv,)
+      in N m or N per dof of ``v``, with ``M qacc = tau_actuator + tau_passive
+      + tau_external + tau_constraint - tau_bias``; a free joint's rows are
+      [force in world axes, torque about the body origin in body axes]; see
+      :func:`mbsim.messages.generalized_forces_msg_type`): tick-sampled, at
+      the end of each integration interval after the dynamics task's run at
+      the accepted state (not at ``initialize()`` or a ``set_*`` call, when
+      the task has not run: its ``time`` says which tick it holds). Computed
+      in Python, only once the attribute was first read; the compiled tick
+      loop then gives way to the Python one.
     * ``y`` (the state, :meth:`state_names`), ``q``, ``v`` (copies): current;
       during an evaluation the stage's state, between runs the accepted one.
       ``y = [q (nq) | v (nv) | mass-property states | model states]``: q and v
@@ -181,6 +195,7 @@ class Scene(DynamicObject):
         com = self.com_state_out_msg.payload
         # Views into the two messages written at every tick (see _publish).
         self._tick_outputs = (com.mass, com.r_CN_N, com.v_CN_N, self.mass_matrix_out_msg.payload.M)
+        self._forces: GeneralizedForces | None = None  # see generalized_forces_out_msg
         self._layout = joint_layout(vehicle)
         # The co-moving origin (see _set_backend_state): its position and velocity
         # in N, and the state relative to it.
@@ -346,6 +361,8 @@ class Scene(DynamicObject):
                         joint.constraint_force_out_msg)
         for body in self._bodies.values():
             yield body.mass_properties_out_msg
+        if self._forces is not None:
+            yield self._forces.msg
 
     # -- initial states ---------------------------------------------------------
     def _set_q(self, adr: int, values: Any, what: str, size: int = 1) -> None:
@@ -504,13 +521,21 @@ class Scene(DynamicObject):
         """The simulation's tick loop in one compiled call, when this scene can
         run it: a fixed-step Runge-Kutta integrator, a compiled evaluation and
         publish, no joint constraints, no equality switched by a message, no
-        per-write recorder on the tick outputs. ``schedule()`` gives the tasks
-        (None: they are not all compiled) as ``(periods, ticks, firsts, stops,
-        program)``, the arguments of ``_mujoco_kernels.run_ticks``; ``ticks``
-        (k,) is advanced in place. False: not run to ``until_ns`` (nothing, or
-        up to a tick at which a mass input changed: ``ticks`` and the scene's
-        time say how far); the simulation then runs its Python loop."""
+        per-write recorder on the tick outputs, no generalized_forces_out_msg.
+        ``schedule()`` gives the tasks (None: they are not all compiled) as
+        ``(periods, ticks, firsts, stops, program)``, the arguments of
+        ``_mujoco_kernels.run_ticks``; ``ticks`` (k,) is advanced in place.
+        False: not run to ``until_ns`` (nothing, or up to a tick at which a
+        mass input changed: ``ticks`` and the scene's time say how far); the
+        simulation then runs its Python loop."""
         return self._plan.run_ticks(until_ns, schedule)
+
+    def propagate_to(self, t_ns: int) -> None:
+        start = self.time_ns
+        super().propagate_to(t_ns)
+        if self._forces is not None and self.time_ns != start:
+            # After propagate_to's run of the dynamics task at the accepted state.
+            self._forces.publish(self.time)
 
     def propagate_rk(self, t0: float, h: float, n: int, y: np.ndarray, tableau: tuple,
                      work: tuple) -> int | None:
@@ -613,3 +638,11 @@ class Scene(DynamicObject):
 
     def total_mass(self) -> float:
         return self.backend.total_mass()
+
+    @property
+    def generalized_forces_out_msg(self) -> Message:
+        """The scene's generalized forces by kind at each tick (see the class
+        docstring); created, and from then on computed, on first use."""
+        if self._forces is None:
+            self._forces = GeneralizedForces(self)
+        return self._forces.msg

@@ -198,6 +198,8 @@ class ScenePlan:
                     "a compiled call")
         if sc._constraints.active:
             return "joint locks or stops: each step ends in a projection in Python"
+        if sc._forces is not None:
+            return "generalized_forces_out_msg is computed in Python at each tick"
         if sc.com_state_out_msg._recorders or sc.mass_matrix_out_msg._recorders:
             return "a system output has a recorder of every write"
         if any(eq.active_in_msg.is_linked() for eq in sc._equalities.values()):

@@ -153,9 +153,13 @@ class MultibodyBackend(abc.ABC):
 
     These ten items are the whole contract: with them the scene composes each
     evaluation in Python (``tests/test_backend_contract.py`` runs a backend
-    that has nothing else). A backend may add the optional fused fast path,
-    ``compiled_scene`` returning a :class:`mbsim.backends.fused.FusedScene`,
-    specified separately in :mod:`mbsim.backends.fused`.
+    that has nothing else). The scene's tick diagnostic
+    ``generalized_forces_out_msg`` also calls ``frame_wrench_forces`` and
+    ``equality_forces``, whose defaults here derive from the items above; a
+    backend that solves equalities must override both. A backend may add the
+    optional fused fast path, ``compiled_scene`` returning a
+    :class:`mbsim.backends.fused.FusedScene`, specified separately in
+    :mod:`mbsim.backends.fused`.
     """
 
     name: ClassVar[str]
@@ -343,6 +347,28 @@ class MultibodyBackend(abc.ABC):
     @abc.abstractmethod
     def bias_forces(self) -> np.ndarray:
         """Coriolis and centrifugal generalized forces (nv,), no gravity."""
+
+    def frame_wrench_forces(self, frame_wrench_N: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``out`` (nv,) = J^T w: the generalized forces of the wrenches
+        ``frame_wrench_N`` (nf, 6) (as ``forward_dynamics`` takes them) at the
+        state last set, after ``forward_kinematics()``; returns ``out``.
+
+        This default takes M (qacc(w) - qacc(0)) from two forward dynamics,
+        whose rounding grows with M's condition number and which counts any
+        equality force the wrenches cause; the backends override it with their
+        Jacobians.
+        """
+        tau = np.zeros(self.nv)
+        unloaded = self.forward_dynamics(tau, np.zeros_like(frame_wrench_N)).copy()
+        loaded = self.forward_dynamics(tau, frame_wrench_N)
+        out[:] = self.mass_matrix() @ (loaded - unloaded)
+        return out
+
+    def equality_forces(self) -> np.ndarray:
+        """Generalized forces (nv,) of the vehicle file's weld and connect
+        constraints in the last ``forward_dynamics`` (an array the backend may
+        reuse); zero for a backend that does not solve them."""
+        return np.zeros(self.nv)
 
     @abc.abstractmethod
     def system_com(self) -> tuple[np.ndarray, np.ndarray]:

@@ -187,6 +187,20 @@ class MujocoBackend(MultibodyBackend):
         self._bias[:] = self.data.qfrc_bias
         return self._bias
 
+    def frame_wrench_forces(self, frame_wrench_N: np.ndarray, out: np.ndarray) -> np.ndarray:
+        # mj_applyFT is the map MuJoCo applies xfrc_applied with, here at the frame
+        # origin instead of the body CoM. Python per loaded frame: a tick diagnostic.
+        out[:] = 0.0
+        m, d = self.model, self.data
+        for i in np.flatnonzero(np.any(frame_wrench_N != 0.0, axis=1)):
+            w = frame_wrench_N[i]
+            mujoco.mj_applyFT(m, d, w[:3], w[3:], self.frame_r_N[i], int(self.frame_body[i]),
+                              out)
+        return out
+
+    def equality_forces(self) -> np.ndarray:
+        return self.data.qfrc_constraint  # only welds and connects are enabled
+
     def system_com(self) -> tuple[np.ndarray, np.ndarray]:
         _k.system_com(self.body_mass, self._xipos, self._cvel, self._subtree_com,
                       self._body_root, self._r_C, self._v_C)

@@ -160,6 +160,7 @@ class PinocchioBackend(MultibodyBackend):
         self._quat = np.zeros((len(quat_joints), 4))  # normalised, w x y z
         self._q_pin = pin.neutral(model)
         self._v_pin = np.zeros(self.nv)
+        self._zero_v = np.zeros(self.nv)
         self._tau_pin = np.zeros(self.nv)
         self._qacc = np.zeros(self.nv)
         self._bias = np.zeros(self.nv)
@@ -257,6 +258,18 @@ class PinocchioBackend(MultibodyBackend):
             self._bias[d : d + 3] += self._free_arm[i] * self._omega_x_v[i]
         self._to_mbsim_rows(self._bias)
         return self._bias
+
+    def frame_wrench_forces(self, frame_wrench_N: np.ndarray, out: np.ndarray) -> np.ndarray:
+        # The wrenches as forward_dynamics hands them to aba (fext, joint axes);
+        # rnea at rest, gravity zero, is then -J^T fext alone.
+        _k.loads(frame_wrench_N, self._frame_joint, self._frame_p_JF, self._oMi, self._fext_all,
+                 self._zero_v, self._tau_pin, self._quat, self._free_quat, self._free_lin,
+                 self._free_arm, self._omega_x_v)
+        out[:] = pin.rnea(self.model, self.data, self._q_pin, self._zero_v, self._zero_v,
+                          self._fext)
+        np.negative(out, out=out)
+        self._to_mbsim_rows(out)
+        return out
 
     def system_com(self) -> tuple[np.ndarray, np.ndarray]:
         data = self.data
