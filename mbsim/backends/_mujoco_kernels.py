@@ -23,7 +23,7 @@ import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
-from mbsim.compiled.borrow import borrowed
+from mbsim.compiled.borrow import borrowed, borrowed_type
 from mbsim.compiled.interpreter import _floats_at, run_program
 from mbsim.compiled.jit import jit, jit_inline
 from mbsim.compiled.layouts import (
@@ -359,8 +359,8 @@ _BUNDLE_FIELDS = ("kin", "program", "loads", "dyn", "v", "ydot", "manifold", "st
 
 def scene_bundle(*values: object) -> SceneBundle:
     """A :class:`SceneBundle` of the values of its fields, in their order."""
-    typ = SceneBundleType(fields=[(n, typeof(v)) for n, v in zip(_BUNDLE_FIELDS, values,
-                                                                 strict=True)])
+    typ = SceneBundleType(fields=[(n, borrowed_type(typeof(v)))
+                                  for n, v in zip(_BUNDLE_FIELDS, values, strict=True)])
     bundle = _new_scene_bundle(typ, *values)
     bundle.keep_alive = values  # its arrays are borrowed (mbsim.compiled.borrow)
     return bundle

@@ -23,7 +23,7 @@ import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
-from mbsim.compiled.borrow import borrowed
+from mbsim.compiled.borrow import borrowed, borrowed_type
 from mbsim.compiled.interpreter import run_program
 from mbsim.compiled.jit import jit
 from mbsim.compiled.scene_kernels import (
@@ -230,7 +230,7 @@ def _new_scene_bundle(typ: types.TypeRef, pre: tuple, mid: tuple, post: tuple,
 def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple, cons: tuple
                  ) -> SceneBundle:
     values = (pre, mid, post, program, cons)
-    typ = SceneBundleType(fields=[(name, typeof(v)) for name, v in
+    typ = SceneBundleType(fields=[(name, borrowed_type(typeof(v))) for name, v in
                                   zip(("pre", "mid", "post", "program", "cons"), values)])
     bundle = _new_scene_bundle(typ, *values)
     bundle.keep_alive = values  # its arrays are borrowed (mbsim.compiled.borrow)

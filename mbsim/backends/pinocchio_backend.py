@@ -344,16 +344,12 @@ class _CompiledScene:
                         k_out: np.ndarray, current: bool) -> float:
         """A stage's evaluation at the scene's ``state`` into ``k_out`` (see
         ``rk_steps``): :meth:`derivative`'s calls."""
-        model, data, q, v = self._call
-        _k.before_kinematics(bundle)
-        if self._be.nframes:
-            pin.forwardKinematics(model, data, q, v)
-        _k.between(bundle, t, _k.ALL)
+        self.before_models(bundle, t, _k.ALL)
         return self._after_aba(bundle, t, k_out)
 
     def derivative(self, bundle: _k.SceneBundle, t: float) -> float:
         self.before_models(bundle, t, _k.ALL)
-        return self.after_models(bundle, t, False)
+        return self._after_aba(bundle, t, self._ydot)
 
     def before_models(self, bundle: _k.SceneBundle, t: float, what: int = _k.KINEMATICS
                       ) -> None:
