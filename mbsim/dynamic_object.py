@@ -25,7 +25,7 @@ import numpy as np
 
 from mbsim.compiled.interpreter import OP_NOTHING
 from mbsim.compiled.planner import CompiledUpdate, ModelSequence
-from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError
+from mbsim.errors import ConfigurationError, IntegrationError, NonFiniteError, NotWrittenError
 from mbsim.integrators import RK4, Integrator, Manifold
 from mbsim.messages import bump_wiring
 from mbsim.model import SWITCH_TIME_TOLERANCE, ContinuousState, Model, SwitchingModel
@@ -224,9 +224,21 @@ class DynamicObject(Model):
         self._publish(t)
         # Re-run the dynamics task at the accepted state, so that its outputs at a
         # tick belong to that state and not to the integrator's last trial stage
-        # (Basilisk's "extra EoM call"). Not at initialization: flight software
-        # has not written its commands yet.
+        # (Basilisk's "extra EoM call").
         self._dynamics_sequence.run(t)
+
+    def start(self, t: float) -> None:
+        """The dynamics task at the initial state, before the first tick's tasks
+        (``Simulation.initialize``): its outputs (a controller's command, a
+        thruster's force) exist when flight software and recorders first read
+        them. Its models' inputs must be written by then."""
+        try:
+            self._dynamics_sequence.run(t)
+        except NotWrittenError as exc:
+            exc.args = (f"{exc.args[0]}. The dynamics task of {self.name} runs at the initial "
+                        f"state before the t = {t:g} s tasks: write that message before the "
+                        "run (msg.write(None, 0.0, ...)) to give it its initial value",)
+            raise
 
     def _propagate_segments(self, t0: float, t1: float, y: np.ndarray) -> None:
         """Integrate ``y`` in place from ``t0`` to ``t1`` (s) in segments ending at

@@ -233,6 +233,12 @@ class Integrator(ABC):
         return f"{type(self).__name__}()"
 
 
+class TableauArray(np.ndarray):
+    """Coefficients of a Butcher tableau: ``A`` (s, s), ``B``, ``C`` (s,), ``E`` (s,)
+    (:class:`ExplicitRungeKutta`). A plain float64 array otherwise; its own type
+    keeps ``help()`` of a method on the method, not on numpy's array."""
+
+
 class ExplicitRungeKutta(Integrator):
     """An explicit Runge-Kutta method given by its Butcher tableau.
 
@@ -264,6 +270,13 @@ class ExplicitRungeKutta(Integrator):
     safety = 0.9
     min_factor = 0.2
     max_factor = 5.0
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        for name in ("A", "B", "C", "E", "_E3"):
+            value = cls.__dict__.get(name)
+            if value is not None:
+                setattr(cls, name, np.array(value, dtype=float).view(TableauArray))
 
     def __init__(self, rtol: float | np.ndarray = 1e-6, atol: float | np.ndarray = 1e-9,
                  max_step: float | None = None, min_step: float = 1e-9,

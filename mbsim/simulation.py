@@ -37,6 +37,7 @@ from mbsim.errors import (
     CheckpointError,
     ConfigurationError,
     NonFiniteError,
+    NotWrittenError,
     SlowPathWarning,
     unknown_name,
 )
@@ -174,6 +175,8 @@ class Simulation:
         for model in self.models:
             if not isinstance(model, DynamicObject):
                 model.reset(0.0)
+        for obj in self.dynamic_objects:
+            obj.start(0.0)
         self._initialized = True
 
     def _check_sources_propagated(self) -> None:
@@ -201,6 +204,27 @@ class Simulation:
                     f"propagates: add it to a task (sim.add_model_to_task(TASK, {obj.name}))"
                     f" or its state never moves")
 
+    def _check_scene_inputs_written(self) -> None:
+        """Raise if a dynamic object's own input (an actuator's command, a lock, a
+        mass input) reads a message that is not written and that no model of this
+        simulation writes: its compiled load tables would read zeros."""
+        writers: dict[int, Any] = {}
+        for model in self.models:
+            if isinstance(model, Model):
+                writers.update((id(msg), model) for msg in model.output_messages())
+            if isinstance(model, DynamicObject):
+                writers.update((id(msg), m) for _, _, m in model._dynamics_models
+                               for msg in m.output_messages())
+        for obj in self.dynamic_objects:
+            for inp in obj.input_messages():
+                src = inp.source
+                if src is None or src.is_written() or id(src) in writers:
+                    continue
+                raise NotWrittenError(
+                    f"input {inp.label} reads {src.name!r}, which was never written and "
+                    "which no model of this simulation writes: add its writer to a task, or "
+                    "write it before the run (msg.write(None, 0.0, ...))")
+
     def run(self, until: float) -> None:
         """Run every tick up to and including ``until`` (s)."""
         if not self._initialized:
@@ -218,6 +242,7 @@ class Simulation:
             task.sequence = ModelSequence(task.models)  # parameters set since the last run apply
         for obj in dynamic:
             obj._dynamics_sequence.invalidate()
+        self._check_scene_inputs_written()
         self._warn_slow_paths()
         bar = self._progress_bar(until_ns)
         # The rest of the run is one compiled call where the scene can run it and

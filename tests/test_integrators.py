@@ -199,3 +199,13 @@ def test_manifold_step_matches_mujoco_integrate_pos():
         mujoco.mj_integratePos(m, expected, dy[: m.nv], h)
         np.testing.assert_allclose(out[: m.nq], expected, rtol=0, atol=1e-14)
         np.testing.assert_allclose(out[m.nq :], y[m.nq :] + h * dy[m.nv :], rtol=0, atol=1e-14)
+
+
+def test_help_of_a_method_documents_the_method():
+    import pydoc
+
+    from mbsim import DOP853
+
+    text = pydoc.render_doc(DOP853, renderer=pydoc.plaintext)
+    assert "Dormand-Prince 8(5,3)" in text
+    assert "An array object represents" not in text  # numpy's ndarray docstring

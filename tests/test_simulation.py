@@ -139,3 +139,70 @@ def test_a_recorder_in_no_task_records_accepted_states_only():
     np.testing.assert_array_equal(every.times, [0.0, 0.5, 1.0, 1.5, 2.0])
     # RK4: four stage evaluations a step, at t, t + h/2 (twice) and t + h.
     assert len(trials) == len(every) + 4 * 4
+
+
+def test_an_actuator_reading_a_message_nobody_writes_is_an_error():
+    from mbsim import NotWrittenError, Scene, SingleActuatorMsg
+
+    scene = Scene.from_file("mbsim/vehicles/reaction_wheels.xml")
+    wheel = scene.get_body("rw1").get_scalar_joint("rw1Spin")
+    orphan = SingleActuatorMsg(name="orphan torque")
+    scene.add_joint_single_actuator("rw1Act", wheel).actuator_in_msg.subscribe_to(orphan)
+    sim = Simulation()
+    sim.add_task("fsw", 0.1)
+    sim.add_model_to_task("fsw", scene)
+    with pytest.raises(NotWrittenError, match="rw1Act.actuator_in_msg reads 'orphan torque'"):
+        sim.run(1.0)
+    orphan.write(None, 0.0, input=0.0)  # an explicit initial value: accepted
+    sim.run(1.0)
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "pinocchio"])
+def test_dynamics_task_outputs_exist_at_t0(backend):
+    """A JointPID in the dynamics task: its command recorded at t = 0 is its law
+    at the initial state, -K_p (q0 - q_ref), not a never-written zero."""
+    from mbsim import ScalarJointStateMsg, Scene
+    from mbsim.fsw import JointPID
+    from mbsim.recorder import Recorder
+
+    scene = Scene.from_file("mbsim/vehicles/reaction_wheels.xml", backend=backend)
+    wheel = scene.get_body("rw1").get_scalar_joint("rw1Spin")
+    ref = ScalarJointStateMsg(name="ref")
+    ref.write(None, 0.0, state=0.2)
+    zero = ScalarJointStateMsg(name="zero rate")
+    zero.write(None, 0.0, state=0.0)
+    pid = JointPID(K_p=0.5, K_d=0.1, name="pid")
+    pid.desired_in_msg.subscribe_to(ref)
+    pid.desired_dot_in_msg.subscribe_to(zero)
+    pid.measured_in_msg.subscribe_to(wheel.state_out_msg)
+    pid.measured_dot_in_msg.subscribe_to(wheel.state_dot_out_msg)
+    scene.add_joint_single_actuator("act", wheel).actuator_in_msg.subscribe_to(pid.output_out_msg)
+    scene.add_model_to_dynamics_task(pid)
+    sim = Simulation()
+    sim.add_task("fsw", 0.1)
+    sim.add_model_to_task("fsw", scene, priority=10)
+    rec = Recorder(pid.output_out_msg)
+    sim.add_model_to_task("fsw", rec)
+    sim.run(0.2)
+    assert rec.times[0] == 0.0
+    assert rec.input[0] == pytest.approx(0.5 * 0.2, rel=1e-15)
+
+
+def test_a_dynamics_model_reading_flight_software_output_at_t0_is_named():
+    from mbsim import NotWrittenError, ScalarJointStateMsg, Scene
+    from mbsim.fsw import JointPID
+
+    scene = Scene.from_file("mbsim/vehicles/reaction_wheels.xml")
+    wheel = scene.get_body("rw1").get_scalar_joint("rw1Spin")
+    later = ScalarJointStateMsg(name="written by flight software")
+    pid = JointPID(K_p=0.5, K_d=0.1, name="pid")
+    for inp in (pid.desired_in_msg, pid.desired_dot_in_msg):
+        inp.subscribe_to(later)
+    pid.measured_in_msg.subscribe_to(wheel.state_out_msg)
+    pid.measured_dot_in_msg.subscribe_to(wheel.state_dot_out_msg)
+    scene.add_model_to_dynamics_task(pid)
+    sim = Simulation()
+    sim.add_task("fsw", 0.1)
+    sim.add_model_to_task("fsw", scene)
+    with pytest.raises(NotWrittenError, match="before the t = 0 s tasks"):
+        sim.initialize()
