@@ -318,6 +318,8 @@ class ExplicitRungeKutta(Integrator):
         self._work = (self._K, self._dy, self._y_stage, self._y_tmp)
         # One step into the caller's y_out: a scratch of its own (y_out may be _y_tmp).
         self._step_work = (self._K, self._dy, self._y_stage, np.zeros(system.n_y))
+        self._rk = _k.rk_arrays(self._tableau, self._K, self._dy, self._step_work[3],
+                                self._manifold)
 
     def fixed_step_arrays(self, system: OdeSystem) -> tuple[tuple, tuple] | None:
         """``(tableau, work)`` with tableau = (A, B, C, Lie correction) and work =
@@ -337,8 +339,8 @@ class ExplicitRungeKutta(Integrator):
         if done is not None:  # the same stages in one compiled call
             self.n_evaluations += done
         else:  # the same stage loop, as Python around system.derivative
-            _rk_steps(self._stage, system, y_out, t, h, 1, *self._tableau, *self._step_work,
-                      *self._manifold, False)
+            _rk_steps(self._stage, system, y_out, t, h, 1, self._rk, self._K, self._y_stage,
+                      False)
         if self.E is None:
             return None
         eu_y, eu_t = self._manifold[:2]

@@ -36,6 +36,7 @@ from mbsim.compiled.layouts import (
     Shift,
 )
 from mbsim.compiled.scene_kernels import (
+    RkArrays,
     assemble_loads,
     constraint_rows,
     copy_into,
@@ -329,8 +330,7 @@ class SceneBundle(structref.StructRefProxy):
     holds, so the bundle sees their values; rebuild it when any of them is
     reallocated.
     Fields: kin (as :func:`scene_kinematics`), program, loads, dyn, cons (as
-    :func:`_dynamics_part`), v, ydot, manifold, state (as :func:`propagate_rk`),
-    tableau = (A, B, C, correct), work = (K, dy, ys, out), com (as
+    :func:`_dynamics_part`), v, ydot, state, rk (as :func:`propagate_rk`), com (as
     :func:`publish_bundle`), mass (as :func:`_mass_changed`).
     """
 
@@ -340,21 +340,19 @@ structref.define_boxing(SceneBundleType, SceneBundle)
 
 @jit
 def _new_scene_bundle(typ: types.TypeRef, kin: tuple, program: tuple, loads: tuple,
-                      dyn: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
-                      state: np.ndarray, tableau: tuple, work: tuple, com: tuple,
-                      cons: tuple, mass: tuple) -> SceneBundle:
+                      dyn: tuple, v: np.ndarray, ydot: np.ndarray, state: np.ndarray,
+                      rk: RkArrays, com: tuple, cons: tuple, mass: tuple) -> SceneBundle:
     b = structref.new(typ)
     b.kin, b.program, b.loads, b.dyn = (borrowed(kin), borrowed(program), borrowed(loads),
                                         borrowed(dyn))
-    b.v, b.ydot, b.manifold, b.state = (borrowed(v), borrowed(ydot), borrowed(manifold),
-                                        borrowed(state))
-    b.tableau, b.work, b.com = borrowed(tableau), borrowed(work), borrowed(com)
+    b.v, b.ydot, b.state, b.rk = borrowed(v), borrowed(ydot), borrowed(state), rk
+    b.com = borrowed(com)
     b.cons, b.mass = borrowed(cons), borrowed(mass)
     return b
 
 
-_BUNDLE_FIELDS = ("kin", "program", "loads", "dyn", "v", "ydot", "manifold", "state",
-                  "tableau", "work", "com", "cons", "mass")
+_BUNDLE_FIELDS = ("kin", "program", "loads", "dyn", "v", "ydot", "state", "rk", "com", "cons",
+                  "mass")
 
 
 def scene_bundle(*values: object) -> SceneBundle:
@@ -369,11 +367,8 @@ def scene_bundle(*values: object) -> SceneBundle:
 @jit
 def propagate_bundle(b: SceneBundle, y: np.ndarray, t0: float, h: float, n_steps: int) -> int:
     """:func:`propagate_rk` with its arguments from the bundle ``b``."""
-    A, B, C, correct = b.tableau
-    K, dy, ys, out = b.work
-    return propagate_rk(y, t0, h, n_steps, A, B, C, correct, K, dy, ys, out, b.manifold,
-                        b.state, b.kin, b.program, b.loads, b.dyn, b.cons, b.mass, b.v,
-                        b.ydot)
+    return propagate_rk(y, t0, h, n_steps, b.rk, b.state, b.kin, b.program, b.loads, b.dyn,
+                        b.cons, b.mass, b.v, b.ydot)
 
 
 @jit
@@ -430,16 +425,13 @@ def after_models_bundle(b: SceneBundle, t: float) -> float:
 
 
 @jit
-def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray,
-                 B: np.ndarray, C: np.ndarray, correct: bool, K: np.ndarray, dy: np.ndarray,
-                 ys: np.ndarray, out: np.ndarray, manifold: tuple, state: np.ndarray,
-                 kin: tuple, program: tuple, loads: tuple, dyn: tuple, cons: tuple,
-                 mass: tuple, v: np.ndarray, ydot: np.ndarray, current: bool = False) -> int:
+def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, rk: RkArrays,
+                 state: np.ndarray, kin: tuple, program: tuple, loads: tuple, dyn: tuple,
+                 cons: tuple, mass: tuple, v: np.ndarray, ydot: np.ndarray,
+                 current: bool = False) -> int:
     """``n_steps`` explicit Runge-Kutta steps of size ``h`` from ``(t0, y)``, in
-    place: ``mbsim.compiled.scene_kernels.rk_steps`` (the tableau ``A``, ``B``,
-    ``C``, ``correct``, the work arrays ``K``, ``dy``, ``ys``, ``out`` and
-    the ``manifold`` (eu_y, eu_t, rot_q, rot_v) as it takes them), each
-    evaluation :func:`_evaluate_stage`'s at ``state`` (the scene's state
+    place: ``mbsim.compiled.scene_kernels.rk_steps`` with the method's arrays
+    ``rk``, each evaluation :func:`_evaluate_stage`'s at ``state`` (the scene's state
     vector, which ``kin`` views). With ``current``, the kinematics at ``(t0,
     y)`` were published already (a tick's outputs) and the first evaluation
     reuses them. Returns -1, or the number of evaluations done when one was
@@ -451,11 +443,9 @@ def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, A: np.ndarray
     checks = mass[0]
     if checks.bodies.size:
         _mass_slots(checks, False)
-    eu_y, eu_t, rot_q, rot_v = manifold
-    # The stages are taken in the scene's state itself (``ys`` is not needed).
+    # The stages are taken in the scene's state itself.
     done = rk_steps(_evaluate_stage, (kin, program, loads, dyn, cons, mass, v, ydot), y, t0, h,
-                    n_steps, A, B, C, correct, K, dy, state, out, eu_y, eu_t, rot_q, rot_v,
-                    current)
+                    n_steps, rk, rk.K, state, current)
     if done >= 0 and checks.status[0]:
         _mass_slots(checks, True)
     return done
@@ -502,13 +492,11 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
     """
     # Every field read once: reading a structref's tuple field reference-counts
     # each of its arrays, ~2 us a tick if done per call.
-    A, B, C, correct = b.tableau
-    K, dy, ys, out = b.work
     kin, p, loads, dyn, cons, com = b.kin, b.program, b.loads, b.dyn, b.cons, b.com
-    manifold, state, v, ydot, mass = b.manifold, b.state, b.v, b.ydot, b.mass
+    rk, state, v, ydot, mass = b.rk, b.state, b.v, b.ydot, b.mass
     checks = mass[0]
     checks_mass = checks.bodies.size > 0
-    s = B.size
+    s = rk.B.size
     m, d = kin[2], kin[3]
     n_eval, n_steps = 0, 0
     # Between ticks only the tasks' programs run: they write messages, never the
@@ -532,9 +520,8 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
                     return MASS_CHANGED_AT_TICK, scene_ns, n_eval, n_steps
                 copy_into(checks.y_start, state)
             copy_into(y, state)
-            done = propagate_rk(y, t0, interval / n, n, A, B, C, correct, K, dy, ys, out,
-                                manifold, state, kin, p, loads, dyn, cons, mass, v, ydot,
-                                current)
+            done = propagate_rk(y, t0, interval / n, n, rk, state, kin, p, loads, dyn, cons,
+                                mass, v, ydot, current)
             if done >= 0:
                 if checks.status[0]:  # (its evaluations are not counted: Python redoes them)
                     copy_into(state, checks.y_start)

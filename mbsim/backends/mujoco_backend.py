@@ -21,6 +21,7 @@ from mbsim.backends.base import MultibodyBackend
 from mbsim.backends.fused import no_jit
 from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
+from mbsim.compiled.scene_kernels import rk_arrays
 from mbsim.errors import ConfigurationError
 
 __all__ = ["MujocoBackend", "set_body_inertia", "smooth_dynamics_model"]
@@ -258,9 +259,10 @@ class _CompiledScene:
         key = (program, tableau, work)
         cached = self._cached
         if cached is None or any(a is not b for a, b in zip(key, cached[0])):
+            K, dy, _, out = work
+            rk = rk_arrays(tableau, K, dy, out, manifold)
             bundle = _k.scene_bundle(self._kin, program, self._loads, self._dyn, v, ydot,
-                                     manifold, state, tableau, work, self._com, self._cons,
-                                     self._mass)
+                                     state, rk, self._com, self._cons, self._mass)
             cached = self._cached = (key, bundle)
         return cached[1]
 

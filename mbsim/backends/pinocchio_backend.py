@@ -49,7 +49,7 @@ from mbsim.backends.fused import no_jit
 from mbsim.compiled.jit import as_python
 from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
-from mbsim.compiled.scene_kernels import rk_steps
+from mbsim.compiled.scene_kernels import rk_arrays, rk_steps
 from mbsim.errors import UnsupportedFeatureError
 
 __all__ = ["PinocchioBackend"]
@@ -325,9 +325,8 @@ class _CompiledScene:
                                      program, self._cons)
             cached = self._cached = (key, bundle)
             # rk_steps' arguments after (t0, h, n), the stages in the scene's state.
-            if tableau is not None:
-                K, dy, _, out = work
-                self._rk = (*tableau, K, dy, state, out, *manifold, False)
+            K, dy, _, out = work
+            self._rk = (rk_arrays(tableau, K, dy, out, manifold), K, state, False)
             self._ydot = ydot
         return cached[1]
 

@@ -29,10 +29,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from types import SimpleNamespace
 from typing import Any
 
+import numba
 import numpy as np
+from numba import typeof, types
+from numba.experimental import structref
 
+from mbsim.compiled.borrow import borrowed, borrowed_type
 from mbsim.compiled.jit import jit, jit_inline
 from mbsim.compiled.layouts import Publish
 
@@ -537,44 +542,121 @@ def copy_into(dst: np.ndarray, src: np.ndarray) -> None:
         dst[i] = src[i]
 
 
+@structref.register
+class RkArraysType(types.StructRef):
+    """Numba type of :class:`RkArrays`."""
+
+    def preprocess_fields(self, fields: tuple) -> tuple:
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class RkArrays(structref.StructRefProxy):
+    """A fixed-step Runge-Kutta method's arrays, one object for :func:`rk_steps`:
+    the tableau ``A`` (s, s), ``B``, ``C`` (s,), ``correct`` (Lie correction),
+    the stages ``K`` (s, nt), work arrays ``dy`` (nt,), ``out`` (ny,) and the
+    manifold ``eu_y``, ``eu_t``, ``rot_q``, ``rot_v``
+    (``mbsim.integrators.Manifold``). One argument instead of twelve: a call
+    from Python unboxes a structref once (~0.3 us) where twelve arguments cost
+    ~1.2 us. Its arrays are borrowed (:mod:`mbsim.compiled.borrow`);
+    ``keep_alive`` holds them."""
+
+    # The fields, as compiled code reads them (the proxy itself has none).
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    correct: bool
+    K: np.ndarray
+    dy: np.ndarray
+    out: np.ndarray
+    eu_y: np.ndarray
+    eu_t: np.ndarray
+    rot_q: np.ndarray
+    rot_v: np.ndarray
+    keep_alive: tuple
+
+
+structref.define_boxing(RkArraysType, RkArrays)
+
+_RK_FIELDS = ("A", "B", "C", "correct", "K", "dy", "out", "eu_y", "eu_t", "rot_q", "rot_v")
+
+
+@jit
+def _new_rk_arrays(typ: types.TypeRef, A: np.ndarray, B: np.ndarray, C: np.ndarray,
+                   correct: bool, K: np.ndarray, dy: np.ndarray, out: np.ndarray,
+                   eu_y: np.ndarray, eu_t: np.ndarray, rot_q: np.ndarray,
+                   rot_v: np.ndarray) -> RkArrays:
+    rk: RkArrays = structref.new(typ)  # type: ignore[call-arg]
+    rk.A, rk.B, rk.C, rk.correct = borrowed(A), borrowed(B), borrowed(C), correct
+    rk.K, rk.dy, rk.out = borrowed(K), borrowed(dy), borrowed(out)
+    rk.eu_y, rk.eu_t, rk.rot_q, rk.rot_v = (borrowed(eu_y), borrowed(eu_t), borrowed(rot_q),
+                                            borrowed(rot_v))
+    return rk
+
+
+def rk_arrays(tableau: tuple, K: np.ndarray, dy: np.ndarray, out: np.ndarray,
+              manifold: tuple) -> RkArrays:
+    """An :class:`RkArrays` of ``tableau`` = (A, B, C, correct), the work arrays
+    and ``manifold`` = (eu_y, eu_t, rot_q, rot_v)."""
+    values = (*tableau, K, dy, out, *manifold)
+    if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # kernels as Python
+        return SimpleNamespace(**dict(zip(_RK_FIELDS, values, strict=True)))  # type: ignore[return-value]
+    typ = RkArraysType(fields=[(name, borrowed_type(typeof(v)))
+                               for name, v in zip(_RK_FIELDS, values, strict=True)])
+    rk = _new_rk_arrays(typ, *values)  # type: ignore[arg-type]
+    rk.keep_alive = values
+    return rk
+
+
+@jit_inline
+def rk_stage_state(rk: RkArrays, y: np.ndarray, i: int, t: float, h: float,
+                   ys: np.ndarray) -> float:
+    """Stage i's state of a step of size ``h`` from ``(t, y)`` into ``ys`` (ny,):
+    y itself for i = 0, else y ⊕ h sum_j A[i, j] K[j] (:func:`rk_combine`; from
+    the third stage on, the one before it Lie-corrected first); returns its time."""
+    if i == 0:
+        copy_into(ys, y)
+        return t
+    rk_combine(y, rk.K, rk.A[i], i, h, rk.dy, ys, rk.eu_y, rk.eu_t, rk.rot_q, rk.rot_v,
+               rk.correct and i >= 2)
+    return t + rk.C[i] * h
+
+
+@jit_inline
+def rk_step_end(rk: RkArrays, y: np.ndarray, h: float) -> None:
+    """y (ny,) = y ⊕ h sum_j B[j] K[j]: the end of a step of size ``h``."""
+    s = rk.B.size
+    rk_combine(y, rk.K, rk.B, s, h, rk.dy, rk.out, rk.eu_y, rk.eu_t, rk.rot_q, rk.rot_v,
+               rk.correct and s >= 2)
+    copy_into(y, rk.out)
+
+
 @jit_inline
 def rk_steps(evaluate: Callable, ctx: Any, y: np.ndarray, t0: float, h: float, n_steps: int,
-             A: np.ndarray, B: np.ndarray, C: np.ndarray, correct: bool, K: np.ndarray,
-             dy: np.ndarray, ys: np.ndarray, out: np.ndarray, eu_y: np.ndarray,
-             eu_t: np.ndarray, rot_q: np.ndarray, rot_v: np.ndarray, current: bool) -> int:
+             rk: RkArrays, K: np.ndarray, ys: np.ndarray, current: bool) -> int:
     """``n_steps`` explicit Runge-Kutta steps of size ``h`` from ``(t0, y)``, in
     place: the one stage loop of every path (``mbsim.integrators.ExplicitRungeKutta``
     runs it as Python around ``system.derivative``; the backends' fused paths run
     it compiled, or as Python around their solver's calls).
 
-    Tableau ``A`` (s, s), ``B``, ``C`` (s,); with ``correct`` each stage from
-    the third on first Lie-corrects the one before it (:func:`rk_combine`).
-    Stage i's state goes into ``ys`` (ny,), then ``evaluate(ctx, ys, t_i, K[i],
-    first)`` writes its derivative into ``K[i]`` (nt,) and returns a checksum,
-    non-finite to stop; ``first`` is True for the first evaluation when
-    ``current`` (its kinematics were published already: a tick's outputs).
-    Work arrays ``dy`` (nt,), ``out`` (ny,); ``eu_y``, ``eu_t``, ``rot_q``,
-    ``rot_v``: the manifold (``mbsim.integrators.Manifold``). Returns -1, or
-    the number of evaluations done when one was non-finite (y is then the
-    state at the start of its step).
+    ``rk``: the method's arrays (:class:`RkArrays`), ``K`` its stages (s, nt)
+    (``rk.K``, given apart so that a Python caller indexes it directly). Stage
+    i's state goes into ``ys`` (ny,) (:func:`rk_stage_state`), then
+    ``evaluate(ctx, ys, t_i, K[i], first)`` writes its derivative into ``K[i]``
+    and returns a checksum, non-finite to stop; ``first`` is True for the first
+    evaluation when ``current`` (its kinematics were published already: a
+    tick's outputs). Returns -1, or the number of evaluations done when one was
+    non-finite (y is then the state at the start of its step).
     """
-    s = B.size
+    s = K.shape[0]
     n_eval = 0
     for step in range(n_steps):
         t = t0 + step * h
         for i in range(s):
-            if i == 0:
-                copy_into(ys, y)
-                ti = t
-            else:
-                rk_combine(y, K, A[i], i, h, dy, ys, eu_y, eu_t, rot_q, rot_v,
-                           correct and i >= 2)
-                ti = t + C[i] * h
+            ti = rk_stage_state(rk, y, i, t, h, ys)
             n_eval += 1
             if not math.isfinite(evaluate(ctx, ys, ti, K[i], current and n_eval == 1)):
                 return n_eval
-        rk_combine(y, K, B, s, h, dy, out, eu_y, eu_t, rot_q, rot_v, correct and s >= 2)
-        copy_into(y, out)
+        rk_step_end(rk, y, h)
     return -1
 
 
