@@ -170,9 +170,9 @@ def forward_dynamics(m: int, d: int, tau: np.ndarray, frame_wrench_N: np.ndarray
         xfrc[b, 3] += frame_wrench_N[i, 3] + ay * fz - az * fy
         xfrc[b, 4] += frame_wrench_N[i, 4] + az * fx - ax * fz
         xfrc[b, 5] += frame_wrench_N[i, 5] + ax * fy - ay * fx
-    qfrc[:] = tau
+    copy_into(qfrc, tau)
     _skip(m, d, _STAGE_VEL, 1)
-    qacc[:] = qacc_d
+    copy_into(qacc, qacc_d)
 
 
 @jit
@@ -210,7 +210,7 @@ def system_com(body_mass: np.ndarray, xipos: np.ndarray, cvel: np.ndarray,
         vy += m * (cvel[b, 4] + wz * ax - wx * az)
         vz += m * (cvel[b, 5] + wx * ay - wy * ax)
         total += m
-    r_C[:] = subtree_com[0]
+    copy_into(r_C, subtree_com[0])
     if total == 0.0:  # MuJoCo's subtree_com of no mass is the origin already
         v_C[0], v_C[1], v_C[2] = 0.0, 0.0, 0.0
     else:
@@ -343,8 +343,10 @@ def _new_scene_bundle(typ: types.TypeRef, kin: tuple, program: tuple, loads: tup
                       dyn: tuple, v: np.ndarray, ydot: np.ndarray, state: np.ndarray,
                       rk: RkArrays, com: tuple, cons: tuple, mass: tuple) -> SceneBundle:
     b = structref.new(typ)
-    b.kin, b.program, b.loads, b.dyn = (borrowed(kin), borrowed(program), borrowed(loads),
-                                        borrowed(dyn))
+    # The program's arrays stay owned: run_program then compiles once, for these
+    # and for the tasks' programs that Python and run_ticks pass (seven arrays:
+    # their reference counts cost ~30 ns a stage).
+    b.kin, b.program, b.loads, b.dyn = borrowed(kin), program, borrowed(loads), borrowed(dyn)
     b.v, b.ydot, b.state, b.rk = borrowed(v), borrowed(ydot), borrowed(state), rk
     b.com = borrowed(com)
     b.cons, b.mass = borrowed(cons), borrowed(mass)
@@ -357,7 +359,7 @@ _BUNDLE_FIELDS = ("kin", "program", "loads", "dyn", "v", "ydot", "state", "rk", 
 
 def scene_bundle(*values: object) -> SceneBundle:
     """A :class:`SceneBundle` of the values of its fields, in their order."""
-    typ = SceneBundleType(fields=[(n, borrowed_type(typeof(v)))
+    typ = SceneBundleType(fields=[(n, typeof(v) if n == "program" else borrowed_type(typeof(v)))
                                   for n, v in zip(_BUNDLE_FIELDS, values, strict=True)])
     bundle = _new_scene_bundle(typ, *values)
     bundle.keep_alive = values  # its arrays are borrowed (mbsim.compiled.borrow)
@@ -365,10 +367,12 @@ def scene_bundle(*values: object) -> SceneBundle:
 
 
 @jit
-def propagate_bundle(b: SceneBundle, y: np.ndarray, t0: float, h: float, n_steps: int) -> int:
-    """:func:`propagate_rk` with its arguments from the bundle ``b``."""
+def propagate_bundle(b: SceneBundle, y: np.ndarray, t0: float, h: float, n_steps: int,
+                     current: bool) -> int:
+    """:func:`propagate_rk` with its arguments from the bundle ``b`` (``current``
+    from Python: typed bool, as in run_ticks, one compilation for both)."""
     return propagate_rk(y, t0, h, n_steps, b.rk, b.state, b.kin, b.program, b.loads, b.dyn,
-                        b.cons, b.mass, b.v, b.ydot)
+                        b.cons, b.mass, b.v, b.ydot, current)
 
 
 @jit
@@ -428,7 +432,7 @@ def after_models_bundle(b: SceneBundle, t: float) -> float:
 def propagate_rk(y: np.ndarray, t0: float, h: float, n_steps: int, rk: RkArrays,
                  state: np.ndarray, kin: tuple, program: tuple, loads: tuple, dyn: tuple,
                  cons: tuple, mass: tuple, v: np.ndarray, ydot: np.ndarray,
-                 current: bool = False) -> int:
+                 current: bool) -> int:
     """``n_steps`` explicit Runge-Kutta steps of size ``h`` from ``(t0, y)``, in
     place: ``mbsim.compiled.scene_kernels.rk_steps`` with the method's arrays
     ``rk``, each evaluation :func:`_evaluate_stage`'s at ``state`` (the scene's state
@@ -503,7 +507,9 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
     # scene's state, so the kinematics published at a tick are those of the
     # next interval's first evaluation. Not so before the first interval: the
     # state may have been set, or a stage evaluated, since the last tick.
-    current = False
+    # (False, as a comparison: typed bool, not the literal False, which would
+    # compile propagate_rk a second time, ~6 s.)
+    current = scene_ns < 0
     while True:
         t_ns = tick_ns(ticks[0], periods[0])
         for k in range(1, ticks.size):

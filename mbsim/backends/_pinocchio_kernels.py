@@ -65,7 +65,7 @@ def set_state(q: np.ndarray, v: np.ndarray, q_pin: np.ndarray, v_pin: np.ndarray
     velocity goes to body axes, v_B = R^T v_N, and ``omega_x_v`` (k, 3) gets
     omega x v_B for the acceleration conversion.
     """
-    q_pin[:] = q
+    copy_into(q_pin, q)
     for i in range(scalar_q.size):
         q_pin[scalar_q[i]] -= scalar_q0[i]
     for r in range(quat_idx.shape[0]):
@@ -76,7 +76,7 @@ def set_state(q: np.ndarray, v: np.ndarray, q_pin: np.ndarray, v_pin: np.ndarray
         q_pin[quat_idx[r, 1]] = y / n
         q_pin[quat_idx[r, 2]] = z / n
         q_pin[quat_idx[r, 3]] = w / n
-    v_pin[:] = v
+    copy_into(v_pin, v)
     for i in range(free_lin.size):
         d = free_lin[i]
         _rotate(quat[free_quat[i]], v[d], v[d + 1], v[d + 2], -1.0, v_pin[d : d + 3])
@@ -134,7 +134,7 @@ def loads(frame_wrench_N: np.ndarray, frame_joint: np.ndarray, frame_p_JF: np.nd
         fext[j, 3] += nx + p[1] * fz - p[2] * fy
         fext[j, 4] += ny + p[2] * fx - p[0] * fz
         fext[j, 5] += nz + p[0] * fy - p[1] * fx
-    tau_pin[:] = tau
+    copy_into(tau_pin, tau)
     for i in range(free_lin.size):
         d = free_lin[i]
         # MuJoCo's armature resists the world-frame acceleration R (a_B + omega x v_B),
@@ -148,7 +148,7 @@ def loads(frame_wrench_N: np.ndarray, frame_joint: np.ndarray, frame_p_JF: np.nd
 def accelerations(ddq: np.ndarray, qacc: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
                   free_lin: np.ndarray, omega_x_v: np.ndarray) -> None:
     """pin's ddq (nv,) -> mbsim's qacc: a free joint's a_N = R (a_B + omega x v_B)."""
-    qacc[:] = ddq
+    copy_into(qacc, ddq)
     for i in range(free_lin.size):
         d = free_lin[i]
         _rotate(quat[free_quat[i]], ddq[d] + omega_x_v[i, 0], ddq[d + 1] + omega_x_v[i, 1],
@@ -223,15 +223,17 @@ def _new_scene_bundle(typ: types.TypeRef, pre: tuple, mid: tuple, post: tuple,
                       program: tuple, cons: tuple) -> SceneBundle:
     b = structref.new(typ)
     b.pre, b.mid, b.post = borrowed(pre), borrowed(mid), borrowed(post)
-    b.program, b.cons = borrowed(program), borrowed(cons)
+    b.program, b.cons = program, borrowed(cons)
     return b
 
 
 def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple, cons: tuple
                  ) -> SceneBundle:
     values = (pre, mid, post, program, cons)
-    typ = SceneBundleType(fields=[(name, borrowed_type(typeof(v))) for name, v in
-                                  zip(("pre", "mid", "post", "program", "cons"), values)])
+    # (The program stays owned, as in the MuJoCo bundle: run_program compiles once.)
+    typ = SceneBundleType(fields=[
+        (name, typeof(v) if name == "program" else borrowed_type(typeof(v)))
+        for name, v in zip(("pre", "mid", "post", "program", "cons"), values)])
     bundle = _new_scene_bundle(typ, *values)
     bundle.keep_alive = values  # its arrays are borrowed (mbsim.compiled.borrow)
     return bundle

@@ -292,4 +292,4 @@ class _CompiledScene:
 
     @staticmethod
     def propagate_rk(bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float, n: int) -> int:
-        return _k.propagate_bundle(bundle, y, t0, h, n)
+        return _k.propagate_bundle(bundle, y, t0, h, n, False)

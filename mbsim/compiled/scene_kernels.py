@@ -137,8 +137,8 @@ def shift_to_origin(q: np.ndarray, v: np.ndarray, free_pos: np.ndarray, free_vel
     ``q[free_pos[i]]`` and velocity ``v[free_vel[i]]`` ((k, 3) indices) taken
     relative to the first one's, which go to ``origin``, ``origin_v`` (3,).
     """
-    q_s[:] = q
-    v_s[:] = v
+    copy_into(q_s, q)
+    copy_into(v_s, v)
     for k in range(3):
         origin[k] = q[free_pos[0, k]]
         origin_v[k] = v[free_vel[0, k]]
