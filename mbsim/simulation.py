@@ -32,17 +32,17 @@ import numpy as np
 from mbsim.compiled.jit import as_python
 from mbsim.compiled.planner import FUSED, ModelSequence, combine
 from mbsim.compiled.scene_kernels import tick_ns
-from mbsim.dynamic_object import NS_PER_S, DynamicObject, created_dynamic_objects
+from mbsim.dynamic_object import NS_PER_S, DynamicObject
 from mbsim.errors import (
     CheckpointError,
     ConfigurationError,
     NonFiniteError,
-    NotWrittenError,
     SlowPathWarning,
     unknown_name,
 )
 from mbsim.messages import Message, Recorder, wiring_version
 from mbsim.model import Model
+from mbsim.wiring_checks import check_scene_inputs_written, check_sources_propagated
 
 __all__ = ["Simulation", "Task", "seconds_to_ns"]
 
@@ -168,7 +168,7 @@ class Simulation:
             raise ConfigurationError("the simulation has no tasks: add_task(name, period) first")
         for model in self.models:
             self._check_inputs(model)
-        self._check_sources_propagated()
+        check_sources_propagated(self.models)
         # Dynamic objects first: their outputs (kinematics) exist before anybody reads them.
         for obj in self.dynamic_objects:
             obj.reset(0.0)
@@ -178,52 +178,6 @@ class Simulation:
         for obj in self.dynamic_objects:
             obj.start(0.0)
         self._initialized = True
-
-    def _check_sources_propagated(self) -> None:
-        """Raise if a model or recorder here reads a dynamic object that no task
-        propagates: its outputs would hold their initial values, silently."""
-        ours = set(map(id, self.dynamic_objects))
-        writers = {id(msg): obj for obj in created_dynamic_objects() if id(obj) not in ours
-                   for msg in obj.output_messages()}
-        if not writers:
-            return
-        readers: list[tuple[str, Any]] = []
-        for model in self.models:
-            if isinstance(model, Recorder):
-                readers.append((model.name, model.msg))
-            elif isinstance(model, Model):
-                readers += [(inp.label, inp.source) for inp in model.input_messages()]
-            if isinstance(model, DynamicObject):
-                readers += [(inp.label, inp.source) for _, _, m in model._dynamics_models
-                            for inp in m.input_messages()]
-        for reader, source in readers:
-            obj = writers.get(id(source))
-            if obj is not None:
-                raise ConfigurationError(
-                    f"{reader} reads {source.name!r} of {obj.name!r}, which no task "
-                    f"propagates: add it to a task (sim.add_model_to_task(TASK, {obj.name}))"
-                    f" or its state never moves")
-
-    def _check_scene_inputs_written(self) -> None:
-        """Raise if a dynamic object's own input (an actuator's command, a lock, a
-        mass input) reads a message that is not written and that no model of this
-        simulation writes: its compiled load tables would read zeros."""
-        writers: dict[int, Any] = {}
-        for model in self.models:
-            if isinstance(model, Model):
-                writers.update((id(msg), model) for msg in model.output_messages())
-            if isinstance(model, DynamicObject):
-                writers.update((id(msg), m) for _, _, m in model._dynamics_models
-                               for msg in m.output_messages())
-        for obj in self.dynamic_objects:
-            for inp in obj.input_messages():
-                src = inp.source
-                if src is None or src.is_written() or id(src) in writers:
-                    continue
-                raise NotWrittenError(
-                    f"input {inp.label} reads {src.name!r}, which was never written and "
-                    "which no model of this simulation writes: add its writer to a task, or "
-                    "write it before the run (msg.write(None, 0.0, ...))")
 
     def run(self, until: float) -> None:
         """Run every tick up to and including ``until`` (s)."""
@@ -242,7 +196,7 @@ class Simulation:
             task.sequence = ModelSequence(task.models)  # parameters set since the last run apply
         for obj in dynamic:
             obj._dynamics_sequence.invalidate()
-        self._check_scene_inputs_written()
+        check_scene_inputs_written(self.models)
         self._warn_slow_paths()
         bar = self._progress_bar(until_ns)
         # The rest of the run is one compiled call where the scene can run it and
