@@ -487,7 +487,7 @@ class Simulation:
 
 
 _CHECKPOINT_FORMAT = "mbsim checkpoint"
-_CHECKPOINT_VERSION = 1
+_CHECKPOINT_VERSION = 2  # 2: state names bus.r_x ... (was busFree.v_x (position))
 
 
 def _describe(model: Any) -> str:
