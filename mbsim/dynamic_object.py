@@ -211,10 +211,13 @@ class DynamicObject(Model):
         y[:] = self.y
         t0, t1 = self.time_ns / NS_PER_S, t_ns / NS_PER_S
         try:
-            if self._switching:
-                self._propagate_segments(t0, t1, y)
-            else:
-                self.integrator.propagate(self, t0, t1, y)
+            # What the stages write is theirs, not the accepted state's (recorders
+            # in no task skip it), whichever path evaluates them.
+            with in_trial_stage():
+                if self._switching:
+                    self._propagate_segments(t0, t1, y)
+                else:
+                    self.integrator.propagate(self, t0, t1, y)
         except IntegrationError as exc:
             exc.args = (f"{self.name}: {exc.args[0]}",)
             raise
@@ -283,9 +286,8 @@ class DynamicObject(Model):
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt at ``(t, y)``; returns the reused buffer ``self.ydot`` (n_t,)."""
         self.y[:] = y
-        with in_trial_stage():  # what it writes is a stage's, not the accepted state's
-            self._before_models(t)
-            self._dynamics_sequence.run(t)
+        self._before_models(t)
+        self._dynamics_sequence.run(t)
         # One sum instead of np.isfinite(...).all(): a NaN or inf anywhere makes
         # it non-finite. The rare false alarm (a finite overflow) is cleared by
         # the diagnosis, which checks element by element.

@@ -206,3 +206,30 @@ def test_a_dynamics_model_reading_flight_software_output_at_t0_is_named():
     sim.add_model_to_task("fsw", scene)
     with pytest.raises(NotWrittenError, match="before the t = 0 s tasks"):
         sim.initialize()
+
+
+def test_a_recorder_in_no_task_skips_trial_stages_of_dynamics_task_models():
+    """The same rule for a dynamics-task model's output, whichever path the
+    scene's evaluation takes (the PID runs between compiled scene calls)."""
+    from mbsim import RK4, Scene, ScalarJointStateMsg
+    from mbsim.fsw import JointPID
+    from mbsim.recorder import Recorder
+
+    scene = Scene.from_file("mbsim/vehicles/reaction_wheels.xml", integrator=RK4())
+    wheel = scene.get_body("rw1").get_scalar_joint("rw1Spin")
+    ref = ScalarJointStateMsg(name="ref")
+    ref.write(None, 0.0, state=0.2)
+    pid = JointPID(K_p=0.5, K_d=0.1, name="pid")
+    pid.desired_in_msg.subscribe_to(ref)
+    pid.desired_dot_in_msg.subscribe_to(ref)
+    pid.measured_in_msg.subscribe_to(wheel.state_out_msg)
+    pid.measured_dot_in_msg.subscribe_to(wheel.state_dot_out_msg)
+    scene.add_joint_single_actuator("act", wheel).actuator_in_msg.subscribe_to(pid.output_out_msg)
+    scene.add_model_to_dynamics_task(pid)
+    every = Recorder(pid.output_out_msg)
+    sim = Simulation()
+    sim.add_task("fsw", 0.5)
+    sim.add_model_to_task("fsw", scene)
+    sim.run(2.0)
+    # The initial evaluation, then one write a tick at the accepted state.
+    np.testing.assert_array_equal(every.times, [0.0, 0.5, 1.0, 1.5, 2.0])
