@@ -211,7 +211,7 @@ def test_a_dynamics_model_reading_flight_software_output_at_t0_is_named():
 def test_a_recorder_in_no_task_skips_trial_stages_of_dynamics_task_models():
     """The same rule for a dynamics-task model's output, whichever path the
     scene's evaluation takes (the PID runs between compiled scene calls)."""
-    from mbsim import RK4, Scene, ScalarJointStateMsg
+    from mbsim import RK4, ScalarJointStateMsg, Scene
     from mbsim.fsw import JointPID
     from mbsim.recorder import Recorder
 
