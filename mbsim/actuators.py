@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Iterator
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import numpy as np
 
 from mbsim.compiled import scene_kernels as _k
+from mbsim.errors import ConfigurationError, unknown_name
+from mbsim.handles import Frame, ScalarJoint
 from mbsim.messages import (
     ForceAtSiteMsg,
     InertialForceAtSiteMsg,
@@ -26,11 +28,10 @@ from mbsim.messages import (
 )
 
 if TYPE_CHECKING:
-    from mbsim.handles import Frame
     from mbsim.scene import Scene
 
 __all__ = ["SingleActuator", "ForceActuator", "InertialForceActuator", "TorqueActuator",
-           "ForceTorqueActuator", "LoadTable", "xml_actuators"]
+           "ForceTorqueActuator", "LoadTable", "SceneActuators", "xml_actuators"]
 
 
 class _Actuator:
@@ -167,6 +168,82 @@ def _load_frame(act: SingleActuator | ForceActuator | InertialForceActuator | To
     if act.frame is None:  # LoadTable puts joint actuators (no frame) in their own table
         raise RuntimeError(f"{act.name} is a joint actuator, not a frame load")
     return act.frame
+
+
+_A = TypeVar("_A", bound=_Actuator)
+
+
+class SceneActuators:
+    """The actuator part of :class:`~mbsim.scene.Scene`'s API (Listing 7): adding
+    actuators to the scene's bodies and joints and finding them by name. The
+    scene keeps them in ``_actuators`` and re-plans its load table when one is
+    added (``_dirty``)."""
+
+    _actuators: dict[str, _Actuator]
+    _dirty: bool
+    name: str
+
+    @property
+    def _scene(self) -> Scene:
+        return cast("Scene", self)  # (the only class this part is mixed into)
+
+    def get_single_actuator(self, name: str) -> SingleActuator:
+        act = self._actuators.get(name)
+        if not isinstance(act, SingleActuator):
+            singles = [n for n, a in self._actuators.items() if isinstance(a, SingleActuator)]
+            raise unknown_name("single actuator", name, singles)
+        return act
+
+    def get_actuator(self, name: str) -> _Actuator:
+        if name not in self._actuators:
+            raise unknown_name("actuator", name, list(self._actuators))
+        return self._actuators[name]
+
+    @property
+    def actuators(self) -> list[_Actuator]:
+        return list(self._actuators.values())
+
+    def _add_actuator(self, act: _A) -> _A:
+        if act.name in self._actuators:
+            raise ConfigurationError(
+                f"an actuator named {act.name!r} exists already in {self.name}")
+        self._actuators[act.name] = act
+        # Added during a run, the scene re-plans before its next evaluation
+        # (_begin_interval), by when its input must be linked: not here.
+        self._dirty = True
+        return act
+
+    def add_joint_single_actuator(self, name: str, joint: ScalarJoint) -> SingleActuator:
+        """A generalized force (N m or N) on a hinge or slide, from ``actuator_in_msg``."""
+        if not isinstance(joint, ScalarJoint) or joint.scene is not self:
+            raise ConfigurationError(f"add_joint_single_actuator({name!r}): pass a ScalarJoint of "
+                                     "this scene (body.get_scalar_joint(name))")
+        return self._add_actuator(SingleActuator(self, name, dof=joint.dof_adr))
+
+    def _check_frame(self, what: str, name: str, frame: Frame) -> None:
+        if not isinstance(frame, Frame) or frame.scene is not self:
+            raise ConfigurationError(f"{what}({name!r}): pass a Frame of this scene "
+                                     "(body.get_site(name), body.get_origin(), "
+                                     "body.get_center_of_mass())")
+
+    def add_force_actuator(self, name: str, frame: Frame) -> ForceActuator:
+        """A force in frame axes at the frame origin, from ``force_in_msg``."""
+        self._check_frame("add_force_actuator", name, frame)
+        return self._add_actuator(ForceActuator(self._scene, name, frame))
+
+    def add_inertial_force_actuator(self, name: str, frame: Frame) -> InertialForceActuator:
+        """A force in inertial (N) components at the frame origin, from ``force_in_msg``."""
+        self._check_frame("add_inertial_force_actuator", name, frame)
+        return self._add_actuator(InertialForceActuator(self._scene, name, frame))
+
+    def add_torque_actuator(self, name: str, frame: Frame) -> TorqueActuator:
+        """A torque in frame axes on the frame's body, from ``torque_in_msg``."""
+        self._check_frame("add_torque_actuator", name, frame)
+        return self._add_actuator(TorqueActuator(self._scene, name, frame))
+
+    def add_force_torque_actuator(self, name: str, frame: Frame) -> ForceTorqueActuator:
+        self._check_frame("add_force_torque_actuator", name, frame)
+        return self._add_actuator(ForceTorqueActuator(self._scene, name, frame))
 
 
 def _ctrl_bounds(acts: list[SingleActuator]) -> tuple[np.ndarray, np.ndarray]:

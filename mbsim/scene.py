@@ -32,7 +32,7 @@ import math
 import os
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +41,7 @@ from mbsim.actuators import (
     ForceTorqueActuator,
     InertialForceActuator,
     LoadTable,
+    SceneActuators,
     SingleActuator,
     TorqueActuator,
     _Actuator,
@@ -51,7 +52,7 @@ from mbsim.backends.base import MultibodyBackend, check_mass_properties
 from mbsim.compiled import scene_kernels as _k
 from mbsim.compiled.layouts import MASS_CHANGED_AFTER, MASS_CHANGED_BEFORE
 from mbsim.dynamic_object import DynamicObject
-from mbsim.errors import ConfigurationError, unknown_name
+from mbsim.errors import ConfigurationError
 from mbsim.generalized_forces import GeneralizedForces
 from mbsim.handles import Body, Equality, Frame, FreeJoint, ScalarJoint, vector
 from mbsim.integrators import Integrator
@@ -98,10 +99,7 @@ def _normalize_quaternions(q: np.ndarray, rot_q: Sequence[int]) -> None:
             q[i : i + 4] *= 1.0 / norm
 
 
-_A = TypeVar("_A", bound=_Actuator)
-
-
-class Scene(DynamicObject):
+class Scene(SceneActuators, DynamicObject):
     """A multibody vehicle propagated by a backend, wired by messages.
 
     Build with :meth:`from_file` or :meth:`from_xml_string`; add to a simulation
@@ -251,22 +249,6 @@ class Scene(DynamicObject):
             self._equalities[eq_id] = Equality(self, eq_id)
         return self._equalities[eq_id]
 
-    def get_single_actuator(self, name: str) -> SingleActuator:
-        act = self._actuators.get(name)
-        if not isinstance(act, SingleActuator):
-            singles = [n for n, a in self._actuators.items() if isinstance(a, SingleActuator)]
-            raise unknown_name("single actuator", name, singles)
-        return act
-
-    def get_actuator(self, name: str) -> _Actuator:
-        if name not in self._actuators:
-            raise unknown_name("actuator", name, list(self._actuators))
-        return self._actuators[name]
-
-    @property
-    def actuators(self) -> list[_Actuator]:
-        return list(self._actuators.values())
-
     def _frame(self, name: str, body_id: int, pos: Any, quat: Any, published: bool = True
                ) -> Frame:
         """The frame called ``name``, created on first use.
@@ -298,48 +280,6 @@ class Scene(DynamicObject):
             # A handle asked for during a run publishes at once, not at the next tick.
             self._rebuild()
             self._kinematics(self.time)
-
-    def _add_actuator(self, act: _A) -> _A:
-        if act.name in self._actuators:
-            raise ConfigurationError(
-                f"an actuator named {act.name!r} exists already in {self.name}")
-        self._actuators[act.name] = act
-        # Added during a run, the scene re-plans before its next evaluation
-        # (_begin_interval), by when its input must be linked: not here.
-        self._dirty = True
-        return act
-
-    def add_joint_single_actuator(self, name: str, joint: ScalarJoint) -> SingleActuator:
-        """A generalized force (N m or N) on a hinge or slide, from ``actuator_in_msg``."""
-        if not isinstance(joint, ScalarJoint) or joint.scene is not self:
-            raise ConfigurationError(f"add_joint_single_actuator({name!r}): pass a ScalarJoint of "
-                                     "this scene (body.get_scalar_joint(name))")
-        return self._add_actuator(SingleActuator(self, name, dof=joint.dof_adr))
-
-    def _check_frame(self, what: str, name: str, frame: Frame) -> None:
-        if not isinstance(frame, Frame) or frame.scene is not self:
-            raise ConfigurationError(f"{what}({name!r}): pass a Frame of this scene "
-                                     "(body.get_site(name), body.get_origin(), "
-                                     "body.get_center_of_mass())")
-
-    def add_force_actuator(self, name: str, frame: Frame) -> ForceActuator:
-        """A force in frame axes at the frame origin, from ``force_in_msg``."""
-        self._check_frame("add_force_actuator", name, frame)
-        return self._add_actuator(ForceActuator(self, name, frame))
-
-    def add_inertial_force_actuator(self, name: str, frame: Frame) -> InertialForceActuator:
-        """A force in inertial (N) components at the frame origin, from ``force_in_msg``."""
-        self._check_frame("add_inertial_force_actuator", name, frame)
-        return self._add_actuator(InertialForceActuator(self, name, frame))
-
-    def add_torque_actuator(self, name: str, frame: Frame) -> TorqueActuator:
-        """A torque in frame axes on the frame's body, from ``torque_in_msg``."""
-        self._check_frame("add_torque_actuator", name, frame)
-        return self._add_actuator(TorqueActuator(self, name, frame))
-
-    def add_force_torque_actuator(self, name: str, frame: Frame) -> ForceTorqueActuator:
-        self._check_frame("add_force_torque_actuator", name, frame)
-        return self._add_actuator(ForceTorqueActuator(self, name, frame))
 
     def input_messages(self) -> Iterator[InMsg]:
         yield from super().input_messages()
