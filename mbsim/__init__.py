@@ -29,6 +29,7 @@ from mbsim.messages import (
     MassPropertiesRateMsg,
     Message,
     MessageGroup,
+    PrescribedJointMotionMsg,
     Recorder,
     ScalarJointStateMsg,
     SingleActuatorMsg,
@@ -47,6 +48,7 @@ InertialForceAtSiteMsgPayload = InertialForceAtSiteMsg.Payload
 TorqueAtSiteMsgPayload = TorqueAtSiteMsg.Payload
 MassPropertiesMsgPayload = MassPropertiesMsg.Payload
 MassPropertiesRateMsgPayload = MassPropertiesRateMsg.Payload
+PrescribedJointMotionMsgPayload = PrescribedJointMotionMsg.Payload
 
 __version__ = "0.1.0"
 
@@ -59,7 +61,7 @@ __all__ = [
     "TorqueAtSiteMsg", "MassPropertiesMsg", "MassPropertiesRateMsg",
     "FrameStateMsgPayload", "ScalarJointStateMsgPayload", "SingleActuatorMsgPayload",
     "ForceAtSiteMsgPayload", "TorqueAtSiteMsgPayload", "MassPropertiesMsgPayload",
-    "MassPropertiesRateMsgPayload",
+    "MassPropertiesRateMsgPayload", "PrescribedJointMotionMsg", "PrescribedJointMotionMsgPayload",
     "MbsimError", "MessageError", "UnlinkedInputError", "NotWrittenError", "VehicleFileError",
     "UnknownNameError", "IntegrationError", "NonFiniteError", "ConfigurationError",
 ]

@@ -19,6 +19,7 @@ from mbsim.messages import (
     JointConstraintForceMsg,
     MassPropertiesMsg,
     MassPropertiesRateMsg,
+    PrescribedJointMotionMsg,
     ScalarJointStateMsg,
 )
 
@@ -70,7 +71,11 @@ class ScalarJoint:
     """A hinge (rad) or slide (m) joint.
 
     ``state_out_msg`` and ``state_dot_out_msg`` (ScalarJointStateMsg) hold the
-    joint coordinate and its rate.
+    joint coordinate and its rate. Linking ``constrained_state_in_msg`` locks
+    the joint at the message's state; linking ``prescribed_motion_in_msg``
+    (PrescribedJointMotionMsg) makes it follow the message's motion. Either
+    way ``constraint_force_out_msg`` publishes the generalized force (N m or N)
+    that holds it (:mod:`mbsim.joint_constraints`).
     """
 
     def __init__(self, scene: Scene, joint_id: int) -> None:
@@ -86,6 +91,9 @@ class ScalarJoint:
         # Linked: the joint is locked at the message's state (the paper's Listing 2).
         self.constrained_state_in_msg = InMsg(ScalarJointStateMsg, self,
                                               "constrained_state_in_msg", optional=True)
+        # Linked: the joint follows the message's motion exactly (mbsim.joint_constraints).
+        self.prescribed_motion_in_msg = InMsg(PrescribedJointMotionMsg, self,
+                                              "prescribed_motion_in_msg", optional=True)
         self.constraint_force_out_msg = JointConstraintForceMsg(
             f"{self.name}.constraint_force_out_msg")
         self.constraint_force_out_msg.write(time=0.0, force=0.0)

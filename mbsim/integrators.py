@@ -261,6 +261,9 @@ class ExplicitRungeKutta(Integrator):
         min_step: Floor of the adaptive step (s); below it the run stops with
             an IntegrationError naming the worst state component.
         lie_correction: See above.
+
+    All arguments are keywords (``RK4(max_step=0.01)``): a fixed-step method
+    given rtol, atol or min_step raises, rather than ignore them.
     """
 
     A: np.ndarray
@@ -278,10 +281,20 @@ class ExplicitRungeKutta(Integrator):
             if value is not None:
                 setattr(cls, name, np.array(value, dtype=float).view(TableauArray))
 
-    def __init__(self, rtol: float | np.ndarray = 1e-6, atol: float | np.ndarray = 1e-9,
-                 max_step: float | None = None, min_step: float = 1e-9,
-                 lie_correction: bool = True) -> None:
+    def __init__(self, *, rtol: float | np.ndarray | None = None,
+                 atol: float | np.ndarray | None = None, max_step: float | None = None,
+                 min_step: float | None = None, lie_correction: bool = True) -> None:
         super().__init__(max_step)
+        given = [k for k, v in (("rtol", rtol), ("atol", atol), ("min_step", min_step))
+                 if v is not None]
+        if given and not self.adaptive:
+            raise ConfigurationError(
+                f"{type(self).__name__} is a fixed-step method: {', '.join(given)} would have "
+                "no effect; give max_step (s), the largest step, or use an adaptive method "
+                "(RKF45, DOP853)")
+        rtol = 1e-6 if rtol is None else rtol
+        atol = 1e-9 if atol is None else atol
+        min_step = 1e-9 if min_step is None else min_step
         for label, tol in (("rtol", rtol), ("atol", atol)):
             arr = np.asarray(tol, dtype=float)
             if not np.all(np.isfinite(arr)) or np.any(arr < 0):

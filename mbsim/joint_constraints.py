@@ -51,24 +51,34 @@ class JointConstraints:
         self._impulse = np.zeros(nv)
 
     @staticmethod
-    def lock_group(locked: list[ScalarJoint]) -> MessageGroup:
-        """The lock values of the ``locked`` joints (their linked constrained_state_in_msg)."""
-        return MessageGroup("state", [j.constrained_state_in_msg for j in locked])
+    def input_groups(locked: list[ScalarJoint], prescribed: list[ScalarJoint]
+                     ) -> dict[str, MessageGroup]:
+        """The kernels' inputs: "lock", the lock values of the ``locked`` joints
+        (their linked constrained_state_in_msg), and "prescribed", every field
+        of the ``prescribed`` joints' linked prescribed_motion_in_msg."""
+        return {"lock": MessageGroup("state", [j.constrained_state_in_msg for j in locked]),
+                "prescribed": MessageGroup("*", [j.prescribed_motion_in_msg
+                                                 for j in prescribed])}
 
-    def bind(self, locked: list[ScalarJoint], slots: KernelSlots, joint_v: np.ndarray) -> None:
-        """The rows for the ``locked`` joints, whose values are ``slots``' group
-        "lock" (:meth:`lock_group`) and whose forces go to its group
-        "constraint_force" (at the scene's published joints, dofs ``joint_v``)."""
+    def bind(self, locked: list[ScalarJoint], prescribed: list[ScalarJoint],
+             slots: KernelSlots, joint_v: np.ndarray) -> None:
+        """The rows for the ``locked`` and ``prescribed`` joints, whose messages
+        are ``slots``' groups of :meth:`input_groups` and whose forces go to its
+        group "constraint_force" (at the scene's published joints, dofs ``joint_v``)."""
         self._slots = slots
         self._lock_q = np.array([j.qpos_adr for j in locked], dtype=np.int64)
         self._lock_v = np.array([j.dof_adr for j in locked], dtype=np.int64)
-        self._lim_free = ~np.isin(self._lim_v, self._lock_v)  # a lock overrides the stops
+        self._presc_q = np.array([j.qpos_adr for j in prescribed], dtype=np.int64)
+        self._presc_v = np.array([j.dof_adr for j in prescribed], dtype=np.int64)
+        # A lock or a prescribed motion overrides the joint's stops.
+        self._lim_free = ~np.isin(self._lim_v, np.concatenate([self._lock_v, self._presc_v]))
         # Stops in contact: +1 on the lower limit, -1 on the upper (see constraint_rows).
         self._contact = np.zeros(len(self._lim_v), dtype=np.int64)
         #: Whether any constraint may act (each evaluation then solves for them).
-        self.active = bool(len(locked) or len(self._lim_v))
-        n = len(locked) + len(self._lim_v)
-        self.rows = ConstraintRows(self._lock_v, self._lim_v, self._contact)
+        self.active = bool(len(locked) or len(prescribed) or len(self._lim_v))
+        n = len(locked) + len(prescribed) + len(self._lim_v)
+        self.rows = ConstraintRows(self._lock_v, self._presc_v, slots.starts["prescribed"],
+                                   self._lim_v, self._contact)
         self.buffers = ConstraintBuffers(np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n),
                                          np.zeros((n, self._nv)))
         self.solve_tail = SolveTail(self.force, slots.array, joint_v,
@@ -95,7 +105,7 @@ class JointConstraints:
         or with ``force`` (nv,) into that alone (a tick's diagnostic, which must
         not rewrite the evaluations' messages)."""
         buffers = self.buffers
-        n = _k.constraint_rows(*self.rows, *buffers)
+        n = _k.constraint_rows(*self.rows, self._slots.array, *buffers)
         minv = backend.solve_mass_matrix(buffers.unit[:n]) if n else buffers.unit
         tail = (self.solve_tail if force is None
                 else SolveTail(force, force, _NO_INDEX, _NO_INDEX, _NO_INDEX))
@@ -111,9 +121,11 @@ class JointConstraints:
         exactly (:meth:`apply`); here, between steps, what the integration left
         over is removed: a joint past (or within 1e-12 of) its stop is put on
         the limit and marked in contact for the next step, a locked joint's
-        position error e becomes e exp(-w h) (w = ``frequency``, 1/s), and one
-        impulse zeroes the constrained joints' rates: an inelastic impact for a joint moving into
-        its stop, a latch for a joint locked while moving; a stop that would
+        position error e becomes e exp(-w h) (w = ``frequency``, 1/s), so does a
+        prescribed joint's error from its motion at ``t`` (s), and one impulse
+        sets the constrained joints' rates (zero; a prescribed joint's rate at
+        ``t``): an inelastic impact for a joint moving into its stop, a latch
+        for a joint locked while moving; a stop that would
         have to pull lets its joint go. The impulse changes the other joints'
         rates by M^-1 E^T lambda, so momentum goes where the tree sends it.
         ``set_state(q, v)`` puts the end state into ``backend``.
@@ -124,7 +136,9 @@ class JointConstraints:
         buffers = self.buffers
         decay = math.exp(-float(frequency) * h)
         n = _k.step_projection(q, v, slots.array, self._lock_q, self._lock_v,
-                               slots.starts["lock"], decay, self._lim_q, self._lim_v,
+                               slots.starts["lock"], self._presc_q, self._presc_v,
+                               slots.starts["prescribed"], slots.times["prescribed"], t,
+                               decay, self._lim_q, self._lim_v,
                                self._lim_lo, self._lim_hi, self._lim_free, self._contact,
                                *buffers)
         if not n:

@@ -52,6 +52,7 @@ __all__ = [
     "Message",
     "MessageGroup",
     "Payload",
+    "PrescribedJointMotionMsg",
     "Recorder",
     "ScalarJointStateMsg",
     "SingleActuatorMsg",
@@ -558,6 +559,20 @@ class ScalarJointStateMsg(Message):
     """A scalar joint coordinate (hinge angle in rad, slide position in m) or its rate."""
 
     fields = (Field("state", (), "rad | m (rad/s | m/s for rates)", "", "joint coordinate"),)
+
+
+class PrescribedJointMotionMsg(Message):
+    """The motion a prescribed joint follows (a joint's ``prescribed_motion_in_msg``).
+
+    The motion at the write time; until the next write it continues at the
+    constant acceleration ``state_ddot`` (:mod:`mbsim.joint_constraints`).
+    """
+
+    fields = (
+        Field("state", (), "rad | m", "", "joint coordinate"),
+        Field("state_dot", (), "rad/s | m/s", "", "joint rate"),
+        Field("state_ddot", (), "rad/s^2 | m/s^2", "", "joint acceleration"),
+    )
 
 
 class SingleActuatorMsg(Message):

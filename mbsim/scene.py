@@ -345,14 +345,22 @@ class Scene(SceneActuators, DynamicObject):
         joints = list(self._joints.values())
         self._plan_publishing(frames, joints)
         loads = self._load_table = LoadTable(list(self._actuators.values()))
-        # Joint locks: the joints whose constrained_state_in_msg is linked.
+        # Joint locks and prescribed joints: those whose constrained_state_in_msg
+        # or prescribed_motion_in_msg is linked.
         locked = [j for j in joints if j.constrained_state_in_msg.is_linked()]
+        prescribed = [j for j in joints if j.prescribed_motion_in_msg.is_linked()]
+        both = [j.name for j in locked if j in prescribed]
+        if both:
+            raise ConfigurationError(
+                f"joint(s) {', '.join(both)}: both constrained_state_in_msg and "
+                "prescribed_motion_in_msg are linked; a joint is either locked or "
+                "prescribed: unsubscribe one")
         self._load_slots = KernelSlots(
-            {**loads.input_groups(), "lock": JointConstraints.lock_group(locked)},
+            {**loads.input_groups(), **JointConstraints.input_groups(locked, prescribed)},
             {"constraint_force": MessageGroup("force", [j.constraint_force_out_msg
                                                         for j in joints])})
         loads.bind(self._load_slots, len(frames), self.nv)
-        self._constraints.bind(locked, self._load_slots, self._joint_v)
+        self._constraints.bind(locked, prescribed, self._load_slots, self._joint_v)
         self._mass_inputs.bind(list(self._bodies.values()), self._initialized,
                                self.register_state)
         self._plan_version = wiring_version()

@@ -221,3 +221,135 @@ def test_locks_do_not_limit_the_step():
     run(scene, 2000.0, 100.0)
     assert scene.integrator.n_evaluations == 6 * 20
     assert np.max(np.abs(scene.q[7:] - 1.0)) < 1e-12
+
+
+# -- prescribed joint motion -----------------------------------------------------------
+
+HUB_ROTOR = """<mujoco><worldbody><body name="hub"><freejoint/>
+  <geom type="box" size="1 0.8 0.6" mass="400"/>
+  <body name="rotor"><joint name="spin" type="hinge" axis="0 0 1"/>
+    <geom type="cylinder" size="0.3 0.05" mass="20"/></body>
+</body></worldbody></mujoco>"""
+
+
+def prescribed_run(xml, body, joint, profile, backend, until, period, integrator=None,
+                   in_dynamics_task=True):
+    """``joint`` of ``body`` prescribed by ``profile``; recorders of the joint state and
+    rate, its constraint force and the hub's state, at every tick."""
+    from mbsim.fsw import JointMotionProfile
+
+    scene = Scene.from_xml_string(xml, backend=backend, integrator=integrator or RK4())
+    hinge = scene.get_body(body).get_scalar_joint(joint)
+    motion = JointMotionProfile(profile, name="motion")
+    hinge.prescribed_motion_in_msg.subscribe_to(motion.motion_out_msg)
+    sim = Simulation(progress=False)
+    sim.add_task("dynamics", period)
+    sim.add_model_to_task("dynamics", scene)
+    if in_dynamics_task:
+        scene.add_model_to_dynamics_task(motion)
+    else:
+        sim.add_model_to_task("dynamics", motion, priority=10)
+    hub = scene.get_body("hub").get_center_of_mass()
+    recs = {"q": hinge.state_out_msg.recorder(), "v": hinge.state_dot_out_msg.recorder(),
+            "force": hinge.constraint_force_out_msg.recorder(), "hub": hub.state_out_msg.recorder()}
+    for rec in recs.values():
+        sim.add_model_to_task("dynamics", rec, priority=-10)
+    sim.run(until)
+    return scene, sim, recs
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_prescribed_rotor_follows_its_profile_and_the_hub_reacts(backend):
+    """A rotor on the hub's principal axis, spun up along a cubic profile: the
+    joint follows it to round-off (RK4 integrates a cubic position exactly), and
+    with no external torque the angular momentum about the axis stays zero, so
+    the hub turns at -I_w theta_dot / (I_h + I_w) and the joint torque that
+    drives the rotor is I_w I_h / (I_h + I_w) theta_ddot."""
+    from mbsim.fsw import CubicProfile
+
+    profile = CubicProfile(0.0, 3.0, duration=8.0, t_start=1.0)
+    scene, _, recs = prescribed_run(HUB_ROTOR, "rotor", "spin", profile, backend, 10.0, 0.05)
+    t = recs["q"].times
+    np.testing.assert_allclose(recs["q"].state, profile.position(t), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(recs["v"].state, profile.velocity(t), rtol=0, atol=1e-10)
+    I_w = 20.0 * 0.3**2 / 2                        # solid cylinder about its axis
+    I_h = 400.0 * (2.0**2 + 1.6**2) / 12                # the box about the same axis
+    omega_hub = np.array([s[2] for s in recs["hub"].omega_BN_B])
+    np.testing.assert_allclose(omega_hub, -I_w * profile.velocity(t) / (I_h + I_w),
+                               rtol=0, atol=1e-12)
+    tau = I_w * I_h / (I_h + I_w) * profile.acceleration(t)
+    # At a switch time the torque jumps; a tick there holds the segment's end (left) value.
+    inside = ~np.isin(t, profile.switch_times)
+    np.testing.assert_allclose(recs["force"].force[inside], tau[inside], rtol=0, atol=1e-10)
+    assert np.max(np.abs(tau)) > 0.05  # the check is not trivially met
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_prescribed_panel_conserves_the_angular_momentum(backend):
+    """A panel off the hub's centre swung along a trapezoidal profile (through
+    its stops' range: a prescribed joint overrides its stops): the system's
+    angular momentum about its CoM stays zero to round-off."""
+    from mbsim.fsw import TrapezoidalProfile
+
+    profile = TrapezoidalProfile(0.0, np.radians(60.0), v_max=0.2, a_max=0.1, t_start=0.5)
+    # (RK4 conserves momentum to its truncation error: ~1e-12 relative at 0.01 s steps.)
+    scene, sim, recs = prescribed_run(HUB_PANEL, "panel", "hinge", profile, backend, 4.0, 0.05,
+                                      integrator=RK4(max_step=0.01))
+    bodies = [scene.get_body("hub"), scene.get_body("panel")]
+    H, T = momentum_and_energy(scene, bodies)  # while coasting, beyond the stop at 20 deg
+    sim.run(9.0)  # through the deceleration, to rest at 60 deg
+    t = recs["q"].times
+    np.testing.assert_allclose(recs["q"].state, profile.position(t), rtol=0, atol=1e-10)
+    assert T > 0.05  # the vehicle moves
+    # Relative to the panel's momentum about its hinge, sqrt(2 T J), J = m L^2 / 3 = 13 kg m^2.
+    assert np.linalg.norm(H) < 1e-10 * np.sqrt(2 * T * 13.0)
+    assert np.linalg.norm(momentum_and_energy(scene, bodies)[0]) < 1e-10 * np.sqrt(2 * T * 13.0)
+
+
+def test_prescribed_motion_backends_agree():
+    from mbsim.fsw import CubicProfile
+
+    profile = CubicProfile(0.2, -0.4, duration=3.0)
+    finals = []
+    for backend in BACKENDS:
+        scene, _, recs = prescribed_run(HUB_PANEL, "panel", "hinge", profile, backend, 4.0, 0.1)
+        finals.append(np.concatenate([scene.q, scene.v, recs["force"].force]))
+    np.testing.assert_allclose(finals[0], finals[1], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_prescribed_motion_message_continues_at_constant_acceleration(backend):
+    """A message written once (at t = 0: 0.2 rad, 0.1 rad/s, 0.05 rad/s^2) is a
+    motion continued at its acceleration: a rotor started on it follows
+    0.2 + 0.1 t + 0.025 t^2 to round-off, driven by the constant torque of the
+    closed form (see the rotor test above)."""
+    from mbsim import PrescribedJointMotionMsg
+
+    scene = Scene.from_xml_string(HUB_ROTOR, backend=backend, integrator=RK4())
+    spin = scene.get_body("rotor").get_scalar_joint("spin")
+    spin.set_position(0.2)
+    spin.set_velocity(0.1)
+    spin.prescribed_motion_in_msg.subscribe_to(
+        constant(PrescribedJointMotionMsg, state=0.2, state_dot=0.1, state_ddot=0.05))
+    recs = [spin.state_out_msg.recorder(), spin.constraint_force_out_msg.recorder()]
+    run(scene, 5.0, 0.1, recs)
+    t = recs[0].times
+    np.testing.assert_allclose(recs[0].state, 0.2 + 0.1 * t + 0.025 * t**2, rtol=0, atol=1e-12)
+    I_w, I_h = 0.9, 400.0 * (2.0**2 + 1.6**2) / 12
+    np.testing.assert_allclose(recs[1].force[1:], I_w * I_h / (I_h + I_w) * 0.05, rtol=1e-12)
+
+
+def test_a_joint_cannot_be_both_locked_and_prescribed():
+    from mbsim.errors import ConfigurationError
+    from mbsim.fsw import CubicProfile, JointMotionProfile
+
+    scene = Scene.from_xml_string(HUB_ROTOR)
+    spin = scene.get_body("rotor").get_scalar_joint("spin")
+    spin.constrained_state_in_msg.subscribe_to(constant(ScalarJointStateMsg, state=0.0))
+    spin.prescribed_motion_in_msg.subscribe_to(
+        JointMotionProfile(CubicProfile(0, 1, 1)).motion_out_msg)
+    sim = Simulation(progress=False)
+    sim.add_task("dynamics", 0.1)
+    sim.add_model_to_task("dynamics", scene)
+    with pytest.raises(ConfigurationError, match="spin.*locked or prescribed"):
+        sim.run(0.1)

@@ -154,6 +154,15 @@ def test_bad_tolerances_are_rejected():
         RK4(max_step=0.0)
 
 
+def test_a_fixed_step_method_refuses_what_it_would_ignore():
+    """RK4(0.01) once set rtol (ignored by a fixed-step method), not the step."""
+    with pytest.raises(TypeError):
+        RK4(0.01)
+    with pytest.raises(ConfigurationError, match="RK4 is a fixed-step method: rtol, min_step"):
+        RK4(rtol=1e-3, min_step=1e-3)
+    assert RK4(max_step=0.01).max_step == 0.01
+
+
 def test_inconsistent_manifold_names_the_indices():
     with pytest.raises(ConfigurationError, match=r"0\.\.6 exactly once \(missing \[6\], "
                                                  r"repeated \[2\]\)"):

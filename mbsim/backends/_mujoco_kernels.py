@@ -302,8 +302,9 @@ def _dynamics_part(program: tuple, loads: tuple, dyn: tuple, cons: tuple, mass: 
     m, d, qacc = dyn[0], dyn[1], dyn[8]
     active, rows, bufs, minv, tail = cons
     if active:
-        n = constraint_rows(rows.lock_v, rows.lim_v, rows.contact, bufs.dofs, bufs.target,
-                            bufs.sign, bufs.unit)
+        n = constraint_rows(rows.lock_v, rows.presc_v, rows.presc_starts, rows.lim_v,
+                            rows.contact, tail.arena, bufs.dofs, bufs.target, bufs.sign,
+                            bufs.unit)
         if n:
             _solve(m, d, minv.ctypes, bufs.unit.ctypes, n)
         # (n = 0 zeroes the constraint forces; minv is not read then.)

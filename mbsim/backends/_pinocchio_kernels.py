@@ -285,11 +285,12 @@ def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float, out: np.ndarray) -
     and :func:`finish`."""
     qacc, quat, fq, fl, oxv, v, ydot = b.post
     accelerations(ddq, qacc, quat, fq, fl, oxv)
-    active, rows, bufs, _, _, _ = b.cons
+    active, rows, bufs, _, _, tail = b.cons
     n = 0
     if active:
-        n = constraint_rows(rows.lock_v, rows.lim_v, rows.contact, bufs.dofs, bufs.target,
-                            bufs.sign, bufs.unit)
+        n = constraint_rows(rows.lock_v, rows.presc_v, rows.presc_starts, rows.lim_v,
+                            rows.contact, tail.arena, bufs.dofs, bufs.target, bufs.sign,
+                            bufs.unit)
     if n:
         return n, 0.0
     return 0, finish(b, bufs.unit, 0, t, out)  # (M^-1 is not read without rows)

@@ -44,6 +44,10 @@ arena offset of its first element, a message's write time by its slot start):
   (:func:`trapezoid_value`).
 * ``OP_CUBIC``: ``I = [derivative, out, time]``, ``F = [initial, final,
   t_start, duration]`` (:func:`cubic_value`).
+* ``OP_JOINT_MOTION``: ``I = [profile opcode (OP_TRAPEZOID or OP_CUBIC), out,
+  time, piece]``, ``F`` that profile's: its position, rate and acceleration
+  into ``arena[out:out+3]`` (a PrescribedJointMotionMsg), on the piece that
+  contains ``arena[piece]`` (s; NaN: the update time).
 * ``OP_JOINT_PID``: ``I = [desired, desired_dot, measured, measured_dot, u,
   time, integral address, rate address, previous address]``; continuous
   (previous address 0): the integral and its rate are the dynamic object's
@@ -59,6 +63,7 @@ arena offset of its first element, a message's write time by its slot start):
 from __future__ import annotations
 
 import ctypes
+import math
 
 import numba
 import numpy as np
@@ -70,8 +75,8 @@ from mbsim.compiled.scene_kernels import add_mrp3, point_mass_forces, zonal_forc
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR",
            "OP_MRP_FEEDBACK", "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC",
-           "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "run_program", "trapezoid_value", "cubic_value",
-           "profile_values"]
+           "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "OP_JOINT_MOTION", "run_program",
+           "trapezoid_value", "cubic_value", "profile_value", "profile_values"]
 
 OP_NOTHING = 0  # a model whose update does nothing (a dynamic object: it propagates instead)
 OP_SET_COPY = 1
@@ -84,6 +89,7 @@ OP_TRAPEZOID = 7
 OP_CUBIC = 8
 OP_JOINT_PID = 9
 OP_ZONAL_GRAVITY = 10
+OP_JOINT_MOTION = 11
 
 @jit
 def _set_copy(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
@@ -288,21 +294,24 @@ def _record(I: np.ndarray, arena: np.ndarray, t: float) -> None:
 
 
 @jit
-def trapezoid_value(F: np.ndarray, derivative: int, t: float) -> float:
-    """A trapezoidal profile's position (0), rate (1) or acceleration (2) at ``t`` (s);
-    ``F`` as ``OP_TRAPEZOID`` lays it out (``mbsim.fsw.profiles.TrapezoidalProfile``)."""
+def trapezoid_value(F: np.ndarray, derivative: int, t: float, t_piece: float) -> float:
+    """A trapezoidal profile's position (0), rate (1) or acceleration (2) at ``t``
+    (s) on the piece (rest before, acceleration, coast, deceleration, rest after)
+    that contains ``t_piece`` (s; ``t`` itself, except within a segment between
+    switch times, ``mbsim.model.Model`` item 7); ``F`` as ``OP_TRAPEZOID`` lays
+    it out (``mbsim.fsw.profiles.TrapezoidalProfile``)."""
     initial, final, s, a, t_start, t_end, t1, t2, d_accel, v_peak = (
         F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7], F[8], F[9])
-    if t < t_start or t >= t_end:
+    if t_piece < t_start or t_piece >= t_end:
         if derivative:
             return 0.0
-        return initial if t < t_start else final
-    if t < t1:
+        return initial if t_piece < t_start else final
+    if t_piece < t1:
         tau = t - t_start
         if derivative == 0:
             return initial + s * 0.5 * a * tau * tau
         return s * a * tau if derivative == 1 else s * a
-    if t < t2:
+    if t_piece < t2:
         if derivative == 0:
             return initial + s * (d_accel + v_peak * (t - t1))
         return s * v_peak if derivative == 1 else 0.0
@@ -314,14 +323,16 @@ def trapezoid_value(F: np.ndarray, derivative: int, t: float) -> float:
 
 
 @jit
-def cubic_value(F: np.ndarray, derivative: int, t: float) -> float:
-    """A cubic profile's position (0), rate (1) or acceleration (2) at ``t`` (s);
-    ``F`` as ``OP_CUBIC`` lays it out (``mbsim.fsw.profiles.CubicProfile``)."""
+def cubic_value(F: np.ndarray, derivative: int, t: float, t_piece: float) -> float:
+    """A cubic profile's position (0), rate (1) or acceleration (2) at ``t`` (s)
+    on the piece (rest before, the cubic, rest after) that contains ``t_piece``
+    (s, as in :func:`trapezoid_value`); ``F`` as ``OP_CUBIC`` lays it out
+    (``mbsim.fsw.profiles.CubicProfile``)."""
     initial, final, t_start, T = F[0], F[1], F[2], F[3]
-    if t < t_start or t >= t_start + T:
+    if t_piece < t_start or t_piece >= t_start + T:
         if derivative:
             return 0.0
-        return initial if t < t_start else final
+        return initial if t_piece < t_start else final
     d = final - initial
     s = (t - t_start) / T
     if derivative == 0:
@@ -332,15 +343,20 @@ def cubic_value(F: np.ndarray, derivative: int, t: float) -> float:
 
 
 @jit
+def profile_value(op: int, F: np.ndarray, derivative: int, t: float, t_piece: float) -> float:
+    """The profile of opcode ``op`` (``OP_TRAPEZOID``, ``OP_CUBIC``) at ``t`` (s),
+    on its piece that contains ``t_piece`` (s)."""
+    if op == OP_TRAPEZOID:
+        return trapezoid_value(F, derivative, t, t_piece)
+    return cubic_value(F, derivative, t, t_piece)
+
+
+@jit
 def profile_values(op: int, F: np.ndarray, derivative: int, times: np.ndarray,
                    out: np.ndarray) -> None:
-    """``out[i]`` = the profile of opcode ``op`` (``OP_TRAPEZOID``, ``OP_CUBIC``) at
-    ``times[i]`` (s): the scalar evaluation, element by element."""
+    """``out[i]`` = :func:`profile_value` at ``times[i]`` (s), element by element."""
     for i in range(times.size):
-        if op == OP_TRAPEZOID:
-            out[i] = trapezoid_value(F, derivative, times[i])
-        else:
-            out[i] = cubic_value(F, derivative, times[i])
+        out[i] = profile_value(op, F, derivative, times[i], times[i])
 
 
 @jit
@@ -385,14 +401,21 @@ def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start:
         elif op == OP_RECORD:
             _record(I, arena, t)
         elif op == OP_TRAPEZOID:
-            arena[I[1]] = trapezoid_value(F, I[0], t)
+            arena[I[1]] = trapezoid_value(F, I[0], t, t)
             arena[I[2]] = t
         elif op == OP_CUBIC:
-            arena[I[1]] = cubic_value(F, I[0], t)
+            arena[I[1]] = cubic_value(F, I[0], t, t)
             arena[I[2]] = t
         elif op == OP_JOINT_PID:
             _joint_pid(I, F, arena, t)
         elif op == OP_ZONAL_GRAVITY:
             _zonal_gravity(I, F, arena, t)
+        elif op == OP_JOINT_MOTION:
+            t_piece = arena[I[3]]
+            if math.isnan(t_piece):
+                t_piece = t
+            for d in range(3):
+                arena[I[1] + d] = profile_value(I[0], F, d, t, t_piece)
+            arena[I[2]] = t
         elif op != OP_NOTHING:
             raise ValueError("mbsim: unknown model kernel opcode (stale compiled code?)")

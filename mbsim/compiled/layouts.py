@@ -103,6 +103,8 @@ class ConstraintRows(NamedTuple):
     """``constraint_rows``' inputs (see :class:`mbsim.joint_constraints.JointConstraints`)."""
 
     lock_v: np.ndarray
+    presc_v: np.ndarray
+    presc_starts: np.ndarray
     lim_v: np.ndarray
     contact: np.ndarray
 

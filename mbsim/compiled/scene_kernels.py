@@ -255,31 +255,46 @@ def assemble_loads(arena: np.ndarray, q: np.ndarray, v: np.ndarray,
 # -- scene: joint locks and stops ------------------------------------------------------
 
 @jit
-def constraint_rows(lock_v: np.ndarray, lim_v: np.ndarray, contact: np.ndarray,
+def prescribed_at(state: float, state_dot: float, state_ddot: float, dt: float
+                  ) -> tuple[float, float]:
+    """A prescribed joint's position and rate ``dt`` (s) after its message's
+    write time: the message's motion continued at its constant acceleration
+    (exact for a message written at the time it is used, ``dt`` = 0)."""
+    return (state + dt * (state_dot + 0.5 * dt * state_ddot), state_dot + dt * state_ddot)
+
+
+@jit
+def constraint_rows(lock_v: np.ndarray, presc_v: np.ndarray, presc_starts: np.ndarray,
+                    lim_v: np.ndarray, contact: np.ndarray, arena: np.ndarray,
                     dofs: np.ndarray, target: np.ndarray, sign: np.ndarray,
                     unit: np.ndarray) -> int:
     """The constraint rows of a derivative evaluation; returns their number n.
 
-    Every lock (dofs ``lock_v`` (l,)) and every stop in contact (``contact``
-    (s,): +1 on its lower limit, -1 on its upper one, 0 off; decided at the
-    start of the step, see :func:`step_projection`, so that round-off in the
-    stage states cannot switch a stop off and on within a step). Each row
-    holds its joint's rate: ``dofs[i]``, ``target[i]`` = 0 (acceleration),
-    ``sign[i]`` (0: bilateral, +1: a lower stop that may only push up, -1: an
-    upper one) and ``unit[i]`` (nv,) = e_dof, the right-hand side of the M^-1
-    rows. Position and rate errors are corrected between steps, so the
-    constraints add no stiffness to the ODE.
+    Every lock (dofs ``lock_v`` (l,)), every prescribed joint (dofs
+    ``presc_v`` (p,), its PrescribedJointMotionMsg at ``arena[presc_starts]``)
+    and every stop in contact (``contact`` (s,): +1 on its lower limit, -1 on
+    its upper one, 0 off; decided at the start of the step, see
+    :func:`step_projection`, so that round-off in the stage states cannot
+    switch a stop off and on within a step). Each row sets its joint's
+    acceleration: ``dofs[i]``, ``target[i]`` (0 for locks and stops, the
+    message's ``state_ddot`` for a prescribed joint), ``sign[i]`` (0:
+    bilateral, +1: a lower stop that may only push up, -1: an upper one) and
+    ``unit[i]`` (nv,) = e_dof, the right-hand side of the M^-1 rows. Position
+    and rate errors are corrected between steps, so the constraints add no
+    stiffness to the ODE.
     """
     n = 0
     for i in range(lock_v.size):
-        dofs[n], sign[n] = lock_v[i], 0.0
+        dofs[n], sign[n], target[n] = lock_v[i], 0.0, 0.0
+        n += 1
+    for i in range(presc_v.size):
+        dofs[n], sign[n], target[n] = presc_v[i], 0.0, arena[presc_starts[i] + 2]
         n += 1
     for i in range(lim_v.size):
         if contact[i] != 0:
-            dofs[n], sign[n] = lim_v[i], float(contact[i])
+            dofs[n], sign[n], target[n] = lim_v[i], float(contact[i]), 0.0
             n += 1
     for i in range(n):
-        target[i] = 0.0
         unit[i, :] = 0.0
         unit[i, dofs[i]] = 1.0
     return n
@@ -287,28 +302,41 @@ def constraint_rows(lock_v: np.ndarray, lim_v: np.ndarray, contact: np.ndarray,
 
 @jit
 def step_projection(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.ndarray,
-                    lock_v: np.ndarray, lock_starts: np.ndarray, decay: float,
-                    lim_q: np.ndarray, lim_v: np.ndarray, lim_lo: np.ndarray,
-                    lim_hi: np.ndarray, lim_free: np.ndarray, contact: np.ndarray,
-                    dofs: np.ndarray, target: np.ndarray, sign: np.ndarray,
-                    unit: np.ndarray) -> int:
-    """Rows of the velocity correction at the end of an accepted step; returns n.
+                    lock_v: np.ndarray, lock_starts: np.ndarray, presc_q: np.ndarray,
+                    presc_v: np.ndarray, presc_starts: np.ndarray, presc_times: np.ndarray,
+                    t: float, decay: float, lim_q: np.ndarray, lim_v: np.ndarray,
+                    lim_lo: np.ndarray, lim_hi: np.ndarray, lim_free: np.ndarray,
+                    contact: np.ndarray, dofs: np.ndarray, target: np.ndarray,
+                    sign: np.ndarray, unit: np.ndarray) -> int:
+    """Rows of the velocity correction at the end (time ``t``, s) of an accepted step; returns n.
 
     Locks (``lock_*`` (l,)): joint q at ``lock_q`` held at the message value at
     ``lock_starts``; its position error is multiplied by ``decay`` (in place,
     exp(-w h): unconditionally stable whatever the next step), and its row's
-    target rate is 0. Stops: a joint past its range, or within ``STOP_BAND`` of
-    it, is put on the limit (``q`` in place), marked in ``contact`` (s,) (+1
-    lower, -1 upper, 0 off: the stops the next step holds) and gets a row
-    with target rate 0, unilateral: the solve drops the rows of joints moving
-    away from their stop (stopping them would need a pull). If there is no
-    lock and no stop moving into its limit, n = 0: nothing to correct.
+    target rate is 0. Prescribed joints (``presc_*`` (p,)): the same toward
+    the motion of their message (``state``, ``state_dot``, ``state_ddot`` at
+    ``presc_starts``, written at ``arena[presc_times]``) continued to ``t`` at
+    constant acceleration (:func:`prescribed_at`), the row's target rate the
+    motion's rate at ``t``. Stops: a joint past its range, or within
+    ``STOP_BAND`` of it, is put on the limit (``q`` in place), marked in
+    ``contact`` (s,) (+1 lower, -1 upper, 0 off: the stops the next step
+    holds) and gets a row with target rate 0, unilateral: the solve drops the
+    rows of joints moving away from their stop (stopping them would need a
+    pull). If there is no lock, no prescribed joint and no stop moving into
+    its limit, n = 0: nothing to correct.
     """
     n, moving_in = 0, False
     for i in range(lock_q.size):
         j, held = lock_q[i], arena[lock_starts[i]]
         q[j] = held + (q[j] - held) * decay
         dofs[n], sign[n], target[n] = lock_v[i], 0.0, 0.0
+        n += 1
+    for i in range(presc_q.size):
+        j, s = presc_q[i], presc_starts[i]
+        held, rate = prescribed_at(arena[s], arena[s + 1], arena[s + 2],
+                                   t - arena[presc_times[i]])
+        q[j] = held + (q[j] - held) * decay
+        dofs[n], sign[n], target[n] = presc_v[i], 0.0, rate
         n += 1
     for i in range(lim_q.size):
         contact[i] = 0
@@ -327,7 +355,7 @@ def step_projection(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.
             dofs[n], sign[n], target[n] = d, 1.0, 0.0
             moving_in = moving_in or v[d] < 0.0
             n += 1
-    if lock_q.size == 0 and not moving_in:
+    if lock_q.size == 0 and presc_q.size == 0 and not moving_in:
         return 0
     for i in range(n):
         unit[i, :] = 0.0

@@ -49,6 +49,7 @@ from mbsim.fsw.messages import (
 from mbsim.fsw.navigation import SimpleNav
 from mbsim.fsw.profiles import (
     CubicProfile,
+    JointMotionProfile,
     Profile,
     ProfileInterpolator,
     TableInterpolator,
@@ -71,6 +72,7 @@ __all__ = [
     "Profile",
     "TrapezoidalProfile",
     "CubicProfile",
+    "JointMotionProfile",
     "ProfileInterpolator",
     "generate_profiles",
     "TableInterpolator",

@@ -21,22 +21,24 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mbsim.arena import ArenaSlot
 from mbsim.compiled.interpreter import (
     OP_CUBIC,
+    OP_JOINT_MOTION,
     OP_TRAPEZOID,
-    cubic_value,
+    profile_value,
     profile_values,
-    trapezoid_value,
 )
 from mbsim.compiled.planner import CompiledUpdate, PythonOnly
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import ArrayMsg
-from mbsim.messages import Message, ScalarJointStateMsg
-from mbsim.model import Model
+from mbsim.messages import Message, PrescribedJointMotionMsg, ScalarJointStateMsg
+from mbsim.model import SWITCH_TIME_TOLERANCE, Model
 
 __all__ = [
     "CubicProfile",
+    "JointMotionProfile",
     "Profile",
     "ProfileInterpolator",
     "TableInterpolator",
@@ -83,9 +85,20 @@ class Profile(ABC):
         """Second derivative at ``t`` (s); unit of ``initial`` per second squared."""
         return self.evaluate(t, 2)
 
+    @property
+    def switch_times(self) -> tuple[float, ...]:
+        """Times (s) at which the acceleration jumps; none for a user's subclass
+        unless it lists them and evaluates on pieces (:meth:`_on_piece`)."""
+        return ()
+
     @abstractmethod
     def _scalar(self, t: float, derivative: int) -> float:
         """The evaluation for one time (the per-substep path: no numpy)."""
+
+    def _on_piece(self, t: float, derivative: int, t_piece: float) -> float:
+        """The evaluation at ``t`` (s) of the piece between switch times that
+        contains ``t_piece`` (s): what a segment's end sees (Model item 7)."""
+        return self._scalar(t, derivative)
 
     @abstractmethod
     def _array(self, t: np.ndarray, derivative: int) -> np.ndarray:
@@ -104,8 +117,10 @@ class _KernelProfile(Profile):
     _params: np.ndarray
 
     def _scalar(self, t: float, derivative: int) -> float:
-        value = trapezoid_value if self._op == OP_TRAPEZOID else cubic_value
-        return value(self._params, derivative, t)
+        return profile_value(self._op, self._params, derivative, t, t)
+
+    def _on_piece(self, t: float, derivative: int, t_piece: float) -> float:
+        return profile_value(self._op, self._params, derivative, t, t_piece)
 
     def _array(self, t: np.ndarray, derivative: int) -> np.ndarray:
         times = np.ascontiguousarray(t, dtype=float)
@@ -166,6 +181,11 @@ class TrapezoidalProfile(_KernelProfile):
         self._params = np.array([self.initial, self.final, self._sign, self.a_max, self.t_start,
                                  self.t_end, self._t1, self._t2, self._d_accel, self.v_peak])
 
+    @property
+    def switch_times(self) -> tuple[float, ...]:
+        """The start, the ends of acceleration and coast, and the end (s)."""
+        return tuple(sorted({self.t_start, self._t1, self._t2, self.t_end}))
+
 
 class CubicProfile(_KernelProfile):
     r"""Cubic polynomial from rest to rest over ``duration`` (s).
@@ -189,6 +209,22 @@ class CubicProfile(_KernelProfile):
         self.t_start = _checks.scalar(owner, "t_start", t_start)
         self._op = OP_CUBIC
         self._params = np.array([self.initial, self.final, self.t_start, self.duration])
+
+    @property
+    def switch_times(self) -> tuple[float, ...]:
+        """The start and the end (s), where the acceleration jumps."""
+        return (self.t_start, self.t_end)
+
+
+def _library_kernel(profile: Profile) -> tuple[int, np.ndarray] | PythonOnly:
+    """Opcode and parameters of a library profile's kernel; a user's Profile
+    subclass has none (its model then runs in Python, saying why)."""
+    # (Both are _KernelProfile: isinstance only tells the type checker so.)
+    if (type(profile) not in (TrapezoidalProfile, CubicProfile)
+            or not isinstance(profile, _KernelProfile)):
+        return PythonOnly(f"its profile is a {type(profile).__name__}; only "
+                          "TrapezoidalProfile and CubicProfile have kernels")
+    return profile._kernel()
 
 
 class ProfileInterpolator(Model):
@@ -224,16 +260,79 @@ class ProfileInterpolator(Model):
 
     def compiled_update(self) -> CompiledUpdate | PythonOnly:
         """The library's profiles; a user's Profile subclass runs in Python."""
-        profile = self.profile
-        # (Both are _KernelProfile: isinstance only tells the type checker so.)
-        if (type(profile) not in (TrapezoidalProfile, CubicProfile)
-                or not isinstance(profile, _KernelProfile)):
-            return PythonOnly(f"its profile is a {type(profile).__name__}; only "
-                              "TrapezoidalProfile and CubicProfile have kernels")
-        op, params = profile._kernel()
+        kernel = _library_kernel(self.profile)
+        if isinstance(kernel, PythonOnly):
+            return kernel
+        op, params = kernel
         out = self.interpolated_out_msg
         cu = CompiledUpdate(op, self).int(self.derivative)
         return cu.field(out, "state").stamp(out).floats(params)
+
+
+class JointMotionProfile(Model):
+    """Publishes a profile's position, rate and acceleration: the motion of a
+    prescribed joint (link ``motion_out_msg`` to the joint's
+    ``prescribed_motion_in_msg``).
+
+    Run it in the scene's dynamics task (``scene.add_model_to_dynamics_task``):
+    the message is then written at every evaluation, the profile's switch
+    times (where its acceleration jumps) end integration segments
+    (:class:`mbsim.model.Model`, item 7), and the joint follows the profile
+    to round-off. In a fixed-rate task the joint follows the profile's motion
+    at each tick continued at constant acceleration until the next.
+
+    Output:
+        motion_out_msg (PrescribedJointMotionMsg): ``state`` (rad or m),
+            ``state_dot`` (per second) and ``state_ddot`` (per second squared)
+            of the profile at the update time. Also written at reset.
+    """
+
+    def __init__(self, profile: Profile, name: str | None = None) -> None:
+        super().__init__(name)
+        if not isinstance(profile, Profile):
+            raise ConfigurationError(
+                f"{self.name}: profile must be a Profile, got {type(profile).__name__}")
+        self.profile = profile
+        self.motion_out_msg = PrescribedJointMotionMsg(f"{self.name}.motion_out_msg")
+        p = self.motion_out_msg.payload
+        self._out = (p.state, p.state_dot, p.state_ddot)
+        # Within a segment between switch times: a time inside it (s), whose
+        # piece of the profile the segment's evaluations use; NaN outside.
+        self._piece = ArenaSlot(1)
+
+    def reset(self, t: float) -> None:
+        self._piece.values[0] = math.nan
+        self.update(t)
+
+    def update(self, t: float) -> None:
+        t_piece = float(self._piece.values[0])
+        if math.isnan(t_piece):
+            t_piece = t
+        for derivative, out in enumerate(self._out):
+            out[()] = self.profile._on_piece(t, derivative, t_piece)
+        self.motion_out_msg.stamp(t)
+
+    def next_switch_time(self, t: float) -> float:
+        """The profile's first switch time (s) later than t + SWITCH_TIME_TOLERANCE, or inf."""
+        t_late = t + SWITCH_TIME_TOLERANCE
+        return next((t_s for t_s in self.profile.switch_times if t_s > t_late), math.inf)
+
+    def begin_segment(self, t_a: float, t_b: float) -> None:
+        """Evaluate the profile's piece between t_a and t_b (s) until end_segment()."""
+        self._piece.values[0] = 0.5 * (t_a + t_b)
+
+    def end_segment(self) -> None:
+        self._piece.values[0] = math.nan
+
+    def compiled_update(self) -> CompiledUpdate | PythonOnly:
+        """The library's profiles; a user's Profile subclass runs in Python."""
+        kernel = _library_kernel(self.profile)
+        if isinstance(kernel, PythonOnly):
+            return kernel
+        op, params = kernel
+        out = self.motion_out_msg
+        cu = CompiledUpdate(OP_JOINT_MOTION, self).int(op).field(out, "state").stamp(out)
+        return cu.slot(self._piece).floats(params)
 
 
 def generate_profiles(initial_point: float, final_point: float, v_max: float, a_max: float,
