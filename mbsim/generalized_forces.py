@@ -37,7 +37,6 @@ class GeneralizedForces:
             f"{scene.name}.generalized_forces_out_msg")
         self._no_damping = np.zeros(nv)
         self._tau = np.zeros(nv)
-        self._lock_force = np.zeros(nv)
 
     def publish(self, t: float) -> None:
         """The kinds at the scene's state and inputs into :attr:`msg`, stamped ``t`` (s).
@@ -64,9 +63,7 @@ class GeneralizedForces:
         wrench = loads.frame_wrench
         np.add(p.tau_actuator, p.tau_passive, out=self._tau)
         p.qacc[...] = be.forward_dynamics(self._tau, wrench)
-        p.tau_constraint[...] = be.equality_forces()
         be.frame_wrench_forces(wrench, p.tau_external)
         p.tau_bias[...] = be.bias_forces()
-        sc._constraints.apply(p.qacc, t, be, self._lock_force)
-        p.tau_constraint[...] += self._lock_force
+        sc._constraints.apply(p.qacc, t, be, p.tau_constraint)
         self.msg.stamp(t)

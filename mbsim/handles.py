@@ -249,8 +249,10 @@ class Equality:
     """A weld or connect constraint of the vehicle file (docking), by name.
 
     Switch it with ``set_active(bool)`` or by linking ``active_in_msg``
-    (ActivationMsg, read at every task tick). Solved by MuJoCo's constraint
-    solver: it needs ``backend="mujoco"``.
+    (ActivationMsg, read at every task tick). mbsim solves it exactly, on
+    every backend (:mod:`mbsim.equality_constraints`); engaging it while the
+    two bodies move relative to each other is an inelastic impact at the end
+    of that integration step.
     """
 
     def __init__(self, scene: Scene, eq_id: int) -> None:
@@ -258,19 +260,16 @@ class Equality:
         self.id = eq_id
         self.name = scene.vehicle.equalities.names[eq_id] or f"equality{eq_id}"
         self.type = scene.vehicle.equalities.type[eq_id]
-        self._active = bool(scene.vehicle.equalities.active[eq_id])
         self.active_in_msg = InMsg(ActivationMsg, self, "active_in_msg", optional=True)
 
     def get_name(self) -> str:
         return self.name
 
     def is_active(self) -> bool:
-        return self._active
+        return self.scene._eq_active[self.scene._eq_ids.index(self.id)]
 
     def set_active(self, active: bool) -> None:
-        self._active = bool(active)
-        if self._active or self.scene.backend.supports_equalities:
-            self.scene.backend.set_equality_active(self.id, self._active)
+        self.scene._set_equality_active(self.id, bool(active))
 
     def __repr__(self) -> str:
-        return f"<Equality {self.name!r} ({self.type}, {'on' if self._active else 'off'})>"
+        return f"<Equality {self.name!r} ({self.type}, {'on' if self.is_active() else 'off'})>"

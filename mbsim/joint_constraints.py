@@ -28,6 +28,7 @@ from mbsim.vehicle import JointLayout
 
 if TYPE_CHECKING:
     from mbsim.backends.base import MultibodyBackend
+    from mbsim.equality_constraints import EqualityRows
     from mbsim.handles import ScalarJoint
 
 __all__ = ["JointConstraints"]
@@ -45,6 +46,8 @@ class JointConstraints:
 
     def __init__(self, layout: JointLayout, nv: int) -> None:
         self._nv = nv
+        self._equalities: EqualityRows | None = None
+        self._equality_active: list[bool] = []
         self._lim_q, self._lim_v = layout.lim_q, layout.lim_v
         self._lim_lo, self._lim_hi = layout.lim_lo, layout.lim_hi
         self.force = np.zeros(nv)  #: (nv,) the constraint forces of the last evaluation
@@ -61,11 +64,17 @@ class JointConstraints:
                                                  for j in prescribed])}
 
     def bind(self, locked: list[ScalarJoint], prescribed: list[ScalarJoint],
-             slots: KernelSlots, joint_v: np.ndarray) -> None:
+             slots: KernelSlots, joint_v: np.ndarray,
+             equalities: EqualityRows | None = None,
+             equality_active: list[bool] | None = None) -> None:
         """The rows for the ``locked`` and ``prescribed`` joints, whose messages
         are ``slots``' groups of :meth:`input_groups` and whose forces go to its
-        group "constraint_force" (at the scene's published joints, dofs ``joint_v``)."""
+        group "constraint_force" (at the scene's published joints, dofs
+        ``joint_v``), and for the ``equalities`` whose flag in
+        ``equality_active`` (a list the scene updates) is set."""
         self._slots = slots
+        self._equalities = equalities
+        self._equality_active = equality_active or []
         self._lock_q = np.array([j.qpos_adr for j in locked], dtype=np.int64)
         self._lock_v = np.array([j.dof_adr for j in locked], dtype=np.int64)
         self._presc_q = np.array([j.qpos_adr for j in prescribed], dtype=np.int64)
@@ -75,8 +84,9 @@ class JointConstraints:
         # Stops in contact: +1 on the lower limit, -1 on the upper (see constraint_rows).
         self._contact = np.zeros(len(self._lim_v), dtype=np.int64)
         #: Whether any constraint may act (each evaluation then solves for them).
-        self.active = bool(len(locked) or len(prescribed) or len(self._lim_v))
-        n = len(locked) + len(prescribed) + len(self._lim_v)
+        n_eq = equalities.max_rows if equalities is not None else 0
+        self.active = bool(len(locked) or len(prescribed) or len(self._lim_v) or n_eq)
+        n = len(locked) + len(prescribed) + len(self._lim_v) + n_eq
         self.rows = ConstraintRows(self._lock_v, self._presc_v, slots.starts["prescribed"],
                                    self._lim_v, self._contact)
         self.buffers = ConstraintBuffers(np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n),
@@ -106,11 +116,13 @@ class JointConstraints:
         not rewrite the evaluations' messages)."""
         buffers = self.buffers
         n = _k.constraint_rows(*self.rows, self._slots.array, *buffers)
+        if self._equalities is not None:
+            n = self._equalities.append_rows(backend, self._equality_active, buffers, n)
         minv = backend.solve_mass_matrix(buffers.unit[:n]) if n else buffers.unit
         tail = (self.solve_tail if force is None
                 else SolveTail(force, force, _NO_INDEX, _NO_INDEX, _NO_INDEX))
-        _k.solve_constraints(minv, n, buffers.dofs, buffers.target, buffers.sign, qacc,
-                             *tail, t)
+        _k.solve_constraints(minv, buffers.unit, n, buffers.dofs, buffers.target,
+                             buffers.sign, qacc, *tail, t)
 
     def accept_step(self, t: float, q: np.ndarray, v: np.ndarray, h: float, frequency: float,
                     backend: MultibodyBackend,
@@ -141,13 +153,44 @@ class JointConstraints:
                                decay, self._lim_q, self._lim_v,
                                self._lim_lo, self._lim_hi, self._lim_free, self._contact,
                                *buffers)
-        if not n:
-            return
+        welded = any(self._equality_active)
+        if n < 0:  # the joints' rates need no correction
+            if not welded:
+                return
+            n = -n - 1
         set_state(q, v)
         backend.forward_kinematics()  # the mass matrix at the end of the step
+        if welded:
+            # The equalities' pose error e is taken out by their rates, J v =
+            # -(1 - decay) e / h, held through the next step: e decays as the
+            # locks' does, and every correction is an internal impulse.
+            eqs, active = self._equalities, self._equality_active
+            assert eqs is not None
+            error = eqs.pose_errors(backend, active)
+            m = eqs.append_rows(backend, active, buffers, n)
+            buffers.target[n:m] = -(1.0 - decay) / h * error
+            n = m
         minv = backend.solve_mass_matrix(buffers.unit[:n])
-        _k.solve_constraints(minv, n, buffers.dofs, buffers.target, buffers.sign, v,
-                             self._impulse, self._impulse, _NO_INDEX, _NO_INDEX, _NO_INDEX, t)
+        _k.solve_constraints(minv, buffers.unit, n, buffers.dofs, buffers.target,
+                             buffers.sign, v, self._impulse, self._impulse, _NO_INDEX,
+                             _NO_INDEX, _NO_INDEX, t)
+
+    def engage(self, t: float, q: np.ndarray, v: np.ndarray, backend: MultibodyBackend,
+               set_state: Callable[[np.ndarray, np.ndarray], None]) -> None:
+        """The inelastic impact of engaging equalities at state ``q``, ``v`` (v in
+        place): one impulse zeroes every active equality's relative velocity."""
+        eqs, buffers = self._equalities, self.buffers
+        if eqs is None:
+            return
+        set_state(q, v)
+        backend.forward_kinematics()
+        n = eqs.append_rows(backend, self._equality_active, buffers, 0)
+        if n:
+            buffers.target[:n] = 0.0
+            minv = backend.solve_mass_matrix(buffers.unit[:n])
+            _k.solve_constraints(minv, buffers.unit, n, buffers.dofs, buffers.target,
+                                 buffers.sign, v, self._impulse, self._impulse, _NO_INDEX,
+                                 _NO_INDEX, _NO_INDEX, t)
 
     def event_error(self, q1: np.ndarray, scale: np.ndarray) -> float:
         """Arrivals at stops within a step ending at ``q1``, scaled by the

@@ -52,6 +52,7 @@ from mbsim.backends.base import MultibodyBackend, check_mass_properties
 from mbsim.compiled import scene_kernels as _k
 from mbsim.compiled.layouts import MASS_CHANGED_AFTER, MASS_CHANGED_BEFORE
 from mbsim.dynamic_object import DynamicObject
+from mbsim.equality_constraints import EqualityRows, equality_frames
 from mbsim.errors import ConfigurationError
 from mbsim.generalized_forces import GeneralizedForces
 from mbsim.handles import Body, Equality, Frame, FreeJoint, ScalarJoint, vector
@@ -203,11 +204,19 @@ class Scene(SceneActuators, DynamicObject):
         self._mass_inputs = MassInputs(self.backend, self._mass_changed)
         for act in xml_actuators(self):
             self._actuators[act.name] = act
+        # Weld and connect equalities: mbsim's exact rows on frames of their bodies.
         eqs = vehicle.equalities
-        for i, kind in enumerate(eqs.type):
-            if (kind in ("weld", "connect") and eqs.active[i]
-                    and not self.backend.supports_equalities):
-                self.backend.set_equality_active(i, True)  # raises, naming the fix
+        self._eq_ids = [i for i, kind in enumerate(eqs.type) if kind in ("weld", "connect")]
+        #: Whether each of them (in _eq_ids' order) is engaged (Equality.set_active).
+        self._eq_active = [bool(eqs.active[i]) for i in self._eq_ids]
+        self._eq_engaged = [False] * len(self._eq_ids)  # as of the last interval's start
+        pairs = []
+        for i in self._eq_ids:
+            a, b, rotation = equality_frames(vehicle, i)
+            name = eqs.names[i] or f"equality{i}"
+            pairs.append((self._frame(f"{name}.frame_A", *a, published=False),
+                          self._frame(f"{name}.frame_B", *b, published=False), rotation))
+        self._equality_rows = EqualityRows(pairs, self.nv) if pairs else None
 
     # -- construction ------------------------------------------------------------
     @classmethod
@@ -237,6 +246,13 @@ class Scene(SceneActuators, DynamicObject):
         if body_id not in self._bodies:
             self._bodies[body_id] = Body(self, body_id)
         return self._bodies[body_id]
+
+    def _set_equality_active(self, eq_id: int, active: bool) -> None:
+        """Engage or release equality ``eq_id`` (:meth:`Equality.set_active`)."""
+        k = self._eq_ids.index(eq_id)
+        if self._eq_active[k] != active:
+            self._eq_active[k] = active
+            self._plan.invalidate()  # the fused evaluation has no equality rows
 
     def get_equality(self, name: str) -> Equality:
         """A weld or connect constraint of the vehicle file (see :class:`Equality`)."""
@@ -360,7 +376,8 @@ class Scene(SceneActuators, DynamicObject):
             {"constraint_force": MessageGroup("force", [j.constraint_force_out_msg
                                                         for j in joints])})
         loads.bind(self._load_slots, len(frames), self.nv)
-        self._constraints.bind(locked, prescribed, self._load_slots, self._joint_v)
+        self._constraints.bind(locked, prescribed, self._load_slots, self._joint_v,
+                               self._equality_rows, self._eq_active)
         self._mass_inputs.bind(list(self._bodies.values()), self._initialized,
                                self.register_state)
         self._plan_version = wiring_version()
@@ -421,6 +438,12 @@ class Scene(SceneActuators, DynamicObject):
                 active = bool(eq.active_in_msg.read().active)
                 if active != eq.is_active():
                     eq.set_active(active)
+        # Equalities engaged since the last interval (or at the start): their impact.
+        if any(a and not b for a, b in zip(self._eq_active, self._eq_engaged)):
+            nq, nv = self.nq, self.nv
+            self._constraints.engage(self.time, self.y[:nq], self.y[nq : nq + nv],
+                                     self.backend, self._set_backend_state)
+        self._eq_engaged = list(self._eq_active)
 
     def _config_initial(self, y_c: np.ndarray) -> None:
         q = y_c[: self.nq]

@@ -109,6 +109,9 @@ class ScenePlan:
         if sc._mass_inputs.has_rates:
             self._reason = ("a body's mass properties are integrated states "
                             "(derivative_mass_properties_in_msg), which run in Python")
+        elif any(sc._eq_active):
+            self._reason = ("a weld or connect equality is engaged: its rows come from the "
+                            "backend's frame_jacobians, called in Python")
         elif ks.needs_push or ls.needs_pull or ls.needs_push:
             self._reason = ("the scene's messages lie in more than one arena block, or a "
                             "per-write recorder records a kinematics output")

@@ -118,11 +118,6 @@ def validate_model(source: str | os.PathLike, *, samples: int = 20,
     """
     vehicle = load_vehicle(source)
     reference = get_backend_class("mujoco")(vehicle)
-    # The comparison is of the bare trees: MuJoCo alone solves the file's weld and
-    # connect equalities, so they are off for it here.
-    for i, kind in enumerate(vehicle.equalities.type):
-        if kind in ("weld", "connect"):
-            reference.set_equality_active(i, False)
     other = get_backend_class("pinocchio")(vehicle)
     body, pos, quat = _test_frames(vehicle)
     for backend in (reference, other):

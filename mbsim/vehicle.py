@@ -478,6 +478,14 @@ def _manifold(vehicle: VehicleDescription) -> tuple[tuple[int, ...], ...]:
             tuple(rot_q), tuple(rot_v))
 
 
+def _equality_bodies(m: mujoco.MjModel, eq_id: int) -> tuple[int, int]:
+    """The two bodies a weld or connect ``eq_id`` ties (0: the world)."""
+    objs = (int(m.eq_obj1id[eq_id]), int(m.eq_obj2id[eq_id]))
+    if int(m.eq_objtype[eq_id]) == mujoco.mjtObj.mjOBJ_SITE:
+        return int(m.site_bodyid[objs[0]]), int(m.site_bodyid[objs[1]])
+    return objs
+
+
 def joint_layout(vehicle: VehicleDescription) -> JointLayout:
     """The :class:`JointLayout` of ``vehicle``; warns (naming the file) about
     joint properties mbsim does not apply: stiffness and ranges of free and
@@ -500,7 +508,9 @@ def joint_layout(vehicle: VehicleDescription) -> JointLayout:
     roots = {int(vehicle.bodies.root[j.body[i]]) for i in range(len(j.type))}
     free_roots = {int(j.body[i]) for i in free}
     eqs = vehicle.equalities
-    to_world = any(0 in (int(a), int(b)) for a, b in zip(eqs.obj1, eqs.obj2))
+    m = vehicle.mj_model
+    to_world = any(0 in _equality_bodies(m, i) for i, kind in enumerate(eqs.type)
+                   if kind in ("weld", "connect"))
     limited = [i for i, k in enumerate(j.type) if k in ("hinge", "slide") and j.limited[i]]
     if any(j.limited[i] for i, k in enumerate(j.type) if k == "ball"):
         warnings.warn(f"{vehicle.source}: ball joint ranges are not enforced", stacklevel=3)

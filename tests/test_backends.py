@@ -349,3 +349,48 @@ def test_missing_file_error_names_the_path(tmp_path):
     path = tmp_path / "nowhere" / "vehicle.xml"
     with pytest.raises(FileNotFoundError, match="nowhere"):
         load_vehicle(path)
+
+
+@pytest.mark.parametrize("seed", [1, 4, 7])
+def test_frame_jacobians_agree_with_frame_velocities_and_between_backends(seed):
+    """On random trees (hinge, slide, ball, two-joint and welded bodies, free
+    roots): J v is each frame's velocity and angular velocity, the bias is their
+    rate at qacc = 0 (central differences along q' = v, O(eps^2) ~ 1e-9), and
+    the backends agree to round-off."""
+    from mbsim.integrators import Manifold
+    from mbsim.validate import _test_frames
+    from mbsim.vehicle import joint_layout
+
+    vehicle = load_vehicle(random_tree_xml(6, seed), is_string=True)
+    nq, nv = vehicle.nq, vehicle.nv
+    jl = joint_layout(vehicle)
+    manifold = Manifold.of(nq + nv, 2 * nv, jl.eu_y, jl.eu_t, jl.rot_q, jl.rot_v)
+    q, v = random_state(vehicle, np.random.default_rng(seed))
+    frames = _test_frames(vehicle)
+    nf = len(frames[0])
+
+    def velocities(be, q_):
+        be.set_state(q_, v)
+        be.forward_kinematics()
+        omega_N = np.einsum("fij,fj->fi", be.frame_dcm_NF, be.frame_omega_F)
+        return np.concatenate([be.frame_v_N, omega_N], axis=1)
+
+    results = []
+    for name in ("mujoco", "pinocchio"):
+        be = get_backend_class(name)(vehicle)
+        be.set_frames(*frames)
+        moving = velocities(be, q)
+        jac, bias = np.zeros((nf, 6, nv)), np.zeros((nf, 6))
+        be.frame_jacobians(np.arange(nf), jac, bias)
+        np.testing.assert_allclose(np.einsum("fkn,n->fk", jac, v), moving, rtol=0, atol=1e-12)
+        eps, shifted = 1e-6, []
+        for h in (eps, -eps):
+            y = np.zeros(nq + nv)
+            manifold.step(np.concatenate([q, v]), np.concatenate([v, np.zeros(nv)]), h, y)
+            shifted.append(velocities(be, y[:nq]))
+        scale = np.abs(bias).max()
+        np.testing.assert_allclose(bias, (shifted[0] - shifted[1]) / (2 * eps),
+                                   rtol=0, atol=1e-8 * max(scale, 1.0))
+        results.append((jac, bias))
+    np.testing.assert_allclose(results[0][0], results[1][0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(results[0][1], results[1][1], rtol=0, atol=1e-11 * scale)

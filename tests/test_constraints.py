@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from mbsim import RK4, RKF45, ScalarJointStateMsg, Scene, Simulation, SingleActuatorMsg
-from mbsim.attitude import mrp_to_dcm
+
+from mechanics import momentum_and_energy
 
 MODELS = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles"
 BACKENDS = ["mujoco", "pinocchio"]
@@ -132,21 +133,6 @@ HUB_PANEL = """<mujoco><worldbody><body name="hub"><freejoint/>
   <body name="panel" pos="1 0 0"><joint name="hinge" type="hinge" axis="0 1 0" range="-20 20"/>
     <geom type="box" pos="0.8 0 0" size="0.8 0.4 0.02" density="300"/></body>
 </body></worldbody></mujoco>"""
-
-
-def momentum_and_energy(scene, bodies):
-    """Angular momentum about the system CoM (N) and kinetic energy, from messages."""
-    m = np.array([float(b.mass_properties_out_msg.payload.mass) for b in bodies])
-    states = [b.get_center_of_mass().state_out_msg.payload for b in bodies]
-    r = np.array([s.r_BN_N for s in states])
-    v = np.array([s.v_BN_N for s in states])
-    r_c, v_c = m @ r / m.sum(), m @ v / m.sum()
-    H, T = np.zeros(3), 0.0
-    for k, (b, s) in enumerate(zip(bodies, states)):
-        I_B, w = b.mass_properties_out_msg.payload.I_B, s.omega_BN_B
-        H += m[k] * np.cross(r[k] - r_c, v[k] - v_c) + mrp_to_dcm(s.sigma_BN).T @ (I_B @ w)
-        T += 0.5 * m[k] * (v[k] - v_c) @ (v[k] - v_c) + 0.5 * w @ I_B @ w
-    return H, T
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

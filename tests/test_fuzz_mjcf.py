@@ -22,6 +22,7 @@ import tempfile
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -200,13 +201,28 @@ def test_generated_mjcf_loads_on_both_backends_or_fails_clearly(xml):
         _few_steps(scene)
 
 
-def test_unsupported_equality_is_an_mbsim_error():
-    xml = random_tree_xml(2, 0).replace(
+@pytest.mark.parametrize("seed", [0, 3])
+def test_a_weld_to_the_world_holds_a_random_tree_body_on_both_backends(seed):
+    """Whatever the tree (ball, slide, hinge, two-joint bodies, free roots), a
+    body welded to the world stays where the file puts it, on both backends."""
+    xml = random_tree_xml(3, seed).replace(
         "</mujoco>", '<equality><weld name="w" body1="b1"/></equality></mujoco>')
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        with pytest.raises(UnsupportedFeatureError, match="'w'.*pinocchio.*backend='mujoco'"):
-            Scene.from_xml_string(xml, backend="pinocchio")
+    poses = []
+    for backend in ("mujoco", "pinocchio"):
+        scene = Scene.from_xml_string(xml, backend=backend)
+        origin = scene.get_body("b1").get_origin()
+        sim = Simulation(progress=False)
+        sim.add_task("dynamics", 0.01)
+        sim.add_model_to_task("dynamics", scene)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the equality's slow-path warning
+            sim.initialize()
+            r0 = origin.state_out_msg.payload.r_BN_N.copy()
+            sim.run(0.5)
+        r1 = origin.state_out_msg.payload.r_BN_N
+        assert np.linalg.norm(r1 - r0) < 1e-10
+        poses.append(np.concatenate([scene.q, scene.v]))
+    np.testing.assert_allclose(poses[0], poses[1], rtol=0, atol=1e-9)
 
 
 def test_validate_compares_unconstrained_dynamics():

@@ -308,8 +308,9 @@ def _dynamics_part(program: tuple, loads: tuple, dyn: tuple, cons: tuple, mass: 
         if n:
             _solve(m, d, minv.ctypes, bufs.unit.ctypes, n)
         # (n = 0 zeroes the constraint forces; minv is not read then.)
-        solve_constraints(minv, n, bufs.dofs, bufs.target, bufs.sign, qacc, tail.force,
-                          tail.arena, tail.joint_v, tail.force_starts, tail.force_times, t)
+        solve_constraints(minv, bufs.unit, n, bufs.dofs, bufs.target, bufs.sign, qacc,
+                          tail.force, tail.arena, tail.joint_v, tail.force_starts,
+                          tail.force_times, t)
     return finish_scene_derivative(v, qacc, ydot)
 
 

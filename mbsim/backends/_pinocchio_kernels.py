@@ -319,8 +319,9 @@ def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float, out: np.ndarr
                         s += unit[r, k] * minv[k, j]
                     minv_rows[r, j] = s
         # (n = 0 zeroes the constraint forces; minv_rows is not read then.)
-        solve_constraints(minv_rows, n, bufs.dofs, bufs.target, bufs.sign, qacc, tail.force,
-                          tail.arena, tail.joint_v, tail.force_starts, tail.force_times, t)
+        solve_constraints(minv_rows, bufs.unit, n, bufs.dofs, bufs.target, bufs.sign, qacc,
+                          tail.force, tail.arena, tail.joint_v, tail.force_starts,
+                          tail.force_times, t)
     checksum = finish_scene_derivative(v, qacc, ydot)
     copy_into(out, ydot)
     return checksum

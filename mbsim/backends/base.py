@@ -154,9 +154,9 @@ class MultibodyBackend(abc.ABC):
     These ten items are the whole contract: with them the scene composes each
     evaluation in Python (``tests/test_backend_contract.py`` runs a backend
     that has nothing else). The scene's tick diagnostic
-    ``generalized_forces_out_msg`` also calls ``frame_wrench_forces`` and
-    ``equality_forces``, whose defaults here derive from the items above; a
-    backend that solves equalities must override both. A backend may add the
+    ``generalized_forces_out_msg`` also calls ``frame_wrench_forces``, whose
+    default here derives from the items above; the exact weld and connect
+    equalities call ``frame_jacobians``, which has none. A backend may add the
     optional fused fast path, ``compiled_scene`` returning a
     :class:`mbsim.backends.fused.FusedScene`, specified separately in
     :mod:`mbsim.backends.fused`.
@@ -286,15 +286,20 @@ class MultibodyBackend(abc.ABC):
     def mass_matrix(self, out: np.ndarray | None = None) -> np.ndarray:
         """The (nv, nv) mass matrix in mbsim's convention, armature included."""
 
-    #: Whether ``set_equality_active`` works (MJCF weld and connect constraints).
-    supports_equalities: ClassVar[bool] = False
+    def frame_jacobians(self, frames: np.ndarray, jac: np.ndarray, bias: np.ndarray) -> None:
+        """Velocity Jacobians and bias accelerations of the frames ``frames`` (k,)
+        (rows of the frame set), at the state last set, after ``forward_kinematics()``.
 
-    def set_equality_active(self, eq_id: int, active: bool) -> None:
-        """Switch the vehicle file's weld or connect constraint ``eq_id`` on or off."""
-        name = self.vehicle.equalities.names[eq_id] or f"#{eq_id}"
+        ``jac`` (k, 6, nv) gets ``[d v_N / d v; d omega_N / d v]``: the frame
+        origin's velocity and the frame's angular velocity, both in world (N)
+        components, per unit of mbsim's generalized velocity; ``bias`` (k, 6)
+        gets their rates at zero generalized acceleration (``J-dot v``), so
+        that ``[a_N; alpha_N] = jac @ qacc + bias``. The exact equality
+        constraints (:mod:`mbsim.equality_constraints`) are built on them.
+        """
         raise UnsupportedFeatureError(
-            f"equality constraint {name!r}: the {self.name} backend does not solve weld or "
-            "connect constraints; use backend='mujoco'")
+            f"the {self.name} backend has no frame_jacobians, which weld and connect "
+            "equalities need; use backend='mujoco' or 'pinocchio'")
 
     def solve_mass_matrix(self, rhs: np.ndarray) -> np.ndarray:
         """``M^-1 rhs^T`` as rows: for ``rhs`` (k, nv) returns (k, nv) with row i =
@@ -363,12 +368,6 @@ class MultibodyBackend(abc.ABC):
         loaded = self.forward_dynamics(tau, frame_wrench_N)
         out[:] = self.mass_matrix() @ (loaded - unloaded)
         return out
-
-    def equality_forces(self) -> np.ndarray:
-        """Generalized forces (nv,) of the vehicle file's weld and connect
-        constraints in the last ``forward_dynamics`` (an array the backend may
-        reuse); zero for a backend that does not solve them."""
-        return np.zeros(self.nv)
 
     @abc.abstractmethod
     def system_com(self) -> tuple[np.ndarray, np.ndarray]:

@@ -77,24 +77,16 @@ def set_body_inertia(m: mujoco.MjModel, d: mujoco.MjData, body_id: int, mass: fl
 class MujocoBackend(MultibodyBackend):
     """Multibody backend on MuJoCo (``mj_fwdPosition``, ``mj_fwdVelocity``, ``mj_forwardSkip``).
 
-    The one exception to "mbsim applies every constraint": the vehicle file's
-    weld and connect equalities (docking) are solved by MuJoCo's own (soft,
-    ``solref``/``solimp``) constraint solver, switched by
-    ``set_equality_active``; joint and tendon equalities stay off.
+    MuJoCo's constraint solver stays off: mbsim applies every constraint,
+    the vehicle file's weld and connect equalities too
+    (:mod:`mbsim.equality_constraints`), on this backend as on any other.
     """
 
     name = "mujoco"
-    supports_equalities = True
 
     def _build(self) -> None:
         self.model = m = smooth_dynamics_model(self.vehicle.mj_model)
-        kinds = self.vehicle.equalities.type
-        welds = [i for i, k in enumerate(kinds) if k in ("weld", "connect")]
-        if welds:
-            m.opt.disableflags &= ~int(_D.mjDSBL_CONSTRAINT | _D.mjDSBL_EQUALITY)
         self.data = d = mujoco.MjData(m)
-        for i in range(m.neq):
-            d.eq_active[i] = bool(self.vehicle.equalities.active[i]) and i in welds
         # Raw pointers for the compiled kernels, and views into mjData fetched
         # once: each attribute access of the bindings costs ~0.3 us.
         self._m, self._d = m._address, d._address
@@ -106,6 +98,7 @@ class MujocoBackend(MultibodyBackend):
         self._qfrc = d.qfrc_applied
         self._qacc = np.zeros(m.nv)
         self._bias = np.zeros(m.nv)
+        self._jac_dot = np.zeros((6, m.nv))
         self._solve_out = np.zeros((0, m.nv))
         self._body_root = np.ascontiguousarray(self.vehicle.bodies.root, dtype=np.int64)
         self._r_C, self._v_C = np.zeros(3), np.zeros(3)
@@ -170,10 +163,15 @@ class MujocoBackend(MultibodyBackend):
         mujoco.mj_fullM(self.model, self.data, out)
         return out
 
-    def set_equality_active(self, eq_id: int, active: bool) -> None:
-        if self.vehicle.equalities.type[eq_id] not in ("weld", "connect"):
-            super().set_equality_active(eq_id, active)
-        self.data.eq_active[eq_id] = bool(active)
+    def frame_jacobians(self, frames: np.ndarray, jac: np.ndarray, bias: np.ndarray) -> None:
+        # mj_jac / mj_jacDot are per qvel, which is mbsim's v; they read the
+        # kinematics and cdof_dot that forward_kinematics computed.
+        m, d, jd = self.model, self.data, self._jac_dot
+        for r, f in enumerate(frames):
+            body, point = int(self.frame_body[f]), self.frame_r_N[f]
+            mujoco.mj_jac(m, d, jac[r, :3], jac[r, 3:], point, body)
+            mujoco.mj_jacDot(m, d, jd[:3], jd[3:], point, body)
+            np.dot(jd, d.qvel, out=bias[r])
 
     def solve_mass_matrix(self, rhs: np.ndarray) -> np.ndarray:
         # mj_fwdPosition factorised M (with armature) already: two sparse triangular solves.
@@ -198,9 +196,6 @@ class MujocoBackend(MultibodyBackend):
             mujoco.mj_applyFT(m, d, w[:3], w[3:], self.frame_r_N[i], int(self.frame_body[i]),
                               out)
         return out
-
-    def equality_forces(self) -> np.ndarray:
-        return self.data.qfrc_constraint  # only welds and connects are enabled
 
     def system_com(self) -> tuple[np.ndarray, np.ndarray]:
         _k.system_com(self.body_mass, self._xipos, self._cvel, self._subtree_com,

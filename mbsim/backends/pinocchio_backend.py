@@ -82,6 +82,11 @@ def _vector_view(items: list[np.ndarray], width: int, what: str) -> np.ndarray:
             "cannot read it; use backend='mujoco', or the Pinocchio it is tested with (4.1)")
     return view
 
+def _skew(x: np.ndarray) -> np.ndarray:
+    """[x]_x (3, 3): _skew(x) @ y = x cross y."""
+    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
+
+
 _UNIT_AXES = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
 
 
@@ -242,6 +247,31 @@ class PinocchioBackend(MultibodyBackend):
         _k.mass_matrix_to_world(minv, self._quat, self._free_quat, self._free_lin)
         rhs = np.asarray(rhs, dtype=float).reshape(-1, self.nv)
         return rhs @ minv  # minv is symmetric: row i = M^-1 rhs[i]
+
+    def frame_jacobians(self, frames: np.ndarray, jac: np.ndarray, bias: np.ndarray) -> None:
+        # Each pin joint's [v; omega] Jacobian at its origin in world axes, moved
+        # to the frame origin, its free joints' linear columns taken to mbsim's
+        # world-frame velocity (v_B = R^T v_N). The bias: pin's classical
+        # acceleration at the pin acceleration of qacc = 0, a_B = -(omega x v_B).
+        model, data, q, v = self.model, self.data, self._q_pin, self._v_pin
+        a = np.zeros(self.nv)
+        for i, d in enumerate(self._free_lin):
+            a[d : d + 3] = -self._omega_x_v[i]
+        pin.forwardKinematics(model, data, q, v, a)
+        pin.computeJointJacobians(model, data, q)
+        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for r, f in enumerate(frames):
+            j = int(self._frame_joint[f])
+            lever = self.frame_r_N[f] - data.oMi[j].translation
+            J = pin.getJointJacobian(model, data, j, world)
+            jac[r, :3] = J[:3] - _skew(lever) @ J[3:]
+            jac[r, 3:] = J[3:]
+            _k.free_rows_to_world(jac[r].T, self._quat, self._free_quat, self._free_lin)
+            acc = pin.getClassicalAcceleration(model, data, j, world)
+            omega = pin.getVelocity(model, data, j, world).angular
+            bias[r, :3] = (acc.linear + np.cross(acc.angular, lever)
+                           + np.cross(omega, np.cross(omega, lever)))
+            bias[r, 3:] = acc.angular
 
     def _to_mbsim_rows(self, x: np.ndarray) -> None:
         """Rotate the free joints' linear rows of x (nv,) into world axes, in place."""

@@ -323,7 +323,7 @@ def step_projection(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.
     holds) and gets a row with target rate 0, unilateral: the solve drops the
     rows of joints moving away from their stop (stopping them would need a
     pull). If there is no lock, no prescribed joint and no stop moving into
-    its limit, n = 0: nothing to correct.
+    its limit, the rates need no correction: then it returns -n - 1.
     """
     n, moving_in = 0, False
     for i in range(lock_q.size):
@@ -355,11 +355,11 @@ def step_projection(q: np.ndarray, v: np.ndarray, arena: np.ndarray, lock_q: np.
             dofs[n], sign[n], target[n] = d, 1.0, 0.0
             moving_in = moving_in or v[d] < 0.0
             n += 1
-    if lock_q.size == 0 and presc_q.size == 0 and not moving_in:
-        return 0
     for i in range(n):
         unit[i, :] = 0.0
         unit[i, dofs[i]] = 1.0
+    if lock_q.size == 0 and presc_q.size == 0 and not moving_in:
+        return -n - 1
     return n
 
 
@@ -388,29 +388,37 @@ def stop_crossing_error(q1: np.ndarray, lim_q: np.ndarray, lim_v: np.ndarray,
     return worst
 
 
+#: Relative pivot (of its diagonal) below which a constraint row counts as
+#: dependent on the rows before it: rounding of M^-1 is ~1e-15 relative.
+DEPENDENT_ROW = 1e-10
+
+
 @jit
-def solve_constraints(minv_rows: np.ndarray, n: int, dofs: np.ndarray, target: np.ndarray,
-                      sign: np.ndarray, qacc: np.ndarray, force: np.ndarray,
-                      arena: np.ndarray, joint_v: np.ndarray, force_starts: np.ndarray,
-                      force_times: np.ndarray, t: float) -> None:
+def solve_constraints(minv_rows: np.ndarray, rows: np.ndarray, n: int, dofs: np.ndarray,
+                      target: np.ndarray, sign: np.ndarray, qacc: np.ndarray,
+                      force: np.ndarray, arena: np.ndarray, joint_v: np.ndarray,
+                      force_starts: np.ndarray, force_times: np.ndarray, t: float) -> None:
     """Exact constraint forces on the active rows, by an active-set loop.
 
-    ``minv_rows`` (>= n, nv): row i = M^-1 e_dofs[i]. Solves (E M^-1 E^T) lam =
-    target - E qacc_free (Cholesky; the matrix is a principal block of M^-1,
-    symmetric positive definite), drops stop rows that would pull
-    (sign * lam < 0) and solves again, then ``qacc`` (nv,) += lam M^-1 E^T and
-    ``force`` (nv,) gets lam on the constrained dofs, 0 elsewhere. Constraint
-    forces of the joints (dofs ``joint_v``) go to their messages.
+    Row i of the constraint Jacobian J is ``rows[i]`` (nv,): e_dofs[i] for a
+    joint's row (``dofs[i]`` >= 0: a lock, a prescribed joint or a stop), any
+    row for an equality's (``dofs[i]`` = -1); ``minv_rows`` (>= n, nv): row i
+    = M^-1 rows[i]. Solves (J M^-1 J^T) lam = target - J qacc_free (Cholesky;
+    the matrix is symmetric positive definite for independent rows), drops
+    stop rows that would pull (sign * lam < 0) and solves again, then
+    ``qacc`` (nv,) += M^-1 J^T lam and ``force`` (nv,) = J^T lam. The joints'
+    rows' lam go to the messages of the joints with dofs ``joint_v``.
 
     The same equations on velocities (``qacc`` -> v, ``target`` -> rates) give
-    the impulse that corrects the rows' joint rates: an inelastic impact at a
-    stop, a lock taking out its drift.
+    the impulse that corrects the rows' rates: an inelastic impact at a stop
+    or at a weld's capture, a lock taking out its drift.
     """
     force[:] = 0.0
     keep = np.ones(n, dtype=np.bool_)
     idx = np.empty(n, dtype=np.int64)
     A = np.empty((n, n))
     lam = np.empty(n)
+    m = 0
     while True:
         m = 0
         for i in range(n):
@@ -420,14 +428,24 @@ def solve_constraints(minv_rows: np.ndarray, n: int, dofs: np.ndarray, target: n
         if m == 0:
             break
         for a in range(m):
+            ra = idx[a]
             for b in range(m):
-                A[a, b] = minv_rows[idx[a], dofs[idx[b]]]
-            lam[a] = target[idx[a]] - qacc[dofs[idx[a]]]
+                A[a, b] = _row_dot(rows[ra], dofs[ra], minv_rows[idx[b]])
+            lam[a] = target[ra] - _row_dot(rows[ra], dofs[ra], qacc)
         # Cholesky A = L L^T in place (lower triangle), then two triangular solves.
+        # A row that depends on the rows before it (a pivot below DEPENDENT_ROW of
+        # its diagonal: a planar loop's out-of-plane row, a zero row) gets lam = 0.
         for j in range(m):
             s = A[j, j]
             for k in range(j):
                 s -= A[j, k] * A[j, k]
+            if s <= DEPENDENT_ROW * A[j, j]:
+                for k in range(j):
+                    A[j, k] = 0.0
+                for i in range(j + 1, m):
+                    A[i, j] = 0.0
+                A[j, j], lam[j] = 1.0, 0.0
+                continue
             A[j, j] = math.sqrt(s)
             for i in range(j + 1, m):
                 s = A[i, j]
@@ -451,14 +469,29 @@ def solve_constraints(minv_rows: np.ndarray, n: int, dofs: np.ndarray, target: n
                 pulls = True
         if not pulls:
             for a in range(m):
-                row = minv_rows[idx[a]]
+                minv_row, row = minv_rows[idx[a]], rows[idx[a]]
                 for j in range(qacc.size):
-                    qacc[j] += lam[a] * row[j]
-                force[dofs[idx[a]]] = lam[a]
+                    qacc[j] += lam[a] * minv_row[j]
+                    force[j] += lam[a] * row[j]
             break
     for i in range(force_starts.size):
-        arena[force_starts[i]] = force[joint_v[i]]
+        f = 0.0
+        for a in range(m):
+            if dofs[idx[a]] == joint_v[i]:
+                f += lam[a]
+        arena[force_starts[i]] = f
         arena[force_times[i]] = t
+
+
+@jit
+def _row_dot(row: np.ndarray, dof: int, x: np.ndarray) -> float:
+    """row . x, for a joint's unit row (``dof`` >= 0) x[dof]."""
+    if dof >= 0:
+        return x[dof]
+    s = 0.0
+    for k in range(x.size):
+        s += row[k] * x[k]
+    return s
 
 
 # -- integrators: Runge-Kutta stages on the state manifold ------------------------------
