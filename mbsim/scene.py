@@ -51,6 +51,7 @@ from mbsim.backends import get_backend_class
 from mbsim.backends.base import MultibodyBackend, check_mass_properties
 from mbsim.compiled import scene_kernels as _k
 from mbsim.compiled.layouts import MASS_CHANGED_AFTER, MASS_CHANGED_BEFORE
+from mbsim.composition import SiteEquality, compose_vehicles
 from mbsim.dynamic_object import DynamicObject
 from mbsim.equality_constraints import EqualityRows, equality_frames
 from mbsim.errors import ConfigurationError
@@ -224,6 +225,18 @@ class Scene(SceneActuators, DynamicObject):
         """Load an MJCF vehicle file."""
         scene = cls(load_vehicle(path), backend, **kwargs)
         scene._warn_gravity(explicit_gravity(path, False))
+        return scene
+
+    @classmethod
+    def from_files(cls, parts: Sequence[str | os.PathLike | tuple[str | os.PathLike, str]],
+                   backend: str = "mujoco", equalities: Sequence[SiteEquality] = (),
+                   **kwargs: Any) -> Scene:
+        """Several vehicle files in one scene, each under a name prefix, with
+        equalities between them (:func:`mbsim.composition.compose_vehicles`)."""
+        scene = cls(compose_vehicles(parts, equalities), backend, **kwargs)
+        for part in parts:
+            scene._warn_gravity(explicit_gravity(part[0] if isinstance(part, tuple) else part,
+                                                 False))
         return scene
 
     @classmethod

@@ -26,6 +26,7 @@ import numpy as np
 from mbsim.errors import VehicleFileError, VehicleFileNotFoundError, unknown_name
 
 __all__ = [
+    "compile_spec",
     "load_mjcf",
     "load_vehicle",
     "VehicleDescription",
@@ -95,13 +96,21 @@ def load_mjcf(source: str | os.PathLike, *, is_string: bool = False) -> mujoco.M
             spec = mujoco.MjSpec.from_string(str(source))
         else:
             spec = mujoco.MjSpec.from_file(origin)
-        # MuJoCo's 'simple' bodies get a diagonal, fixed-sparsity mass-matrix
-        # block that no runtime change of their CoM or inertia axes can enter.
-        for body in spec.bodies:
-            body.simple = 0
-        return spec.compile()
+        return compile_spec(spec)
     except ValueError as exc:
         raise VehicleFileError(f"{origin}: {str(exc).strip()}") from None
+
+
+def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """Compile an MJCF spec as mbsim needs it: no body is 'simple'.
+
+    MuJoCo's 'simple' bodies get a diagonal, fixed-sparsity mass-matrix block
+    that no runtime change of their CoM or inertia axes can enter. Raises
+    MuJoCo's ValueError for an invalid model.
+    """
+    for body in spec.bodies:
+        body.simple = 0
+    return spec.compile()
 
 
 # Compiled quantities mbsim and its backends use, by the kind of element they belong to.
