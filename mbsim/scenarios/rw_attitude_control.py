@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 
 from mbsim import RK4, Scene, Simulation
 from mbsim.effects.gravity import NBodyGravity
-from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
+from mbsim.effects.gravity_models import MU_EARTH, GravityModel, PointMassGravityModel
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import (
     AttitudeTrackingError,
@@ -65,7 +65,8 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
           omega_BN_B: ArrayLike = (0.001, -0.01, 0.03), Omega: ArrayLike = WHEEL_SPEEDS,
           I_sc_B: ArrayLike = BUS_INERTIA, K: float = 3.5, P: float = 30.0, Ki: float = -1.0,
           Js: float = WHEEL_JS, u_max: float = WHEEL_U_MAX,
-          sigma_RN: ArrayLike = (0.0, 0.0, 0.0), fsw_period: float = 0.1) -> dict:
+          sigma_RN: ArrayLike = (0.0, 0.0, 0.0), fsw_period: float = 0.1,
+          gravity_field: GravityModel | None = None) -> dict:
     """The scenario's simulation and the recorders the figures and metrics use.
 
     Every keyword defaults to the paper's value.
@@ -87,6 +88,8 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
         u_max: Wheel motor torque limit (N m), each wheel.
         sigma_RN: Reference attitude, R relative to N (-), held fixed (inertial pointing).
         fsw_period: Flight-software period and RK4 step (s).
+        gravity_field: Earth's field, acting on the bus and each wheel (its targets, in
+            that order); None: point-mass Earth (MU_EARTH).
     """
     sim = Simulation()
     sim.add_task("fsw", fsw_period)
@@ -100,7 +103,8 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
                   for i, j in enumerate(wheel_joints, 1)]
 
     gravity = NBodyGravity("gravity")  # Listing 5
-    gravity.add_gravity_source("earth", PointMassGravityModel(mu=MU_EARTH), is_central_body=True)
+    field = PointMassGravityModel(mu=MU_EARTH) if gravity_field is None else gravity_field
+    gravity.add_gravity_source("earth", field, is_central_body=True)
     gravity.add_gravity_target("bus", bus)
     for i, body in enumerate(wheel_bodies, 1):
         gravity.add_gravity_target(f"rw{i}", body)
