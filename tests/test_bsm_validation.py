@@ -64,7 +64,8 @@ def _hub_jacobian(c: np.ndarray, nv: int) -> np.ndarray:
 def test_balanced_wheel_hub_has_the_files_mass_matrix(wheel_angles: tuple) -> None:
     # BSM's BalancedWheels equations are those of the kinetic energy
     # 1/2 M |v_C|^2 + 1/2 omega' I_c omega + sum Js (gs . omega) Omega + 1/2 Js Omega^2,
-    # with the wheels' whole inertia in I_c (matrixD -= Js gs gs'; Omega_dot = u/Js - gs' omega_dot).
+    # with the wheels' whole inertia in I_c (matrixD -= Js gs gs';
+    # Omega_dot = u/Js - gs' omega_dot).
     vehicle = load_vehicle(RW_MODEL)
     hub, alone, wheels = balanced_wheel_hub(vehicle, "bus", ("rw1", "rw2", "rw3"))
     nv = 6 + len(wheels)
@@ -157,7 +158,8 @@ def test_reaction_wheels_agree_with_bsm(bsm: object, backend: str) -> None:
     res = bsm.residuals(bsm.rw_mbsim(backend, duration, bsm_gravity=True), ref)
     assert max(ratio for _, ratio in res.values()) < 1e-10, res
     # the naive hub (the bus alone) is far off: the test can tell
-    naive = bsm.residuals(bsm.rw_mbsim(backend, duration), bsm.rw_history(duration, bsm.bus_alone()))
+    naive = bsm.residuals(bsm.rw_mbsim(backend, duration),
+                          bsm.rw_history(duration, bsm.bus_alone()))
     assert naive["omega_BN_B"][1] > 1e-4
 
 
