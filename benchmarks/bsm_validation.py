@@ -9,7 +9,8 @@ state, max |mbsim - BSM| over the run and that divided by the state's peak
 - the same, BSM's hub carrying the wheels' mass and inertia (``bsm_setup``), mbsim
   with its gravity on each body (the paper's), then with BSM's gravity (the
   field at the composite centre of mass, ``FieldAtMassCentre``);
-- a hub with one hinged panel on a spring and damper (``hinged_panel.xml``).
+- a hub with one hinged panel on a spring and damper (``hinged_panel.xml``), at
+  a fine and at a coarse RK4 step.
 
 Run:  python benchmarks/bsm_validation.py [--quick]   (needs the bench extra)
 """
@@ -42,6 +43,9 @@ PANEL_SIGMA_BN = np.array([0.1, 0.2, -0.3])
 PANEL_OMEGA_BN_B = np.array([0.02, -0.03, 0.05])  # rad/s
 PANEL_THETA, PANEL_THETA_DOT = np.radians(5.0), 0.01  # rad, rad/s
 PANEL_STEP = 0.01  # s
+# A step at which the two RK4s' attitude parametrizations (BSM: MRPs; mbsim: the
+# quaternion on its Lie group) differ visibly: the integrator's residual.
+PANEL_COARSE_STEP = 0.5  # s
 
 
 def _frame_history(rec: object) -> History:
@@ -137,6 +141,9 @@ def _cases(quick: bool) -> list[tuple[str, Callable[[], History], Callable[[str]
          lambda: rw_history(t_rw), lambda be: rw_mbsim(be, t_rw, bsm_gravity=True)),
         (f"hinged panel, spring and damper, RK4 {PANEL_STEP} s",
          lambda: panel_bsm(t_panel), lambda be: panel_mbsim(be, t_panel)),
+        (f"hinged panel, spring and damper, RK4 {PANEL_COARSE_STEP} s",
+         lambda: panel_bsm(t_panel, PANEL_COARSE_STEP),
+         lambda be: panel_mbsim(be, t_panel, PANEL_COARSE_STEP)),
     ]
 
 
