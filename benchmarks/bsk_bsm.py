@@ -113,7 +113,7 @@ def rw_history(duration: float = 600.0, hub: RigidHub | None = None,
         factory.create("custom", wheel.gsHat_B.tolist(), Omega=float(speed / macros.RPM),
                        rWB_B=wheel.rWB_B.tolist(), Js=wheel.Js, u_max=U_MAX,
                        RWModel=messaging.BalancedWheels)
-        # the factory sets Jt = Js / 2 and no mass; neither enters BalancedWheels' dynamics
+        # the factory's Jt (Js / 2) and mass do not enter BalancedWheels' dynamics
     effector = reactionWheelStateEffector.ReactionWheelStateEffector()
     factory.addToSpacecraft("wheels", effector, sc)
     sim.AddModelToTask("task", effector, 20)  # before the hub: reads the held command

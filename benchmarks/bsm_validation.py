@@ -18,24 +18,20 @@ Run:  python benchmarks/bsm_validation.py [--quick]   (needs the bench extra)
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # run as a script or imported
+from mbsim import RK4, Scene, Simulation
+from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
+from mbsim.errors import SlowPathWarning
+from mbsim.scenarios import rw_attitude_control as rw
+from mbsim.vehicle import load_vehicle
 
-from mbsim import RK4, Scene, Simulation  # noqa: E402
-from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel  # noqa: E402
-from mbsim.errors import SlowPathWarning  # noqa: E402
-from mbsim.scenarios import rw_attitude_control as rw  # noqa: E402
-from mbsim.vehicle import load_vehicle  # noqa: E402
-
-from bsk_bsm import PANEL_MODEL, WHEELS, History, panel_history, rw_history  # noqa: E402
-from bsm_setup import FieldAtMassCentre, RigidHub, balanced_wheel_hub  # noqa: E402
+from bsk_bsm import PANEL_MODEL, WHEELS, History, panel_history, rw_history
+from bsm_setup import FieldAtMassCentre, RigidHub, balanced_wheel_hub
 
 BACKENDS = ("mujoco", "pinocchio")
 # The panel case: a tumbling hub and a deflected panel, free of external forces.

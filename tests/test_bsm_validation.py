@@ -22,7 +22,7 @@ from mbsim.errors import ConfigurationError
 from mbsim.vehicle import load_vehicle
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
-sys.path.insert(0, str(BENCH))
+sys.path.append(str(BENCH))  # appended: its module names must not shadow installed ones
 
 from bsm_setup import balanced_wheel_hub, hinged_panel  # noqa: E402
 
