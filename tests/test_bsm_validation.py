@@ -140,6 +140,49 @@ def test_a_child_left_out_is_refused() -> None:
         balanced_wheel_hub(load_vehicle(RW_MODEL), "bus", ("rw1", "rw2"))
 
 
+def _attitude_history(backend: str, **build: object) -> np.ndarray:
+    from mbsim.scenarios import rw_attitude_control as rw
+
+    setup = rw.build(backend, **build)
+    setup["sim"].run(20.0)
+    recs = setup["recorders"]
+    return np.column_stack([recs["guidance"].sigma_BR, recs["guidance"].omega_BR_B,
+                            *[r.state for r in recs["speeds"]]])
+
+
+@pytest.mark.filterwarnings("ignore::mbsim.errors.SlowPathWarning")
+def test_field_at_mass_centre_exerts_no_torque() -> None:
+    # A field applied at the composite CoM to every body is uniform over the vehicle: the
+    # attitude, rates and wheel speeds are those of the same vehicle far from any mass
+    # (a = 1e13 m: gravity 4e-12 m/s^2, its gradient 1e-24 /s^2). Per-body gravity in
+    # the scenario's orbit is not (the gravity-gradient torque BSM leaves out).
+    from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
+    from mbsim.orbits import OrbitalElements
+    from mbsim.scenarios import rw_attitude_control as rw
+
+    from bsm_setup import FieldAtMassCentre
+
+    o = rw.ORBIT
+    far = OrbitalElements(a=1e13, e=o.e, i=o.i, raan=o.raan, argp=o.argp, f=o.f)
+    masses = np.array([750.0, 9.0, 9.0, 9.0])  # bus, rw1..rw3 (reaction_wheels.xml)
+    field = FieldAtMassCentre(PointMassGravityModel(MU_EARTH), masses)
+    free = _attitude_history("mujoco", orbit=far)
+    uniform = _attitude_history("mujoco", gravity_field=field)
+    per_body = _attitude_history("mujoco")
+    peak = np.abs(free).max(axis=0)
+    assert (np.abs(uniform - free).max(axis=0) < 1e-11 * peak).all()  # measured 1.5e-13
+    assert (np.abs(per_body - free).max(axis=0) > 1e-8 * peak).any()
+
+
+def test_field_at_mass_centre_wants_every_target() -> None:
+    from mbsim.effects.gravity_models import PointMassGravityModel
+
+    from bsm_setup import FieldAtMassCentre
+
+    with pytest.raises(ConfigurationError, match="2 target masses"):
+        FieldAtMassCentre(PointMassGravityModel(), np.ones(2)).acceleration(np.ones((3, 3)))
+
+
 @pytest.fixture(scope="module")
 def bsm() -> object:
     pytest.importorskip("Basilisk")
