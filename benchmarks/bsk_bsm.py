@@ -45,8 +45,8 @@ def _column(v: np.ndarray) -> list[list[float]]:
 
 def _spacecraft(hub: RigidHub, step: float) -> tuple[object, object, object]:
     """A Basilisk simulation with one task of ``step`` s, a Spacecraft with ``hub``'s
-    mass properties and its RK4 integrator (keep a reference
-    to it while the simulation runs: Basilisk objects die with their last one)."""
+    mass properties, and the Spacecraft's RK4 integrator (keep a reference to it while
+    the simulation runs: Basilisk objects die with their last Python reference)."""
     from Basilisk.simulation import spacecraft, svIntegrators
     from Basilisk.utilities import SimulationBaseClass, macros
 
@@ -156,6 +156,7 @@ def rw_history(duration: float = 600.0, hub: RigidHub | None = None,
 
     sim.InitializeSimulation()
     r_N, v_N = elements_to_rv(MU_EARTH, rw.ORBIT)
+    # sigma_BN, omega_BN_B (rad/s): rw_attitude_control.build's defaults
     _set_hub_state(sc, r_N, v_N, np.array([0.1, 0.2, -0.3]), np.array([0.001, -0.01, 0.03]))
     # The effector reports at t the torque it applied over the step ending at t, which
     # the flight software commanded one step before: run one step more and shift it.
