@@ -9,8 +9,8 @@ both describe the same mechanics (docs/bsm_validation.md):
   inertial3D, attTrackingError, mrpFeedback, rwMotorTorque) at 10 Hz, point-mass
   Earth gravity, RK4 at 0.1 s; initial state and parameters from
   ``mbsim/scenarios/rw_attitude_control.py``.
-- :func:`panel_history`: a hub with one ``HingedRigidBodyStateEffector`` (spring
-  and damper at the hinge), no gravity, RK4.
+- :func:`panel_history`: a hub with ``HingedRigidBodyStateEffector`` panels (spring
+  and damper at each hinge), no gravity, RK4.
 
 Each returns the state history sampled at every step (:data:`History`): the
 hub frame B's r_BN_N (m), v_BN_N (m/s), sigma_BN, omega_BN_B (rad/s), and the
@@ -32,7 +32,7 @@ from mbsim.scenarios import rw_attitude_control as rw
 from mbsim.vehicle import load_vehicle
 
 from bsk_rw import FSW_PERIOD, U_MAX, K, P
-from bsm_setup import RigidHub, balanced_wheel_hub, hinged_panel
+from bsm_setup import RigidHub, balanced_wheel_hub, hinged_panels
 
 History = dict[str, np.ndarray]  # name -> (n,) or (n, k) samples; "t" in s
 PANEL_MODEL = Path(__file__).resolve().parent / "hinged_panel.xml"
@@ -171,38 +171,48 @@ def rw_history(duration: float = 600.0, hub: RigidHub | None = None,
 
 
 def panel_history(duration: float, step: float, sigma_BN: np.ndarray, omega_BN_B: np.ndarray,
-                  theta: float, theta_dot: float, vehicle: Path = PANEL_MODEL) -> History:
-    """The hub-and-panel vehicle in BSM, free of external forces, RK4 at ``step`` (s),
-    sampled every step up to ``duration`` (s); B starts at rest at N's origin with
-    attitude ``sigma_BN`` and rate ``omega_BN_B`` (rad/s), the panel at mbsim's joint
-    coordinate ``theta`` (rad) and rate ``theta_dot`` (rad/s)."""
+                  theta: np.ndarray, theta_dot: np.ndarray, vehicle: Path = PANEL_MODEL,
+                  panels: tuple[str, ...] = ("panel",)) -> History:
+    """A hub with hinged panels (bodies ``panels`` of ``vehicle``) in BSM, free of
+    external forces, RK4 at ``step`` (s), sampled every step up to ``duration`` (s).
+
+    B starts at rest at N's origin with attitude ``sigma_BN`` and rate ``omega_BN_B``
+    (rad/s), the panels at mbsim's joint coordinates ``theta`` (rad) and rates
+    ``theta_dot`` (rad/s), one per panel; the history's theta and theta_dot have one
+    column per panel.
+    """
     from Basilisk.simulation import hingedRigidBodyStateEffector
     from Basilisk.utilities import macros
 
-    hub, p = hinged_panel(load_vehicle(vehicle), "hub", "panel")
+    hub, params = hinged_panels(load_vehicle(vehicle), "hub", panels)
     sim, sc, integrator = _spacecraft(hub, step)
-    panel = hingedRigidBodyStateEffector.HingedRigidBodyStateEffector()
-    panel.ModelTag = "panel"
-    panel.mass = p.mass
-    panel.IPntS_S = np.diag(p.IPntS_S).tolist()
-    panel.d = p.d
-    panel.k = p.k
-    panel.c = p.c
-    panel.thetaRef = p.theta_ref
-    panel.r_HB_B = _column(p.r_HB_B)
-    panel.dcm_HB = p.dcm_HB.tolist()
-    panel.thetaInit = theta - p.theta_offset
-    panel.thetaDotInit = theta_dot
-    sc.addStateEffector(panel)
-    sim.AddModelToTask("task", panel, 20)
     period = macros.sec2nano(step)
-    recorders = (sc.scStateOutMsg.recorder(period), panel.hingedRigidBodyOutMsg.recorder(period))
-    for rec in recorders:
+    effectors, hinges = [], []  # effectors: Basilisk objects die with their last reference
+    for p, q, q_dot in zip(params, np.ravel(theta), np.ravel(theta_dot), strict=True):
+        panel = hingedRigidBodyStateEffector.HingedRigidBodyStateEffector()
+        panel.ModelTag = p.joint
+        panel.mass = p.mass
+        panel.IPntS_S = np.diag(p.IPntS_S).tolist()
+        panel.d = p.d
+        panel.k = p.k
+        panel.c = p.c
+        panel.thetaRef = p.theta_ref
+        panel.r_HB_B = _column(p.r_HB_B)
+        panel.dcm_HB = p.dcm_HB.tolist()
+        panel.thetaInit = q - p.theta_offset
+        panel.thetaDotInit = q_dot
+        sc.addStateEffector(panel)
+        sim.AddModelToTask("task", panel, 20)
+        hinges.append(panel.hingedRigidBodyOutMsg.recorder(period))
+        effectors.append(panel)
+    state = sc.scStateOutMsg.recorder(period)
+    for rec in (state, *hinges):
         sim.AddModelToTask("task", rec, -10)
     sim.InitializeSimulation()
     _set_hub_state(sc, np.zeros(3), np.zeros(3), sigma_BN, omega_BN_B)
     _run(sim, duration)
-    state, hinge = recorders
     out = _hub_history(state)
-    out.update(theta=np.array(hinge.theta) + p.theta_offset, theta_dot=np.array(hinge.thetaDot))
+    out.update(theta=np.column_stack([np.array(r.theta) + p.theta_offset
+                                      for r, p in zip(hinges, params)]),
+               theta_dot=np.column_stack([np.array(r.thetaDot) for r in hinges]))
     return out

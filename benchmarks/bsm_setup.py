@@ -11,7 +11,7 @@ onto the other so that both describe the same mechanics (docs/bsm_validation.md)
   rotational matrix and adds the wheel's spin torque and gyroscopic term. So the
   hub must carry each wheel's whole mass and whole inertia, spin axis included,
   about the composite centre of mass.
-- :func:`hinged_panel`: a hub with one child on a hinge, for
+- :func:`hinged_panels`: a hub whose children are on hinges, for
   ``HingedRigidBodyStateEffector`` (mass, inertia diagonal in the panel frame S,
   centre of mass at ``-d s1`` from the hinge point H, spring ``k`` and damper
   ``c`` at the hinge, ``r_HB_B`` and ``dcm_HB``).
@@ -187,18 +187,23 @@ def balanced_wheel_hub(vehicle: VehicleDescription, hub: str,
     return RigidHub(M, c, I_c), alone, out
 
 
-def hinged_panel(vehicle: VehicleDescription, hub: str, panel: str) -> tuple[RigidHub, HingedPanel]:
-    """The hub body and BSM's hinged-rigid-body parameters of ``panel``.
+def hinged_panels(vehicle: VehicleDescription, hub: str,
+                  panels: tuple[str, ...]) -> tuple[RigidHub, list[HingedPanel]]:
+    """The hub body and BSM's hinged-rigid-body parameters of each of ``panels``.
 
-    ``panel`` must be the hub's only child, on one hinge, its centre of mass off
-    the hinge axis, its inertia diagonal in the frame BSM builds (s1 from S to H
-    projected off the axis, s2 the hinge axis, s3 = s1 x s2); ConfigurationError
-    otherwise. BSM's hinge point H is the foot of the perpendicular from S to the
-    hinge axis.
+    The panels must be all the hub's children, each on one hinge, its centre of
+    mass off the hinge axis, its inertia diagonal in the frame BSM builds (s1 from
+    S toward the axis, perpendicular to it; s2 the hinge axis; s3 = s1 x s2);
+    ConfigurationError otherwise. BSM's hinge point H is the foot of the
+    perpendicular from S to the hinge axis.
     """
     h, alone = _hub_alone(vehicle, hub)
-    _check_children(vehicle, h, (panel,))
-    b, j = _child_on_hinge(vehicle, h, panel)
+    _check_children(vehicle, h, panels)
+    return alone, [_hinged_panel(vehicle, h, name) for name in panels]
+
+
+def _hinged_panel(vehicle: VehicleDescription, hub: int, panel: str) -> HingedPanel:
+    b, j = _child_on_hinge(vehicle, hub, panel)
     R, p = _pose_in_parent(vehicle, b)
     s2 = R @ vehicle.joints.axis[j]
     anchor = p + R @ vehicle.joints.anchor[j]
@@ -217,12 +222,11 @@ def hinged_panel(vehicle: VehicleDescription, hub: str, panel: str) -> tuple[Rig
                                  f"frame (s1 toward the hinge, s2 the axis): {I_S.tolist()}; "
                                  "BSM's hinged rigid body assumes it is")
     q0 = float(vehicle.qpos0[vehicle.joints.qpos_adr[j]])
-    params = HingedPanel(
+    return HingedPanel(
         joint=vehicle.joints.names[j], mass=float(vehicle.bodies.mass[b]),
         IPntS_S=np.diag(I_S).copy(), d=d, r_HB_B=anchor + along * s2, dcm_HB=dcm_HB,
         k=float(vehicle.joints.stiffness[j]), c=float(vehicle.joints.damping[j]),
         theta_ref=float(vehicle.joints.springref[j]) - q0, theta_offset=q0)
-    return alone, params
 
 
 class FieldAtMassCentre:

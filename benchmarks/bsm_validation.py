@@ -92,7 +92,7 @@ def panel_mbsim(backend: str, duration: float, step: float = PANEL_STEP) -> Hist
     hinge.set_velocity(PANEL_THETA_DOT)
     sim.run(duration)
     out = _frame_history(recs[0])
-    out.update(theta=recs[1].state, theta_dot=recs[2].state)
+    out.update(theta=recs[1].state[:, None], theta_dot=recs[2].state[:, None])
     return out
 
 

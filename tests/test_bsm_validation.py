@@ -24,7 +24,7 @@ from mbsim.vehicle import load_vehicle
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 sys.path.append(str(BENCH))  # appended: its module names must not shadow installed ones
 
-from bsm_setup import balanced_wheel_hub, hinged_panel  # noqa: E402
+from bsm_setup import balanced_wheel_hub, hinged_panels  # noqa: E402
 
 RW_MODEL = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "reaction_wheels.xml"
 PANEL_MODEL = BENCH / "hinged_panel.xml"
@@ -89,7 +89,7 @@ def test_hinged_panel_has_the_files_mass_matrix(theta: float) -> None:
     # BSM's panel: S at r_HB - d s1(theta), inertia diag(IPntS_S) in S, s2 the hinge axis,
     # [s1 s2 s3] = M2(theta) dcm_HB (hingedRigidBodyStateEffector.cpp).
     vehicle = load_vehicle(PANEL_MODEL)
-    hub, p = hinged_panel(vehicle, "hub", "panel")
+    hub, (p,) = hinged_panels(vehicle, "hub", ("panel",))
     c, s = np.cos(theta), np.sin(theta)
     dcm_SB = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]]) @ p.dcm_HB
     s1, s2 = dcm_SB[0], dcm_SB[1]
@@ -132,7 +132,7 @@ def test_unbalanced_wheel_is_refused(inertial: str, match: str) -> None:
 def test_what_bsm_cannot_represent_is_refused(inertial: str, joint: str, match: str) -> None:
     vehicle = load_vehicle(_panel_file(inertial, joint), is_string=True)
     with pytest.raises(ConfigurationError, match=match):
-        hinged_panel(vehicle, "hub", "panel")
+        hinged_panels(vehicle, "hub", ("panel",))
 
 
 def test_a_child_left_out_is_refused() -> None:
