@@ -22,8 +22,10 @@ arena offset of its first element, a message's write time by its slot start):
 * ``OP_SET_COPY``: ``I = [n_set, (dst, size, f0) * n_set, n_copy, (src, dst,
   size) * n_copy, n_stamp, time slot * n_stamp]``: ``arena[dst:dst+size] =
   F[f0:f0+size]``, then the copies, then every listed message stamped.
-* ``OP_POINT_MASS_GRAVITY``: ``I = [n, r * n, m * n, force * n, time * n]``,
-  ``F = [mu]`` (:func:`mbsim.compiled.scene_kernels.point_mass_forces`).
+* ``OP_POINT_MASS_GRAVITY``: ``I = [n, r * n, m * n, force * n, time * n,
+  gradient, (sigma * n, inertia * n, torque * n, torque time * n) if gradient]``,
+  ``F = [mu]`` (:func:`mbsim.compiled.scene_kernels.point_mass_forces`, and
+  with ``gradient`` 1 :func:`mbsim.compiled.scene_kernels.gradient_torques`).
 * ``OP_ZONAL_GRAVITY``: ``I`` as ``OP_POINT_MASS_GRAVITY``, ``F = [mu, R, J2,
   J3, J4, pole (3)]`` (:func:`mbsim.compiled.scene_kernels.zonal_forces`).
 * ``OP_ATTITUDE_ERROR``: ``I`` = sigma_BN, omega_BN_B, sigma_R0N, omega_RN_N,
@@ -66,7 +68,12 @@ from numba import carray, types
 from numba.extending import intrinsic
 
 from mbsim.compiled.jit import jit, jit_inline
-from mbsim.compiled.scene_kernels import add_mrp3, point_mass_forces, zonal_forces
+from mbsim.compiled.scene_kernels import (
+    add_mrp3,
+    gradient_torques,
+    point_mass_forces,
+    zonal_forces,
+)
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR",
            "OP_MRP_FEEDBACK", "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC",
@@ -106,10 +113,22 @@ def _set_copy(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None
 
 
 @jit
+def _gravity_gradient(I: np.ndarray, mu: float, arena: np.ndarray, t: float) -> None:
+    """The gravity-gradient part of the gravity opcodes' layout, if present."""
+    n = I[0]
+    if I[1 + 4 * n] == 0:
+        return
+    k = 2 + 4 * n
+    gradient_torques(mu, arena, I[1 : 1 + n], I[k : k + n], I[k + n : k + 2 * n],
+                     I[k + 2 * n : k + 3 * n], I[k + 3 * n : k + 4 * n], t)
+
+
+@jit
 def _point_mass_gravity(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
     n = I[0]
     point_mass_forces(F[0], arena, I[1 : 1 + n], I[1 + n : 1 + 2 * n],
                       I[1 + 2 * n : 1 + 3 * n], I[1 + 3 * n : 1 + 4 * n], t)
+    _gravity_gradient(I, F[0], arena, t)
 
 
 @jit
@@ -117,6 +136,7 @@ def _zonal_gravity(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) ->
     n = I[0]
     zonal_forces(F, arena, I[1 : 1 + n], I[1 + n : 1 + 2 * n], I[1 + 2 * n : 1 + 3 * n],
                  I[1 + 3 * n : 1 + 4 * n], t)
+    _gravity_gradient(I, F[0], arena, t)
 
 
 @jit

@@ -784,6 +784,60 @@ def zonal_forces(F: np.ndarray, arena: np.ndarray, r_starts: np.ndarray, m_start
 
 
 @jit
+def gravity_gradient_torque(mu: float, x: float, y: float, z: float, s1: float, s2: float,
+                            s3: float, J: np.ndarray) -> tuple[float, float, float]:
+    """Gravity-gradient torque (N m, B components) about a body's centre of mass:
+
+        tau_B = 3 mu / r^5 (r_B x J r_B),  r_B = [BN] r
+
+    with r = (x, y, z) (m, N components) the centre of mass relative to a point
+    mass mu (m^3/s^2), sigma_BN = (s1, s2, s3) and J (9,) the inertia about the
+    centre of mass (kg m^2, B components, row-major). [BN] r is AMSS eq. 3.154
+    expanded as in ``mbsim.effects.gravity_models._rotate_N_to_B``."""
+    ss = s1 * s1 + s2 * s2 + s3 * s3
+    d = 1.0 / ((1.0 + ss) * (1.0 + ss))
+    a, b, c = 1.0 - 8.0 * d * ss, 8.0 * d * (s1 * x + s2 * y + s3 * z), 4.0 * (1.0 - ss) * d
+    u0 = a * x + b * s1 - c * (s2 * z - s3 * y)
+    u1 = a * y + b * s2 - c * (s3 * x - s1 * z)
+    u2 = a * z + b * s3 - c * (s1 * y - s2 * x)
+    j0 = J[0] * u0 + J[1] * u1 + J[2] * u2
+    j1 = J[3] * u0 + J[4] * u1 + J[5] * u2
+    j2 = J[6] * u0 + J[7] * u1 + J[8] * u2
+    r2 = x * x + y * y + z * z
+    k = 3.0 * mu / (r2 * r2 * math.sqrt(r2))
+    return k * (u1 * j2 - u2 * j1), k * (u2 * j0 - u0 * j2), k * (u0 * j1 - u1 * j0)
+
+
+@jit
+def gradient_torques(mu: float, arena: np.ndarray, r_starts: np.ndarray, s_starts: np.ndarray,
+                     J_starts: np.ndarray, tau_starts: np.ndarray, tau_times: np.ndarray,
+                     t: float) -> None:
+    """:func:`gravity_gradient_torque` on n targets, message to message: r (3 at
+    ``r_starts``), sigma_BN (3 at ``s_starts``) and the inertia (9 at
+    ``J_starts``) in, the torque (3 at ``tau_starts``) out, ``tau_times`` stamped."""
+    for i in range(r_starts.size):
+        r, s, j = r_starts[i], s_starts[i], J_starts[i]
+        t0, t1, t2 = gravity_gradient_torque(mu, arena[r], arena[r + 1], arena[r + 2], arena[s],
+                                             arena[s + 1], arena[s + 2], arena[j : j + 9])
+        o = tau_starts[i]
+        arena[o], arena[o + 1], arena[o + 2] = t0, t1, t2
+        arena[tau_times[i]] = t
+
+
+@jit
+def add_gradient_torques(mu: float, r_PS: np.ndarray, sigma_BN: np.ndarray, J: np.ndarray,
+                         tau_B: np.ndarray) -> None:
+    """``tau_B[i] +=`` :func:`gravity_gradient_torque` of row i: r_PS (n, 3) (m),
+    sigma_BN (n, 3), J (n, 9) (kg m^2), tau_B (n, 3) (N m)."""
+    for i in range(r_PS.shape[0]):
+        t0, t1, t2 = gravity_gradient_torque(mu, r_PS[i, 0], r_PS[i, 1], r_PS[i, 2],
+                                             sigma_BN[i, 0], sigma_BN[i, 1], sigma_BN[i, 2], J[i])
+        tau_B[i, 0] += t0
+        tau_B[i, 1] += t1
+        tau_B[i, 2] += t2
+
+
+@jit
 def finish_scene_derivative(v: np.ndarray, qacc: np.ndarray, ydot: np.ndarray) -> float:
     """ydot[:nv] = v, ydot[nv:2nv] = qacc; returns sum(ydot), the evaluation's
     non-finite checksum (a NaN or inf anywhere makes it non-finite)."""

@@ -9,20 +9,36 @@ acts in N:
 
     a_P = a_central(r_PN) + sum_S [ a_S(r_PN - r_SN) - a_S(-r_SN) ]
 
-Because gravity acts on each body separately, gravity gradient torques on
-extended vehicles emerge without a separate model.
+Gravity gradient. A point force at each body's centre of mass carries the
+torque *between* bodies (a dumbbell of two bodies on a bar aligns with the
+local vertical) but none about a body's own centre of mass. That part, the
+leading term of the field's variation over the body, is applied per target and
+per source S with mu_S (``gravity_gradient=True``, the default):
+
+    tau_B = 3 mu_S / |r|^3 (r_hat_B x I_B r_hat_B),   r = r_PN - r_SN,  r_hat_B = [BN] r / |r|
+
+about the body's centre of mass, in body axes B, with the body's current
+inertia about its centre of mass I_B (from its mass-properties message, so a
+changing inertia is followed). The source's frame term a_S(-r_SN) is uniform
+and adds no torque. For a zonal source only its point-mass term's gradient is
+modelled (the J2 term's is J2 (R/r)^2 ~ 1e-3 of it at low Earth orbit). Switch
+it off (``gravity_gradient=False``) to compare with a peer that models point
+forces only, as Basilisk's MJScene ``NBodyGravity`` does.
 
 Inputs per target (added by ``add_gravity_target``): the CoM frame state
 (``target_state_in_msgs[i]``, FrameStateMsg) and the body's mass properties
-(``target_mass_in_msgs[i]``, MassPropertiesMsg). Output per target:
+(``target_mass_in_msgs[i]``, MassPropertiesMsg). Outputs per target:
 ``force_out_msgs[i]`` (InertialForceAtSiteMsg, N, inertial components: gravity
 is computed in N, so it is not rotated into the body frame and back), to which
-a scene inertial force actuator at the CoM is subscribed. The model never
-touches a backend; all targets are processed by array operations.
+a scene inertial force actuator at the CoM is subscribed; with the gradient on,
+``torque_out_msgs[i]`` (TorqueAtSiteMsg, N m, body axes), read by a scene
+torque actuator at the CoM. The model never touches a backend; all targets are
+processed by array operations.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -31,7 +47,12 @@ import numpy as np
 
 from mbsim.compiled.interpreter import OP_POINT_MASS_GRAVITY, OP_ZONAL_GRAVITY
 from mbsim.compiled.planner import CompiledUpdate, PythonOnly
-from mbsim.compiled.scene_kernels import point_mass_forces, zonal_forces
+from mbsim.compiled.scene_kernels import (
+    add_gradient_torques,
+    gradient_torques,
+    point_mass_forces,
+    zonal_forces,
+)
 from mbsim.effects.gravity_models import PointMassGravityModel, ZonalHarmonicsGravityModel
 from mbsim.errors import ConfigurationError
 from mbsim.messages import (
@@ -41,11 +62,12 @@ from mbsim.messages import (
     KernelSlots,
     MassPropertiesMsg,
     MessageGroup,
+    TorqueAtSiteMsg,
 )
 from mbsim.model import Model
 
 if TYPE_CHECKING:
-    from mbsim.actuators import InertialForceActuator
+    from mbsim.actuators import InertialForceActuator, TorqueActuator
     from mbsim.handles import Body
 
 __all__ = ["NBodyGravity"]
@@ -64,21 +86,40 @@ class _Source:
     name: str
     model: _GravityField
     position: Callable[[float], np.ndarray] | None  # r_SN_N(t) (3,); None: the central body
+    mu: float  # m^3/s^2, for the gravity gradient (NaN when it is off and the model has none)
 
 
 class NBodyGravity(Model):
     """Point-mass or harmonic gravity from several sources on many bodies.
 
     Run it in the scene's dynamics task: ``scene.add_model_to_dynamics_task(gravity)``.
+
+    Args:
+        name: Model name.
+        gravity_gradient: Whether each target also gets the gravity-gradient
+            torque about its centre of mass (module docstring); then every source
+            needs its gravitational parameter as ``model.mu`` (m^3/s^2).
     """
 
-    def __init__(self, name: str = "gravity") -> None:
+    def __init__(self, name: str = "gravity", *, gravity_gradient: bool = True) -> None:
         super().__init__(name)
+        if not isinstance(gravity_gradient, bool):
+            raise ConfigurationError(f"{name}: gravity_gradient must be True or False, "
+                                     f"got {gravity_gradient!r}")
+        self._gradient = gravity_gradient
         self._sources: list[_Source] = []
         self.target_names: list[str] = []
         self.target_state_in_msgs: list[InMsg] = []
         self.target_mass_in_msgs: list[InMsg] = []
         self.force_out_msgs: list[InertialForceAtSiteMsg] = []
+        self.torque_out_msgs: list[TorqueAtSiteMsg] = []
+        self.torque_actuators: list[TorqueActuator] = []
+
+    @property
+    def gravity_gradient(self) -> bool:
+        """Whether the gravity-gradient torques are applied (fixed at construction:
+        the torque actuators are made with the targets)."""
+        return self._gradient
 
     def add_gravity_source(self, name: str, model: _GravityField, is_central_body: bool = False,
                            position: Callable[[float], np.ndarray] | None = None) -> None:
@@ -99,10 +140,20 @@ class NBodyGravity(Model):
         elif position is None:
             raise ConfigurationError(f"gravity source {name!r} is not the central body: give "
                                      "position=callable(t) -> r_SN_N")
-        self._sources.append(_Source(name, model, position))
+        mu = getattr(model, "mu", None)
+        if self._gradient and not (isinstance(mu, (int, float)) and 0.0 < mu < math.inf):
+            raise ConfigurationError(
+                f"gravity source {name!r}: the gravity-gradient torque needs the source's "
+                f"gravitational parameter as model.mu (m^3/s^2, > 0), got {mu!r}; give the "
+                f"model a mu, or build NBodyGravity(gravity_gradient=False)")
+        self._sources.append(_Source(name, model, position,
+                                     float(mu) if mu is not None else math.nan))
 
     def add_gravity_target(self, name: str, body: Body) -> InertialForceActuator:
-        """Apply gravity at ``body``'s centre of mass; returns the scene force actuator."""
+        """Apply gravity at ``body``'s centre of mass; returns the scene force actuator.
+
+        With the gravity gradient on, the torque about the centre of mass goes to
+        a scene torque actuator ``torque_actuators[i]`` too."""
         if name in self.target_names:
             raise ConfigurationError(f"{self.name} has a gravity target named {name!r} already")
         i = len(self.target_names)
@@ -114,6 +165,12 @@ class NBodyGravity(Model):
         force_out = InertialForceAtSiteMsg(f"{self.name}.{name}.force_out_msg")
         act = body.scene.add_inertial_force_actuator(f"{self.name}_{name}", com)
         act.force_in_msg.subscribe_to(force_out)
+        if self._gradient:
+            torque_out = TorqueAtSiteMsg(f"{self.name}.{name}.torque_out_msg")
+            torque_act = body.scene.add_torque_actuator(f"{self.name}_{name}_gradient", com)
+            torque_act.torque_in_msg.subscribe_to(torque_out)
+            self.torque_out_msgs.append(torque_out)
+            self.torque_actuators.append(torque_act)
         self.target_names.append(name)
         self.target_state_in_msgs.append(state_in)
         self.target_mass_in_msgs.append(mass_in)
@@ -127,13 +184,24 @@ class NBodyGravity(Model):
         self._mass = MessageGroup("mass", self.target_mass_in_msgs)
         self._force = MessageGroup("force_N", self.force_out_msgs)
         self._F_N = np.zeros((len(self.force_out_msgs), 3))
+        self._sigma = MessageGroup("sigma_BN", self.target_state_in_msgs)
+        self._inertia = MessageGroup("I_B", self.target_mass_in_msgs)
+        self._torque = MessageGroup("torque_S", self.torque_out_msgs)
+        self._tau_B = np.zeros((len(self.torque_out_msgs), 3))
         # Listing 5's case, one point-mass central body, is one compiled call
         # from the target messages to the force messages; so is one zonal body.
         only = self._sources[0].model if len(self._sources) == 1 else None
         self._point_mass = only if type(only) is PointMassGravityModel else None
         self._zonal = only if type(only) is ZonalHarmonicsGravityModel else None
-        self._slots = s = KernelSlots({"r": self._r, "mass": self._mass}, {"force": self._force})
+        groups = {"r": self._r, "mass": self._mass}
+        if self._gradient:
+            groups.update(sigma=self._sigma, inertia=self._inertia)
+        self._slots = s = KernelSlots(groups, {"force": self._force, "torque": self._torque})
         self._point_args = (s.starts["r"], s.starts["mass"], s.starts["force"], s.times["force"])
+        none = np.zeros(0, dtype=np.int64)  # no gradient: no targets' attitudes or inertias
+        self._gradient_args = (s.starts["r"], s.starts.get("sigma", none),
+                               s.starts.get("inertia", none), s.starts["torque"],
+                               s.times["torque"])
 
     def compiled_update(self) -> CompiledUpdate | PythonOnly:
         """One point-mass (Listing 5) or zonal source; several sources run in Python."""
@@ -145,14 +213,24 @@ class NBodyGravity(Model):
                               "point-mass nor zonal; one such source is compiled")
         op = OP_POINT_MASS_GRAVITY if point_mass is not None else OP_ZONAL_GRAVITY
         cu = CompiledUpdate(op, self).int(len(self.force_out_msgs))
-        for inp in self.target_state_in_msgs:
-            cu.field(inp, "r_BN_N")
-        for inp in self.target_mass_in_msgs:
-            cu.field(inp, "mass")
-        for msg in self.force_out_msgs:
-            cu.field(msg, "force_N")
-        for msg in self.force_out_msgs:
-            cu.stamp(msg)
+        # The layout's two parts (interpreter docs): the forces, then the gradient
+        # flag and, if it is set, the torques. Each part: inputs, outputs, write times.
+        parts: list[list[tuple[list, str]]] = [
+            [(self.target_state_in_msgs, "r_BN_N"), (self.target_mass_in_msgs, "mass"),
+             (self.force_out_msgs, "force_N")]]
+        if self._gradient:
+            parts.append([(self.target_state_in_msgs, "sigma_BN"),
+                          (self.target_mass_in_msgs, "I_B"), (self.torque_out_msgs, "torque_S")])
+        for k, part in enumerate(parts):
+            if k:
+                cu.int(1)
+            for messages, field in part:
+                for msg in messages:
+                    cu.field(msg, field)
+            for out in part[-1][0]:
+                cu.stamp(out)
+        if not self._gradient:
+            cu.int(0)
         if point_mass is not None:
             return cu.floats(point_mass.mu)
         if zonal is None:  # excluded above: one of the two is set
@@ -183,12 +261,32 @@ class NBodyGravity(Model):
                 slots.pull()
             if point_mass is not None:
                 point_mass_forces(point_mass.mu, slots.array, *self._point_args, t)
+                mu = point_mass.mu
             elif zonal is not None:
                 zonal_forces(zonal.kernel_params(), slots.array, *self._point_args, t)
+                mu = zonal.mu
+            if self._gradient:
+                gradient_torques(mu, slots.array, *self._gradient_args, t)
             if slots.needs_push:
                 slots.push()
             return
         F_N = self._F_N
-        F_N[:] = self.acceleration(t, self._r.gather())
+        r_PN_N = self._r.gather()
+        F_N[:] = self.acceleration(t, r_PN_N)
         np.multiply(F_N, self._mass.gather()[:, None], out=F_N)
         self._force.scatter(F_N, t)
+        if self._gradient:
+            self._scatter_gradient_torques(t, r_PN_N)
+
+    def _scatter_gradient_torques(self, t: float, r_PN_N: np.ndarray) -> None:
+        """Every source's gravity-gradient torque on every target (several sources)."""
+        tau_B = self._tau_B
+        tau_B[:] = 0.0
+        sigma_BN = np.ascontiguousarray(self._sigma.gather())
+        J = np.ascontiguousarray(self._inertia.gather().reshape(-1, 9))
+        for s in self._sources:
+            r_PS = r_PN_N
+            if s.position is not None:
+                r_PS = r_PN_N - np.asarray(s.position(t), dtype=float).reshape(1, 3)
+            add_gradient_torques(s.mu, np.ascontiguousarray(r_PS), sigma_BN, J, tau_B)
+        self._torque.scatter(tau_B, t)

@@ -99,7 +99,10 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
     wheel_acts = [scene.add_joint_single_actuator(f"rw{i}Act", j)
                   for i, j in enumerate(wheel_joints, 1)]
 
-    gravity = NBodyGravity("gravity")  # Listing 5
+    # Listing 5. No gravity-gradient torque about each body's own centre of mass:
+    # the peer's (Basilisk MJScene) NBodyGravity applies point forces only, and
+    # the run is compared with the peer's.
+    gravity = NBodyGravity("gravity", gravity_gradient=False)
     gravity.add_gravity_source("earth", PointMassGravityModel(mu=MU_EARTH), is_central_body=True)
     gravity.add_gravity_target("bus", bus)
     for i, body in enumerate(wheel_bodies, 1):
