@@ -44,6 +44,10 @@ arena offset of its first element, a message's write time by its slot start):
 * ``OP_TRAPEZOID``: ``I = [derivative, out, time]``, ``F = [initial, final,
   sign, a_max, t_start, t_end, t1, t2, d_accel, v_peak]``
   (:func:`trapezoid_value`).
+* ``OP_REACTION_WHEEL``: ``I = [command, speed, torque, its time, jitter (0 | 1),
+  (force, its time, torque, its time) if jitter]``, ``F = [u_max, Omega_max,
+  c_coulomb, c_viscous, omega_0, U_s, U_d, d_W (3)]``
+  (:class:`mbsim.effects.reaction_wheel.ReactionWheel`).
 * ``OP_CUBIC``: ``I = [derivative, out, time]``, ``F = [initial, final,
   t_start, duration]`` (:func:`cubic_value`).
 * ``OP_JOINT_PID``: ``I = [desired, desired_dot, measured, measured_dot, u,
@@ -77,7 +81,8 @@ from mbsim.compiled.scene_kernels import (
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR",
            "OP_MRP_FEEDBACK", "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC",
-           "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "run_program", "trapezoid_value", "cubic_value",
+           "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "OP_REACTION_WHEEL", "run_program",
+           "trapezoid_value", "cubic_value",
            "profile_values"]
 
 OP_NOTHING = 0  # a model whose update does nothing (a dynamic object: it propagates instead)
@@ -91,6 +96,7 @@ OP_TRAPEZOID = 7
 OP_CUBIC = 8
 OP_JOINT_PID = 9
 OP_ZONAL_GRAVITY = 10
+OP_REACTION_WHEEL = 11
 
 @jit
 def _set_copy(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
@@ -273,6 +279,30 @@ def _rw_motor_torque(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) 
     arena[I[3]] = t
 
 
+@jit
+def _reaction_wheel(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    u_max, omega_max, c_c, c_v, omega_0 = F[0], F[1], F[2], F[3], F[4]
+    w = arena[I[1]]
+    u = _clamp(arena[I[0]], u_max)
+    if abs(w) >= omega_max and u * w > 0.0:
+        u = 0.0  # the motor cannot drive the wheel past its speed limit
+    if abs(w) < omega_0:
+        friction = (c_c / omega_0 + c_v) * w
+    else:
+        # sign(w) written so that a NaN speed stays NaN for the non-finite guard
+        friction = c_c * (1.0 if w > 0.0 else (-1.0 if w < 0.0 else w)) + c_v * w
+    arena[I[2]] = u - friction
+    arena[I[3]] = t
+    if I[4] != 0:
+        fs, fd = F[5] * w * w, F[6] * w * w
+        force, torque = I[5], I[7]
+        for j in range(3):
+            arena[force + j] = fs * F[7 + j]
+            arena[torque + j] = fd * F[7 + j]
+        arena[I[6]] = t
+        arena[I[8]] = t
+
+
 if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # set at import from the environment
     # NUMBA_DISABLE_JIT=1 runs the kernels as Python (to debug them step by
     # step), where an intrinsic cannot run: the same view through ctypes.
@@ -414,5 +444,7 @@ def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start:
             _joint_pid(I, F, arena, t)
         elif op == OP_ZONAL_GRAVITY:
             _zonal_gravity(I, F, arena, t)
+        elif op == OP_REACTION_WHEEL:
+            _reaction_wheel(I, F, arena, t)
         elif op != OP_NOTHING:
             raise ValueError("mbsim: unknown model kernel opcode (stale compiled code?)")
