@@ -18,7 +18,7 @@ from mbsim.errors import (
     UnlinkedInputError,
     VehicleFileError,
 )
-from mbsim.integrators import DOP853, RK4, RKF45, ExplicitEuler, Integrator
+from mbsim.integrators import DOP853, RK4, RKF45, EulerMaruyama, ExplicitEuler, Integrator
 from mbsim.messages import (
     Field,
     ForceAtSiteMsg,
@@ -52,7 +52,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Scene", "Simulation", "Model", "DynamicObject", "ContinuousState",
-    "Integrator", "ExplicitEuler", "RK4", "RKF45", "DOP853",
+    "Integrator", "ExplicitEuler", "RK4", "RKF45", "DOP853", "EulerMaruyama",
     "Field", "Message", "InMsg", "MessageGroup", "Recorder",
     "FrameStateMsg", "ScalarJointStateMsg", "SingleActuatorMsg", "ForceAtSiteMsg",
     "InertialForceAtSiteMsg", "InertialForceAtSiteMsgPayload",

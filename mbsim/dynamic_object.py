@@ -11,6 +11,10 @@ State vector layout (documented once here)::
     y  = [ configuration y_c (n_yc) | model-owned states x (m) ]
     dy = [ configuration tangent (n_tc) | dx/dt (m)            ]
 
+Stochastic model states (``register_state(..., noise=k)``) add ``n_w`` Wiener
+processes, k per such state in state order; their diffusions are held in
+``diffusion``, each state's (size, k) block contiguous, in state order.
+
 The base class has no configuration (n_yc = n_tc = 0): it integrates only
 model-owned states. :class:`mbsim.scene.Scene` puts the multibody state there.
 """
@@ -80,6 +84,9 @@ class DynamicObject(Model):
         self._dynamics_sequence = ModelSequence()
         self._switching: list[SwitchingModel] = []  # dynamics-task models with switch times
         self._states: list[ContinuousState] = []
+        self.n_w = 0  # Wiener processes of the stochastic states
+        self.diffusion = np.zeros(0)
+        self._noisy: list[tuple[int, int, int, int, int]] = []  # (j, size, w, k, start)
         self._initialized = False
         self.time_ns = 0
         self.y = np.zeros(0)
@@ -170,13 +177,30 @@ class DynamicObject(Model):
         self.y = np.zeros(self.n_yc + m)
         self.ydot = np.zeros(self.n_tc + m)
         self._config_initial(self.y[: self.n_yc])
+        self.diffusion = np.zeros(sum(s.size * s.noise for s in states))
+        self._noisy, w, g = [], 0, 0
         i, j = self.n_yc, self.n_tc
         for s in states:
+            diffusion = None
+            if s.noise:
+                block = s.size * s.noise
+                diffusion = self.diffusion[g : g + block].reshape(s.shape + (s.noise,))
+                self._noisy.append((j, s.size, w, s.noise, g))
+                w += s.noise
+                g += block
             s._bind(self.y[i : i + s.size].reshape(s.shape),
-                    self.ydot[j : j + s.size].reshape(s.shape))
+                    self.ydot[j : j + s.size].reshape(s.shape), diffusion)
             i += s.size
             j += s.size
         self._states = states
+        self.n_w = w
+        if w and not getattr(self.integrator, "stochastic", False):
+            noisy = [s.label for s in states if s.noise]
+            raise ConfigurationError(
+                f"{self.name}: the states {', '.join(noisy)} are stochastic (noise > 0), but "
+                f"{type(self.integrator).__name__} integrates ordinary differential equations "
+                f"and would drop their diffusion; integrate with "
+                f"mbsim.integrators.EulerMaruyama")
         self._y_prop = self.y.copy()
         bump_wiring()  # compiled updates address the old state vectors: rebuild them
         self.n_y, self.n_t = len(self.y), len(self.ydot)
@@ -278,6 +302,14 @@ class DynamicObject(Model):
         stop), in units of the integrator's tolerance ``scale`` (n_t,); > 1
         makes an adaptive integrator retry with a shorter step. 0: none."""
         return 0.0
+
+    def diffusion_increment(self, dW: np.ndarray, out: np.ndarray) -> None:
+        """``out`` (n_t,) = G dW: the tangent increment of the Wiener increments
+        ``dW`` (n_w,) through the diffusions of the last evaluation (zero outside
+        the stochastic states)."""
+        out[:] = 0.0
+        for j, size, w, k, g in self._noisy:
+            out[j : j + size] = self.diffusion[g : g + size * k].reshape(size, k) @ dW[w : w + k]
 
     def accept_step(self, t: float, y: np.ndarray, h: float) -> None:
         """An accepted step of size ``h`` ended at ``(t, y)``; subclasses may

@@ -19,6 +19,10 @@ The system protocol (implemented by :class:`mbsim.dynamic_object.DynamicObject`)
   (of size h); may project it in place onto the system's constraints (joint
   locks and stops).
 * ``tangent_names()``: a name for every tangent component (error messages).
+* for stochastic states, ``n_w`` (the number of Wiener processes) and
+  ``diffusion_increment(dW, out)``: ``out`` (n_t,) = G dW for Wiener increments
+  dW (n_w,), with the diffusion G of the last ``derivative`` evaluation
+  (:class:`EulerMaruyama`).
 * optionally ``propagate_rk(t0, h, n, y, tableau, work) -> int | None``: take
   ``n`` fixed steps of size ``h`` of the explicit Runge-Kutta method
   ``tableau = (A, B, C, lie_correction)`` from ``(t0, y)`` in place, with the
@@ -49,6 +53,7 @@ __all__ = [
     "RK4",
     "RKF45",
     "DOP853",
+    "EulerMaruyama",
     "Manifold",
     "OdeSystem",
 ]
@@ -513,3 +518,79 @@ class DOP853(ExplicitRungeKutta):
 
     def _error_norm(self, h: float) -> float:
         return _k.scaled_error_dop853(self.E, self._E3, self._K, h, self._scale, self._err)
+
+
+class EulerMaruyama(Integrator):
+    r"""Euler-Maruyama for Ito stochastic differential equations, fixed step.
+
+    For ``dy = f(t, y) dt + G(t, y) dW`` (the diffusions G of the stochastic
+    model states, :class:`mbsim.model.ContinuousState`), each step of size h is
+
+    .. math:: y_{k+1} = y_k \oplus \big(h f(t_k, y_k) + G(t_k, y_k)\,\Delta W_k\big),
+              \qquad \Delta W_k \sim \mathcal N(0, h I)
+
+    strong order 1/2 (1 for additive noise, G independent of y), weak order 1;
+    without stochastic states it is the explicit Euler method. Its steps are
+    taken in Python around the system's evaluation (one evaluation per step):
+    give the stochastic states a dynamic object of their own (a
+    :class:`mbsim.dynamic_object.DynamicObject` in a task) to keep a vehicle's
+    scene on its Runge-Kutta method; that vehicle's models then read the
+    process's value held over each of its task's intervals.
+
+    Args:
+        max_step: Largest step (s); each interval between ticks is split into
+            equal steps no larger (one step per interval by default).
+        seed: Entropy of the draws (an int, a sequence of ints, or a
+            ``numpy.random.SeedSequence``); the same seed gives the same run.
+            None: fresh entropy from the operating system (``seed_sequence.entropy``
+            tells it, to repeat the run).
+
+    The generator's state is part of :meth:`state_dict` (checkpoints resume the
+    same draws).
+    """
+
+    order = 1
+    stochastic = True
+
+    def __init__(self, max_step: float | None = None,
+                 seed: int | Any | np.random.SeedSequence | None = None) -> None:
+        super().__init__(max_step)
+        try:
+            self.seed_sequence = (seed if isinstance(seed, np.random.SeedSequence)
+                                  else np.random.SeedSequence(seed))
+        except (TypeError, ValueError) as exc:
+            raise ConfigurationError(f"EulerMaruyama: seed must be None, an int >= 0, a "
+                                     f"sequence of them or a SeedSequence, got {seed!r}"
+                                     ) from exc
+        self.rng = np.random.Generator(np.random.PCG64(self.seed_sequence))
+
+    def prepare(self, system: OdeSystem) -> None:
+        super().prepare(system)
+        self._dy = np.zeros(system.n_t)
+        self._noise = np.zeros(system.n_t)
+        self._n_w = int(getattr(system, "n_w", 0))
+        self._increment: Any = getattr(system, "diffusion_increment", None)
+        if self._n_w and self._increment is None:
+            raise ConfigurationError(f"EulerMaruyama: the system has n_w = {self._n_w} Wiener "
+                                     "processes but no diffusion_increment(dW, out)")
+
+    def step(self, system: OdeSystem, t: float, y: np.ndarray, h: float, y_out: np.ndarray
+             ) -> float | None:
+        dy = self._dy
+        np.multiply(self._f(system, t, y), h, out=dy)
+        if self._n_w:
+            dW = self.rng.standard_normal(self._n_w) * math.sqrt(h)
+            self._increment(dW, self._noise)
+            dy += self._noise
+        system.manifold.step(y, dy, 1.0, y_out)
+        return None
+
+    def state_dict(self) -> dict[str, Any]:
+        return {**super().state_dict(), "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.rng.bit_generator.state = state["rng"]
+
+    def __repr__(self) -> str:
+        return f"EulerMaruyama(max_step={self.max_step}, seed={self.seed_sequence.entropy})"

@@ -27,15 +27,25 @@ class ContinuousState:
     they are views into the integrated state vector, so write them in place
     (``state.derivative[...] = ...``). Set an initial value with
     ``state.value[...] = x0`` any time before or after ``initialize()``.
+
+    A state declared with ``noise = k > 0`` is an Ito stochastic differential
+    equation ``dx = f dt + G dW`` driven by ``k`` Wiener processes of its own
+    (independent of every other state's): the model writes ``G`` into
+    ``diffusion`` (shape ``shape + (k,)``, state units per sqrt(s)) at the same
+    evaluations as ``derivative``. Its dynamic object must be integrated by a
+    stochastic integrator (:class:`mbsim.integrators.EulerMaruyama`).
     """
 
-    def __init__(self, owner: Model, name: str, shape: tuple[int, ...], initial: Any = 0.0):
+    def __init__(self, owner: Model, name: str, shape: tuple[int, ...], initial: Any = 0.0,
+                 noise: int = 0):
         self.owner = owner
         self.name = name
         self.shape = tuple(shape)
         self.value = np.zeros(self.shape)
         self.value[...] = initial
         self.derivative = np.zeros(self.shape)
+        self.noise = noise
+        self.diffusion = np.zeros(self.shape + (noise,)) if noise else np.zeros(0)
         self.is_bound = False  # True once a dynamic object integrates it
 
     @property
@@ -46,10 +56,14 @@ class ContinuousState:
     def size(self) -> int:
         return int(np.prod(self.shape, dtype=int))
 
-    def _bind(self, value: np.ndarray, derivative: np.ndarray) -> None:
-        """Move the state into the integrated vector (views of the given shape)."""
+    def _bind(self, value: np.ndarray, derivative: np.ndarray,
+              diffusion: np.ndarray | None = None) -> None:
+        """Move the state into the integrated vector (views of the given shape),
+        and its diffusion into the dynamic object's (``shape + (noise,)``)."""
         value[...] = self.value
         self.value, self.derivative = value, derivative
+        if diffusion is not None:
+            self.diffusion = diffusion
         self.is_bound = True
 
     def __repr__(self) -> str:
@@ -83,7 +97,8 @@ class Model:
        with ``in_msg.read()``, write outputs with ``out_msg.write(...)``.
     4. Models in a dynamics task may own continuous states: call
        ``register_state`` in ``__init__`` and in ``update`` write
-       ``state.derivative`` from ``state.value``.
+       ``state.derivative`` from ``state.value`` (and ``state.diffusion`` for
+       a stochastic state, ``register_state(..., noise=k)``).
     5. ``state_dict()``/``load_state_dict()`` return and restore any internal
        discrete state (for checkpoints); the default covers none. The
        simulation saves continuous states and the messages a model owns
@@ -122,13 +137,17 @@ class Model:
     def update(self, t: float) -> None:
         """Called at each task tick or dynamics evaluation; ``t`` in seconds."""
 
-    def register_state(self, name: str, shape: int | tuple[int, ...] = (), initial: Any = 0.0
-                       ) -> ContinuousState:
+    def register_state(self, name: str, shape: int | tuple[int, ...] = (), initial: Any = 0.0,
+                       noise: int = 0) -> ContinuousState:
         """Declare a continuous state integrated with the multibody state.
 
         Only meaningful for a model in a dynamics task. Returns the state
-        handle; see :class:`ContinuousState`.
+        handle; see :class:`ContinuousState`. ``noise``: the number of Wiener
+        processes driving it (0: an ordinary differential equation).
         """
+        if isinstance(noise, bool) or not isinstance(noise, (int, np.integer)) or noise < 0:
+            raise ConfigurationError(f"{self.name}.register_state({name!r}): noise must be an "
+                                     f"integer >= 0 (Wiener processes), got {noise!r}")
         if not hasattr(self, "_continuous_states"):
             raise ConfigurationError(
                 f"{type(self).__name__}.__init__ must call super().__init__() "
@@ -136,7 +155,7 @@ class Model:
         shape = (shape,) if isinstance(shape, int) else tuple(shape)
         if any(s.name == name for s in self._continuous_states):
             raise ConfigurationError(f"{self.name} already has a state named {name!r}")
-        state = ContinuousState(self, name, shape, initial)
+        state = ContinuousState(self, name, shape, initial, int(noise))
         self._continuous_states.append(state)
         return state
 

@@ -48,6 +48,10 @@ arena offset of its first element, a message's write time by its slot start):
   (force, its time, torque, its time) if jitter]``, ``F = [u_max, Omega_max,
   c_coulomb, c_viscous, omega_0, U_s, U_d, d_W (3)]``
   (:class:`mbsim.effects.reaction_wheel.ReactionWheel`).
+* ``OP_OU_PROCESS``: ``I = [x address, rate address, diffusion address, value,
+  its time]`` (1 float64 each: the state's, or the dynamic object's vectors),
+  ``F = [tau, sigma sqrt(2 / tau), mean]``
+  (:class:`mbsim.effects.stochastic.OrnsteinUhlenbeckProcess`).
 * ``OP_CUBIC``: ``I = [derivative, out, time]``, ``F = [initial, final,
   t_start, duration]`` (:func:`cubic_value`).
 * ``OP_JOINT_PID``: ``I = [desired, desired_dot, measured, measured_dot, u,
@@ -81,7 +85,8 @@ from mbsim.compiled.scene_kernels import (
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR",
            "OP_MRP_FEEDBACK", "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC",
-           "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "OP_REACTION_WHEEL", "run_program",
+           "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "OP_REACTION_WHEEL", "OP_OU_PROCESS",
+           "run_program",
            "trapezoid_value", "cubic_value",
            "profile_values"]
 
@@ -97,6 +102,7 @@ OP_CUBIC = 8
 OP_JOINT_PID = 9
 OP_ZONAL_GRAVITY = 10
 OP_REACTION_WHEEL = 11
+OP_OU_PROCESS = 12
 
 @jit
 def _set_copy(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
@@ -325,6 +331,15 @@ else:
 
 
 @jit
+def _ou_process(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    x = _floats_at(I[0], 1)[0]
+    _floats_at(I[1], 1)[0] = -x / F[0]
+    _floats_at(I[2], 1)[0] = F[1]
+    arena[I[3]] = F[2] + x
+    arena[I[4]] = t
+
+
+@jit
 def _record(I: np.ndarray, arena: np.ndarray, t: float) -> None:
     slot, size, capacity, count, limit = I[0], I[1], I[3], I[4], I[5]
     n = int(arena[count])
@@ -446,5 +461,7 @@ def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start:
             _zonal_gravity(I, F, arena, t)
         elif op == OP_REACTION_WHEEL:
             _reaction_wheel(I, F, arena, t)
+        elif op == OP_OU_PROCESS:
+            _ou_process(I, F, arena, t)
         elif op != OP_NOTHING:
             raise ValueError("mbsim: unknown model kernel opcode (stale compiled code?)")

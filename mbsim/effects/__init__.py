@@ -27,12 +27,14 @@ from mbsim.effects.gravity_models import (
 from mbsim.effects.joint_motor import JointMotor
 from mbsim.effects.reaction_wheel import ReactionWheel
 from mbsim.effects.srp import SOLAR_PRESSURE_1AU, SolarRadiationPressure
+from mbsim.effects.stochastic import OrnsteinUhlenbeckProcess, ScalarSignalMsg
 from mbsim.effects.thruster import MassFlowMsg, Thruster, ThrusterOnTimeCmdMsg
 
 __all__ = [
     "NBodyGravity", "GravityModel", "PointMassGravityModel", "ZonalHarmonicsGravityModel",
     "AtmosphereModel", "ExponentialAtmosphere", "CannonballDrag", "SolarRadiationPressure",
     "Thruster", "ThrusterOnTimeCmdMsg", "MassFlowMsg", "JointMotor", "ReactionWheel", "FuelTank",
+    "OrnsteinUhlenbeckProcess", "ScalarSignalMsg",
     "sun_position", "moon_position", "third_body_acceleration", "JD_J2000",
     "MU_EARTH", "R_EARTH", "J2_EARTH", "J3_EARTH", "J4_EARTH", "OMEGA_EARTH", "MU_SUN",
     "MU_MOON", "AU", "G0", "SOLAR_PRESSURE_1AU",

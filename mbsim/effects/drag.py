@@ -19,6 +19,7 @@ from mbsim.effects.gravity_models import (
     _rotate_N_to_B,
     _unit_vector3,
 )
+from mbsim.effects.stochastic import ScalarSignalMsg
 from mbsim.errors import ConfigurationError
 from mbsim.messages import ForceAtSiteMsg, FrameStateMsg, InMsg, MessageGroup, wiring_version
 from mbsim.model import Model
@@ -52,6 +53,10 @@ class CannonballDrag(Model):
         ``planet_state_in_msg`` (FrameStateMsg, optional): the planet's
             position ``r_BN_N`` (m) and velocity ``v_BN_N`` (m/s) in N; unlinked,
             the planet is at N's origin, at rest.
+        ``density_scale_in_msg`` (ScalarSignalMsg, optional): a factor (-) on the
+            atmosphere's density, e.g. an
+            :class:`~mbsim.effects.stochastic.OrnsteinUhlenbeckProcess` around 1
+            (the peer's ``stochasticAtmDensity``); unlinked, the factor is 1.
     Outputs:
         ``force_out_msgs[i]`` (ForceAtSiteMsg): drag force (N) in the target
             frame's axes, to be read by a scene force actuator on that frame.
@@ -86,6 +91,8 @@ class CannonballDrag(Model):
         self.pole_N = _unit_vector3("pole_N", pole_N)
         self._omega_N = self.omega_planet * self.pole_N
         self.planet_state_in_msg = InMsg(FrameStateMsg, self, "planet_state_in_msg", optional=True)
+        self.density_scale_in_msg = InMsg(ScalarSignalMsg, self, "density_scale_in_msg",
+                                          optional=True)
         self.state_in_msgs: list[InMsg] = []
         self.force_out_msgs: list[ForceAtSiteMsg] = []
         self._cd_area = np.zeros(0)  # C_D A per target (m^2)
@@ -150,6 +157,8 @@ class CannonballDrag(Model):
         if self.co_rotating and self.omega_planet > 0.0:
             v = v - _cross_rows(self._omega_N, r)
         rho = self.atmosphere.density(r)
+        if self.density_scale_in_msg.is_linked():
+            rho = rho * self.density_scale_in_msg.read().value
         speed = np.sqrt(np.einsum("ij,ij->i", v, v))
         force_N = (-0.5 * rho * speed * self._cd_area)[:, None] * v
         self._force.scatter(_rotate_N_to_B(self._sigma.gather(), force_N), t)
