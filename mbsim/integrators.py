@@ -45,6 +45,7 @@ import numpy as np
 from mbsim.compiled import scene_kernels as _k
 from mbsim.compiled.jit import as_python
 from mbsim.errors import ConfigurationError, IntegrationError
+from mbsim.seeding import seed_sequence
 
 __all__ = [
     "Integrator",
@@ -555,13 +556,7 @@ class EulerMaruyama(Integrator):
     def __init__(self, max_step: float | None = None,
                  seed: int | Any | np.random.SeedSequence | None = None) -> None:
         super().__init__(max_step)
-        try:
-            self.seed_sequence = (seed if isinstance(seed, np.random.SeedSequence)
-                                  else np.random.SeedSequence(seed))
-        except (TypeError, ValueError) as exc:
-            raise ConfigurationError(f"EulerMaruyama: seed must be None, an int >= 0, a "
-                                     f"sequence of them or a SeedSequence, got {seed!r}"
-                                     ) from exc
+        self.seed_sequence = seed_sequence("EulerMaruyama", seed)
         self.rng = np.random.Generator(np.random.PCG64(self.seed_sequence))
 
     def prepare(self, system: OdeSystem) -> None:

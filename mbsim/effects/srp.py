@@ -40,7 +40,7 @@ from mbsim.messages import (
 )
 from mbsim.model import Model
 
-__all__ = ["SolarRadiationPressure", "SOLAR_PRESSURE_1AU"]
+__all__ = ["SolarRadiationPressure", "SOLAR_PRESSURE_1AU", "in_cylindrical_shadow"]
 
 #: Solar radiation pressure on an absorbing surface facing the Sun at 1 AU (N/m^2),
 #: the solar constant 1367 W/m^2 divided by the speed of light.
@@ -275,12 +275,7 @@ class SolarRadiationPressure(Model):
         s_hat_N = u / dist[:, None]
         p = self.pressure_1au * (AU * AU) / d2
         if self.eclipse:
-            axis = r_sun - r_occ
-            axis = axis / math.sqrt(float(axis @ axis))
-            rel = r - r_occ
-            along = rel @ axis
-            perp2 = np.einsum("ij,ij->i", rel, rel) - along * along
-            p = np.where((along < 0.0) & (perp2 < self.occulting_radius ** 2), 0.0, p)
+            p = np.where(in_cylindrical_shadow(r, r_sun, r_occ, self.occulting_radius), 0.0, p)
         s_hat = _rotate_N_to_B(self._sigma.gather(), s_hat_N)  # target axes
         force = (-p * self._cr_area)[:, None] * s_hat
         torque = self._zero_torque
@@ -305,3 +300,16 @@ class SolarRadiationPressure(Model):
     def __repr__(self) -> str:
         return (f"<SolarRadiationPressure {self.name!r} targets={len(self.state_in_msgs)} "
                 f"facets={len(self._f_area)}>")
+
+
+def in_cylindrical_shadow(r_N: np.ndarray, r_sun_N: np.ndarray, r_occ_N: np.ndarray,
+                          radius: float) -> np.ndarray:
+    """Whether each point r_N (n, 3) (m, N) is in the cylindrical shadow of an
+    occulting sphere of ``radius`` (m) at r_occ_N (3,), lit by the Sun at
+    r_sun_N (3,): behind the occulter and within ``radius`` of the Sun line. (n,) bool."""
+    axis = r_sun_N - r_occ_N
+    axis = axis / math.sqrt(float(axis @ axis))
+    rel = r_N - r_occ_N
+    along = rel @ axis
+    perp2 = np.einsum("ij,ij->i", rel, rel) - along * along
+    return np.asarray((along < 0.0) & (perp2 < radius**2))

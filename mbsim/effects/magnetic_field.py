@@ -1,0 +1,102 @@
+r"""Earth's magnetic field as a tilted dipole (the first-degree IGRF terms).
+
+The potential's degree-1 Gauss coefficients g10, g11, h11 (T) define the dipole
+vector :math:`\mathbf g = (g_{11}, h_{11}, g_{10})` in the Earth-fixed frame E;
+at a point r from the Earth's centre (m)
+
+.. math:: \mathbf B = \Big(\frac{R}{r}\Big)^3 \big(3(\mathbf g\cdot\hat{\mathbf r})\,
+          \hat{\mathbf r} - \mathbf g\big)
+
+with R the reference radius (6371.2 km). E turns about N's z axis:
+:math:`\mathbf g_N = R_z(\theta_0 + \omega t)\,\mathbf g_E` (the Greenwich angle
+theta_0 at t = 0, the rotation rate omega). The defaults are IGRF-13 at epoch
+2020.0 (g10 = -29404.8 nT, g11 = -1450.9 nT, h11 = 4652.5 nT): |g| at the
+magnetic equator at R (|g| = 29.8 uT), the dipole 9.4 deg from the spin axis. Higher
+degrees (about 10 % of the field at low orbit) are not modelled.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mbsim.effects.gravity_models import OMEGA_EARTH, _nonnegative, _positive, _real
+from mbsim.messages import Field, FrameStateMsg, InMsg, Message, MessageGroup
+from mbsim.model import Model
+
+__all__ = ["TiltedDipoleField", "MagneticFieldMsg", "IGRF_2020_DIPOLE", "R_IGRF"]
+
+#: IGRF-13 degree-1 Gauss coefficients at epoch 2020.0 (g10, g11, h11), T.
+IGRF_2020_DIPOLE = (-29404.8e-9, -1450.9e-9, 4652.5e-9)
+#: The IGRF reference radius (m).
+R_IGRF = 6371.2e3
+
+
+class MagneticFieldMsg(Message):
+    """The magnetic field at a point."""
+
+    fields = (Field("B_N", (3,), "T", "N", "magnetic field in inertial components"),)
+
+
+class TiltedDipoleField(Model):
+    """Tilted-dipole field at many targets (module docstring for the model).
+
+    Per target i (``add_target``): input ``state_in_msgs[i]`` (FrameStateMsg, its
+    ``r_BN_N`` relative to the Earth's centre at N's origin), output
+    ``field_out_msgs[i]`` (MagneticFieldMsg). Run it in the task of its readers
+    (flight software; the scene's dynamics task for torque rods).
+
+    Args:
+        g10, g11, h11: Degree-1 Gauss coefficients (T).
+        radius: Reference radius R (m), > 0.
+        omega: Rotation rate of E about N's z axis (rad/s), >= 0.
+        theta0: Angle of E's x axis from N's at t = 0 (rad).
+        name: Model name.
+    """
+
+    def __init__(self, g10: float = IGRF_2020_DIPOLE[0], g11: float = IGRF_2020_DIPOLE[1],
+                 h11: float = IGRF_2020_DIPOLE[2], *, radius: float = R_IGRF,
+                 omega: float = OMEGA_EARTH, theta0: float = 0.0,
+                 name: str | None = None) -> None:
+        super().__init__(name)
+        self.g_E = np.array([_real("g11", g11), _real("h11", h11), _real("g10", g10)])
+        self.radius = _positive("radius", radius)
+        self.omega = _nonnegative("omega", omega)
+        self.theta0 = _real("theta0", theta0)
+        self.state_in_msgs: list[InMsg] = []
+        self.field_out_msgs: list[MagneticFieldMsg] = []
+
+    def add_target(self, state_msg: FrameStateMsg, name: str | None = None) -> int:
+        """Evaluate the field at a frame; returns its index i."""
+        i = len(self.state_in_msgs)
+        inp = InMsg(FrameStateMsg, self, f"state_in_msgs[{i}]")
+        inp.subscribe_to(state_msg)
+        self.state_in_msgs.append(inp)
+        self.field_out_msgs.append(MagneticFieldMsg(
+            f"{self.name}.field_out_msgs[{i}] ({name or f'target{i}'})"))
+        return i
+
+    def dipole_N(self, t: float) -> np.ndarray:
+        """The dipole vector g in N at t (s), (3,) (T)."""
+        a = self.theta0 + self.omega * t
+        c, s = math.cos(a), math.sin(a)
+        gx, gy, gz = self.g_E
+        return np.array([c * gx - s * gy, s * gx + c * gy, gz])
+
+    def field_N(self, t: float, r_N: np.ndarray) -> np.ndarray:
+        """B (T), (n, 3), at points r_N (m), (n, 3), from the Earth's centre, at t (s)."""
+        r = np.asarray(r_N, dtype=float).reshape(-1, 3)
+        rn = np.linalg.norm(r, axis=1)
+        u = r / rn[:, None]
+        g = self.dipole_N(t)
+        k = (self.radius / rn) ** 3
+        return k[:, None] * (3.0 * (u @ g)[:, None] * u - g)
+
+    def reset(self, t: float) -> None:
+        self._r = MessageGroup("r_BN_N", self.state_in_msgs)
+        self._B = MessageGroup("B_N", self.field_out_msgs)
+
+    def update(self, t: float) -> None:
+        if self.field_out_msgs:
+            self._B.scatter(self.field_N(t, self._r.gather()), t)
