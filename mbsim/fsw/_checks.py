@@ -63,3 +63,19 @@ def array(owner: str, name: str, value: ArrayLike, shape: tuple[int, ...], *,
     if nonnegative and not np.all(a >= 0):
         raise ConfigurationError(f"{owner}: {name} must be >= 0, got {a.tolist()}")
     return a
+
+
+def unit_vectors(owner: str, name: str, value: ArrayLike, *, rows: bool = False,
+                 what: str = "direction") -> FloatArray:
+    """n >= 1 non-zero 3-vectors, normalised: columns of a (3, n) array, or with
+    ``rows`` the rows of an (n, 3) one (returned in that layout)."""
+    shape = np.shape(value)
+    want = "(n, 3), one row" if rows else "(3, n), one column"
+    if len(shape) != 2 or shape[1 if rows else 0] != 3 or shape[0 if rows else 1] == 0:
+        raise ConfigurationError(f"{owner}: {name} must have shape {want} per {what}, n >= 1; "
+                                 f"got shape {shape}")
+    a = array(owner, name, value, shape)
+    norms = np.linalg.norm(a, axis=1 if rows else 0)
+    if not np.all(norms > 0):
+        raise ConfigurationError(f"{owner}: {name} has a zero vector (a {what} with no axis)")
+    return a / (norms[:, None] if rows else norms)

@@ -38,6 +38,7 @@ __all__ = [
     "RWAvailabilityMsg",
     "ArrayMotorTorqueMsg",
     "ArrayMsg",
+    "MtbCmdMsg",
 ]
 
 _S = TypeVar("_S", bound="SizedMessage")
@@ -199,3 +200,11 @@ class ArrayMsg(SizedMessage):
     @staticmethod
     def make_fields(n: int) -> tuple[Field, ...]:
         return (Field("values", (n,), "-", "", "the values (unit set by the writer)"),)
+
+
+class MtbCmdMsg(SizedMessage):
+    """Magnetorquer-rod dipole commands; ``MtbCmdMsg.of(n)`` for n rods."""
+
+    @staticmethod
+    def make_fields(n: int) -> tuple[Field, ...]:
+        return (Field("dipoles", (n,), "A m^2", "", "commanded dipole of each rod"),)

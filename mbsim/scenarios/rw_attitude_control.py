@@ -156,7 +156,9 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
     }
     for rec in [recorders["guidance"], *recorders["torques"], *recorders["speeds"]]:
         sim.add_model_to_task("fsw", rec, priority=-100)
-    return {"sim": sim, "scene": scene, "recorders": recorders}
+    models = {"gravity": gravity, "nav": nav, "wheel_speeds": wheel_speeds, "control": control,
+              "torque_map": torque_map}  # for scenarios built on this one
+    return {"sim": sim, "scene": scene, "recorders": recorders, "models": models}
 
 
 def run(backend: str = "mujoco", duration: float = 600.0, **parameters: Any) -> dict:

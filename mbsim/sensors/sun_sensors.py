@@ -69,15 +69,8 @@ class CoarseSunSensors(SeededSensor):
                  name: str | None = None) -> None:
         super().__init__(seed, name)
         owner = self.name
-        shape = np.shape(normals_B)
-        if len(shape) != 2 or shape[1] != 3 or shape[0] == 0:
-            raise ConfigurationError(f"{owner}: normals_B must have shape (n, 3), n >= 1, got "
-                                     f"shape {shape}")
-        normals = _checks.array(owner, "normals_B", normals_B, shape)
-        norms = np.linalg.norm(normals, axis=1)
-        if not np.all(norms > 0):
-            raise ConfigurationError(f"{owner}: normals_B has a zero row")
-        self.normals_B = normals / norms[:, None]
+        self.normals_B = _checks.unit_vectors(owner, "normals_B", normals_B, rows=True,
+                                              what="sensor")
         if not callable(sun_position):
             raise ConfigurationError(f"{owner}: sun_position must be a callable t -> r_SN_N")
         self.sun_position = sun_position
@@ -90,7 +83,7 @@ class CoarseSunSensors(SeededSensor):
         self.occulter_radius = _checks.scalar(owner, "occulter_radius", occulter_radius,
                                               positive=True)
         self.state_in_msg = InMsg(FrameStateMsg, self, "state_in_msg")
-        self.sensor_out_msg = CSSArrayMsg.of(len(normals))(f"{self.name}.sensor_out_msg")
+        self.sensor_out_msg = CSSArrayMsg.of(len(self.normals_B))(f"{self.name}.sensor_out_msg")
 
     def update(self, t: float) -> None:
         truth = self.state_in_msg.read()
