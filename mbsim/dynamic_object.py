@@ -247,7 +247,12 @@ class DynamicObject(Model):
             raise
         self.y[:] = y
         self.time_ns = t_ns
-        t = t_ns / NS_PER_S
+        self.publish_state()
+
+    def publish_state(self) -> None:
+        """Publish the outputs of the current state, as the end of :meth:`propagate_to`
+        does (again, for a propagation made as a trial: :mod:`mbsim.events`)."""
+        t = self.time_ns / NS_PER_S
         self._publish(t)
         # Re-run the dynamics task at the accepted state, so that its outputs at a
         # tick belong to that state and not to the integrator's last trial stage

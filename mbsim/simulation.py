@@ -13,6 +13,7 @@ Scheduling rules (documented once here):
   when ``run`` starts and when the wiring changes.
 * ``run(until=T)`` runs every tick with t <= T. It can be called repeatedly
   (staged scenarios run in legs); legs give bit-identical results to one run.
+  A terminal event (``add_event``, :mod:`mbsim.events`) ends it earlier.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import os
 import pickle
 import sys
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,6 +42,7 @@ from mbsim.errors import (
     SlowPathWarning,
     unknown_name,
 )
+from mbsim.events import Event, EventMonitor
 from mbsim.messages import Message, Recorder, wiring_version
 from mbsim.model import Model
 from mbsim.wiring_checks import check_scene_inputs_written, check_sources_propagated
@@ -97,6 +100,7 @@ class Simulation:
         self.time_ns = 0
         self.progress = progress
         self._warned: set[str] = set()  # slow paths warned of (see _warn_slow_paths)
+        self._events = EventMonitor()
 
     # -- building --------------------------------------------------------------
     def add_task(self, name: str, period: float, priority: int = 0) -> Task:
@@ -139,6 +143,21 @@ class Simulation:
             self._check_inputs(model)
             model.reset(self.time)
 
+    def add_event(self, name: str, function: Callable[[float], float], *, direction: int = 0,
+                  terminal: bool = False) -> Event:
+        """Locate the zero crossings of ``function(t)`` (a float of the time in s and
+        of the state, read through messages) to 1 ns (:mod:`mbsim.events`).
+
+        Args:
+            name: The event's name.
+            function: g(t) -> float.
+            direction: +1 rising crossings only, -1 falling only, 0 both.
+            terminal: Whether ``run`` stops at the first occurrence.
+
+        Returns the :class:`~mbsim.events.Event`; its ``times`` (s) list the occurrences.
+        """
+        return self._events.add(name, function, direction, terminal)
+
     @property
     def models(self) -> list[Any]:
         return [m for t in self.tasks for m in t.models]
@@ -149,7 +168,7 @@ class Simulation:
 
     @property
     def time(self) -> float:
-        """Current simulation time (s): the last tick run."""
+        """Current simulation time (s): the last tick run, or a terminal event's time."""
         return self.time_ns / NS_PER_S
 
     # -- running -------------------------------------------------------------------
@@ -205,7 +224,8 @@ class Simulation:
         # passes at its first tick). Until then ticks run in Python, and the
         # compiled loop is tried again only when a plan changed since the last
         # try, not at every tick. A progress bar wants Python's ticks.
-        compilable = bar is None and len(dynamic) == 1
+        compilable = bar is None and len(dynamic) == 1 and not self._events.events
+        self._events.start(self.time)
         tried: tuple[int, ...] | None = None
         while True:
             if compilable and tried != (plans := self._plan_changes(dynamic[0])):
@@ -216,11 +236,13 @@ class Simulation:
             if t_ns > until_ns:
                 break
             try:
-                for obj in dynamic:
-                    obj.propagate_to(t_ns)
+                stopped = self._events.propagate(dynamic, t_ns)
             except NonFiniteError as exc:
                 self._name_writer(exc)
                 raise
+            if stopped is not None:  # a terminal event, before the tick
+                self.time_ns = stopped
+                break
             t = t_ns / NS_PER_S
             for task in tasks:
                 if task.next_ns == t_ns:
@@ -246,7 +268,10 @@ class Simulation:
         dynamic = self.dynamic_objects
         for obj in dynamic:
             lines += obj.describe()
-        if len(dynamic) != 1:
+        if self._events.events:
+            lines.append("tick loop: Python (events are checked at every tick: "
+                         + ", ".join(e.name for e in self._events.events) + ")")
+        elif len(dynamic) != 1:
             lines.append(f"tick loop: Python ({len(dynamic)} dynamic objects; the compiled "
                          "loop runs one)")
         elif any(where != FUSED for task in self.tasks
