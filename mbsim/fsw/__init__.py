@@ -21,7 +21,7 @@ Every model talks only through the typed messages of :mod:`mbsim.fsw.messages`
 """
 
 from mbsim.fsw.actuation import RwMotorTorque
-from mbsim.fsw.adapters import ScalarJointStatesToRWSpeed
+from mbsim.fsw.adapters import CmdForceInertialToForceAtSite, ScalarJointStatesToRWSpeed
 from mbsim.fsw.arm_thruster_control import (
     ArmJointControl,
     ArmLayout,
@@ -46,7 +46,9 @@ from mbsim.fsw.messages import (
     SizedMessage,
     VehicleConfigMsg,
 )
+from mbsim.fsw.momentum_management import MtbMomentumManagement
 from mbsim.fsw.navigation import SimpleNav
+from mbsim.fsw.orbital_element_control import OrbitalElementControl, OsculatingElements
 from mbsim.fsw.profiles import (
     CubicProfile,
     Profile,
@@ -64,6 +66,10 @@ __all__ = [
     "JointPID",
     "RwMotorTorque",
     "ScalarJointStatesToRWSpeed",
+    "CmdForceInertialToForceAtSite",
+    "MtbMomentumManagement",
+    "OrbitalElementControl",
+    "OsculatingElements",
     "HubPoseFeedback",
     "ArmThrusterAllocation",
     "ArmJointControl",

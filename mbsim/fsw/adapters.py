@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from mbsim.compiled.planner import CompiledUpdate, set_copy_update
+from mbsim.compiled.planner import CompiledUpdate, OwnUpdate, set_copy_update
 from mbsim.errors import ConfigurationError
-from mbsim.fsw.messages import RWSpeedMsg
-from mbsim.messages import InMsg, MessageGroup, ScalarJointStateMsg
+from mbsim.fsw.messages import CmdForceInertialMsg, RWSpeedMsg
+from mbsim.messages import InertialForceAtSiteMsg, InMsg, MessageGroup, ScalarJointStateMsg
 from mbsim.model import Model
 
-__all__ = ["ScalarJointStatesToRWSpeed"]
+__all__ = ["ScalarJointStatesToRWSpeed", "CmdForceInertialToForceAtSite"]
 
 
 class ScalarJointStatesToRWSpeed(Model):
@@ -41,3 +41,29 @@ class ScalarJointStatesToRWSpeed(Model):
         return set_copy_update(self, copies=[(inp, "state", out, "wheel_speeds", i)
                                              for i, inp in enumerate(self.joint_state_in_msgs)],
                                stamps=[out])
+
+
+class CmdForceInertialToForceAtSite(Model):
+    """A commanded inertial force as the input of a scene inertial force actuator.
+
+    Input: ``cmd_force_in_msg`` (CmdForceInertialMsg): force_request_N (N).
+    Output: ``force_out_msg`` (InertialForceAtSiteMsg): force_N (N), for
+    ``scene.add_inertial_force_actuator(name, frame).force_in_msg``.
+    """
+
+    def __init__(self, name: str | None = None) -> None:
+        super().__init__(name)
+        self.cmd_force_in_msg = InMsg(CmdForceInertialMsg, self, "cmd_force_in_msg")
+        self.force_out_msg = InertialForceAtSiteMsg(f"{self.name}.force_out_msg")
+        self._own = OwnUpdate(self)  # update runs the kernel, OP_SET_COPY
+
+    def reset(self, t: float) -> None:
+        self._own.invalidate()
+
+    def update(self, t: float) -> None:
+        self._own(t)
+
+    def compiled_update(self) -> CompiledUpdate:
+        return set_copy_update(self, copies=[(self.cmd_force_in_msg, "force_request_N",
+                                              self.force_out_msg, "force_N")],
+                               stamps=[self.force_out_msg])

@@ -39,6 +39,7 @@ __all__ = [
     "ArrayMotorTorqueMsg",
     "ArrayMsg",
     "MtbCmdMsg",
+    "ClassicElementsMsg",
 ]
 
 _S = TypeVar("_S", bound="SizedMessage")
@@ -208,3 +209,16 @@ class MtbCmdMsg(SizedMessage):
     @staticmethod
     def make_fields(n: int) -> tuple[Field, ...]:
         return (Field("dipoles", (n,), "A m^2", "", "commanded dipole of each rod"),)
+
+
+class ClassicElementsMsg(Message):
+    """Classical orbital elements of an orbit about the central body (:mod:`mbsim.orbits`)."""
+
+    fields = (
+        Field("a", (), "m", "", "semi-major axis"),
+        Field("e", (), "-", "", "eccentricity"),
+        Field("i", (), "rad", "N", "inclination"),
+        Field("raan", (), "rad", "N", "right ascension of the ascending node"),
+        Field("argp", (), "rad", "N", "argument of periapsis"),
+        Field("f", (), "rad", "", "true anomaly"),
+    )
