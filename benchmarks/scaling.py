@@ -57,7 +57,8 @@ def build_mbsim(xml: str, n: int, backend: str):
     sim.add_task("dynamics", STEP)
     scene = Scene.from_xml_string(xml, backend=backend, integrator=RK4())
     sim.add_model_to_task("dynamics", scene)
-    gravity = NBodyGravity("gravity")
+    # Point forces only, as the published numbers (docs/benchmarks.md) were measured.
+    gravity = NBodyGravity("gravity", gravity_gradient=False)
     gravity.add_gravity_source("earth", PointMassGravityModel(mu=MU_EARTH), is_central_body=True)
     for i in range(n):
         gravity.add_gravity_target(f"b{i}", scene.get_body(f"b{i}"))

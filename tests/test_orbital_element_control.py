@@ -120,6 +120,29 @@ def test_deputy_element_errors_decay(backend):
     assert np.all(end < 1e-2 * start), (start, end)  # 3e-4 or less measured
 
 
+def test_integral_term_integrates_the_errors():
+    # Constant element errors (fixed messages): with K = 0 the integral state is
+    # t delta_oe and the force -[NH] B^T Ki t delta_oe.
+    deputy = OrbitalElements(CHIEF.a + 2e3, CHIEF.e + 1e-3, CHIEF.i, CHIEF.raan,
+                             CHIEF.argp, CHIEF.f)
+    Ki = np.diag([1.0, 2.0, 0.0, 0.0, 0.0, 0.0])
+    control = OrbitalElementControl(MU_EARTH, np.zeros((6, 6)), Ki=Ki)
+    control.target_oe_in_msg.subscribe_to(elements_msg("target", CHIEF))
+    control.current_oe_in_msg.subscribe_to(elements_msg("current", deputy))
+    scene = Scene.from_xml_string(TWO)
+    scene.add_model_to_dynamics_task(control)
+    sim = Simulation(progress=False)
+    sim.add_task("dynamics", 1.0)
+    sim.add_model_to_task("dynamics", scene)
+    sim.run(10.0)
+    err = control.element_errors()
+    np.testing.assert_allclose(control.integral.value, 10.0 * err, rtol=1e-12)
+    r, v = elements_to_rv(MU_EARTH, deputy)
+    expected = -lvlh_dcm(r, v).T @ gauss_control_matrix(MU_EARTH, deputy).T @ (Ki @ (10.0 * err))
+    np.testing.assert_allclose(control.force_out_msg.payload.force_request_N, expected,
+                               rtol=1e-12)
+
+
 def test_bad_parameters_are_named():
     with pytest.raises(ConfigurationError, match="K"):
         OrbitalElementControl(MU_EARTH, np.eye(5))
