@@ -167,10 +167,12 @@ def test_tilted_dipole_and_magnetometer():
     np.testing.assert_allclose(B[0], 2 * k * g,
                                rtol=1e-13)
     np.testing.assert_allclose(B[1], -k * g, rtol=1e-13, atol=1e-22)
-    # The Earth turns the dipole: after half a turn g_x, g_y change sign.
+    # The Earth turns the field with it: after half a turn, the field at R_z(pi) r
+    # is R_z(pi) of the field at r.
     turning = TiltedDipoleField()
-    np.testing.assert_allclose(turning.dipole_N(math.pi / turning.omega), g * [-1, -1, 1],
-                               rtol=1e-12)
+    half = np.diag([-1.0, -1.0, 1.0])
+    np.testing.assert_allclose(turning.field_N(math.pi / turning.omega, eq_point @ half),
+                               turning.field_N(0.0, eq_point) @ half, rtol=1e-11, atol=1e-20)
 
     state = truth(r=eq_point)
     field.add_target(state)

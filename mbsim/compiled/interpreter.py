@@ -52,6 +52,11 @@ arena offset of its first element, a message's write time by its slot start):
   its time]`` (1 float64 each: the state's, or the dynamic object's vectors),
   ``F = [tau, sigma sqrt(2 / tau), mean]``
   (:class:`mbsim.effects.stochastic.OrnsteinUhlenbeckProcess`).
+* ``OP_DIPOLE_FIELD``: ``I = [n, r * n, B * n, time * n]``, ``F`` as
+  :func:`mbsim.compiled.scene_kernels.dipole_field`.
+* ``OP_TORQUE_RODS``: ``I = [n, commands, B_N, sigma_BN, torque, its time]``,
+  ``F = [axes (3 x n, row-major), m_max (n)]``
+  (:class:`mbsim.effects.magnetorquer.MagnetorquerRods`).
 * ``OP_CUBIC``: ``I = [derivative, out, time]``, ``F = [initial, final,
   t_start, duration]`` (:func:`cubic_value`).
 * ``OP_JOINT_PID``: ``I = [desired, desired_dot, measured, measured_dot, u,
@@ -78,14 +83,17 @@ from numba.extending import intrinsic
 from mbsim.compiled.jit import jit, jit_inline
 from mbsim.compiled.scene_kernels import (
     add_mrp3,
+    dipole_field,
     gradient_torques,
     point_mass_forces,
+    rotate_N_to_B3,
     zonal_forces,
 )
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR",
            "OP_MRP_FEEDBACK", "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC",
            "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "OP_REACTION_WHEEL", "OP_OU_PROCESS",
+           "OP_DIPOLE_FIELD", "OP_TORQUE_RODS",
            "run_program",
            "trapezoid_value", "cubic_value",
            "profile_values"]
@@ -103,6 +111,8 @@ OP_JOINT_PID = 9
 OP_ZONAL_GRAVITY = 10
 OP_REACTION_WHEEL = 11
 OP_OU_PROCESS = 12
+OP_DIPOLE_FIELD = 13
+OP_TORQUE_RODS = 14
 
 @jit
 def _set_copy(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
@@ -340,6 +350,33 @@ def _ou_process(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> No
 
 
 @jit
+def _dipole_field(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    n = I[0]
+    for i in range(n):
+        r, b = I[1 + i], I[1 + n + i]
+        arena[b], arena[b + 1], arena[b + 2] = dipole_field(F, t, arena[r], arena[r + 1],
+                                                            arena[r + 2])
+        arena[I[1 + 2 * n + i]] = t
+
+
+@jit
+def _torque_rods(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    n, cmd, field, sigma, out = I[0], I[1], I[2], I[3], I[4]
+    m0, m1, m2 = 0.0, 0.0, 0.0
+    for k in range(n):
+        m = _clamp(arena[cmd + k], F[3 * n + k])
+        m0 += F[k] * m
+        m1 += F[n + k] * m
+        m2 += F[2 * n + k] * m
+    b0, b1, b2 = rotate_N_to_B3(arena[sigma], arena[sigma + 1], arena[sigma + 2], arena[field],
+                                arena[field + 1], arena[field + 2])
+    arena[out] = m1 * b2 - m2 * b1  # m_B x B_B
+    arena[out + 1] = m2 * b0 - m0 * b2
+    arena[out + 2] = m0 * b1 - m1 * b0
+    arena[I[5]] = t
+
+
+@jit
 def _record(I: np.ndarray, arena: np.ndarray, t: float) -> None:
     slot, size, capacity, count, limit = I[0], I[1], I[3], I[4], I[5]
     n = int(arena[count])
@@ -463,5 +500,9 @@ def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start:
             _reaction_wheel(I, F, arena, t)
         elif op == OP_OU_PROCESS:
             _ou_process(I, F, arena, t)
+        elif op == OP_DIPOLE_FIELD:
+            _dipole_field(I, F, arena, t)
+        elif op == OP_TORQUE_RODS:
+            _torque_rods(I, F, arena, t)
         elif op != OP_NOTHING:
             raise ValueError("mbsim: unknown model kernel opcode (stale compiled code?)")

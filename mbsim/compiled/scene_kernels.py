@@ -784,6 +784,18 @@ def zonal_forces(F: np.ndarray, arena: np.ndarray, r_starts: np.ndarray, m_start
 
 
 @jit
+def rotate_N_to_B3(s1: float, s2: float, s3: float, x: float, y: float, z: float
+                   ) -> tuple[float, float, float]:
+    """[BN] v for sigma_BN = (s1, s2, s3) and v = (x, y, z): AMSS eq. 3.154
+    expanded as in ``mbsim.effects.gravity_models._rotate_N_to_B``."""
+    ss = s1 * s1 + s2 * s2 + s3 * s3
+    d = 1.0 / ((1.0 + ss) * (1.0 + ss))
+    a, b, c = 1.0 - 8.0 * d * ss, 8.0 * d * (s1 * x + s2 * y + s3 * z), 4.0 * (1.0 - ss) * d
+    return (a * x + b * s1 - c * (s2 * z - s3 * y), a * y + b * s2 - c * (s3 * x - s1 * z),
+            a * z + b * s3 - c * (s1 * y - s2 * x))
+
+
+@jit
 def gravity_gradient_torque(mu: float, x: float, y: float, z: float, s1: float, s2: float,
                             s3: float, J: np.ndarray) -> tuple[float, float, float]:
     """Gravity-gradient torque (N m, B components) about a body's centre of mass:
@@ -792,14 +804,8 @@ def gravity_gradient_torque(mu: float, x: float, y: float, z: float, s1: float, 
 
     with r = (x, y, z) (m, N components) the centre of mass relative to a point
     mass mu (m^3/s^2), sigma_BN = (s1, s2, s3) and J (9,) the inertia about the
-    centre of mass (kg m^2, B components, row-major). [BN] r is AMSS eq. 3.154
-    expanded as in ``mbsim.effects.gravity_models._rotate_N_to_B``."""
-    ss = s1 * s1 + s2 * s2 + s3 * s3
-    d = 1.0 / ((1.0 + ss) * (1.0 + ss))
-    a, b, c = 1.0 - 8.0 * d * ss, 8.0 * d * (s1 * x + s2 * y + s3 * z), 4.0 * (1.0 - ss) * d
-    u0 = a * x + b * s1 - c * (s2 * z - s3 * y)
-    u1 = a * y + b * s2 - c * (s3 * x - s1 * z)
-    u2 = a * z + b * s3 - c * (s1 * y - s2 * x)
+    centre of mass (kg m^2, B components, row-major)."""
+    u0, u1, u2 = rotate_N_to_B3(s1, s2, s3, x, y, z)
     j0 = J[0] * u0 + J[1] * u1 + J[2] * u2
     j1 = J[3] * u0 + J[4] * u1 + J[5] * u2
     j2 = J[6] * u0 + J[7] * u1 + J[8] * u2
@@ -835,6 +841,31 @@ def add_gradient_torques(mu: float, r_PS: np.ndarray, sigma_BN: np.ndarray, J: n
         tau_B[i, 0] += t0
         tau_B[i, 1] += t1
         tau_B[i, 2] += t2
+
+
+@jit
+def dipole_field(F: np.ndarray, t: float, x: float, y: float, z: float
+                 ) -> tuple[float, float, float]:
+    """Tilted-dipole field (T, N components) at r = (x, y, z) (m, N) at time t (s):
+    (R / r)^3 (3 (g . r_hat) r_hat - g) with g = R_z(theta0 + omega t) g_E;
+    ``F = [g_E (3, T), R (m), omega (rad/s), theta0 (rad)]``
+    (:class:`mbsim.effects.magnetic_field.TiltedDipoleField`)."""
+    angle = F[5] + F[4] * t
+    c, s = math.cos(angle), math.sin(angle)
+    gx, gy, gz = c * F[0] - s * F[1], s * F[0] + c * F[1], F[2]
+    rn = math.sqrt(x * x + y * y + z * z)
+    ux, uy, uz = x / rn, y / rn, z / rn
+    q = F[3] / rn
+    k = q * q * q
+    d = 3.0 * (ux * gx + uy * gy + uz * gz)
+    return k * (d * ux - gx), k * (d * uy - gy), k * (d * uz - gz)
+
+
+@jit
+def dipole_fields(F: np.ndarray, t: float, r_N: np.ndarray, out: np.ndarray) -> None:
+    """:func:`dipole_field` at the rows of r_N (n, 3) (m) into out (n, 3) (T)."""
+    for i in range(r_N.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = dipole_field(F, t, r_N[i, 0], r_N[i, 1], r_N[i, 2])
 
 
 @jit

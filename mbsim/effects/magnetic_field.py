@@ -17,12 +17,13 @@ degrees (about 10 % of the field at low orbit) are not modelled.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from mbsim.compiled.interpreter import OP_DIPOLE_FIELD
+from mbsim.compiled.planner import CompiledUpdate, OwnUpdate, PythonOnly
+from mbsim.compiled.scene_kernels import dipole_fields
 from mbsim.effects.gravity_models import OMEGA_EARTH, _nonnegative, _positive, _real
-from mbsim.messages import Field, FrameStateMsg, InMsg, Message, MessageGroup
+from mbsim.messages import Field, FrameStateMsg, InMsg, Message
 from mbsim.model import Model
 
 __all__ = ["TiltedDipoleField", "MagneticFieldMsg", "IGRF_2020_DIPOLE", "R_IGRF"]
@@ -66,6 +67,7 @@ class TiltedDipoleField(Model):
         self.theta0 = _real("theta0", theta0)
         self.state_in_msgs: list[InMsg] = []
         self.field_out_msgs: list[MagneticFieldMsg] = []
+        self._own = OwnUpdate(self)  # update runs the kernel, OP_DIPOLE_FIELD
 
     def add_target(self, state_msg: FrameStateMsg, name: str | None = None) -> int:
         """Evaluate the field at a frame; returns its index i."""
@@ -77,26 +79,32 @@ class TiltedDipoleField(Model):
             f"{self.name}.field_out_msgs[{i}] ({name or f'target{i}'})"))
         return i
 
-    def dipole_N(self, t: float) -> np.ndarray:
-        """The dipole vector g in N at t (s), (3,) (T)."""
-        a = self.theta0 + self.omega * t
-        c, s = math.cos(a), math.sin(a)
-        gx, gy, gz = self.g_E
-        return np.array([c * gx - s * gy, s * gx + c * gy, gz])
+    def kernel_params(self) -> np.ndarray:
+        """``[g_E (3), R, omega, theta0]``: the parameters of its compiled evaluation
+        (:func:`mbsim.compiled.scene_kernels.dipole_field`)."""
+        return np.array([*self.g_E, self.radius, self.omega, self.theta0])
 
     def field_N(self, t: float, r_N: np.ndarray) -> np.ndarray:
         """B (T), (n, 3), at points r_N (m), (n, 3), from the Earth's centre, at t (s)."""
-        r = np.asarray(r_N, dtype=float).reshape(-1, 3)
-        rn = np.linalg.norm(r, axis=1)
-        u = r / rn[:, None]
-        g = self.dipole_N(t)
-        k = (self.radius / rn) ** 3
-        return k[:, None] * (3.0 * (u @ g)[:, None] * u - g)
+        r = np.ascontiguousarray(np.asarray(r_N, dtype=float).reshape(-1, 3))
+        out = np.empty(r.shape)
+        dipole_fields(self.kernel_params(), float(t), r, out)
+        return out
 
     def reset(self, t: float) -> None:
-        self._r = MessageGroup("r_BN_N", self.state_in_msgs)
-        self._B = MessageGroup("B_N", self.field_out_msgs)
+        self._own.invalidate()
 
     def update(self, t: float) -> None:
-        if self.field_out_msgs:
-            self._B.scatter(self.field_N(t, self._r.gather()), t)
+        self._own(t)
+
+    def compiled_update(self) -> CompiledUpdate | PythonOnly:
+        if not self.field_out_msgs:
+            return PythonOnly("it has no targets")
+        cu = CompiledUpdate(OP_DIPOLE_FIELD, self).int(len(self.field_out_msgs))
+        for inp in self.state_in_msgs:
+            cu.field(inp, "r_BN_N")
+        for msg in self.field_out_msgs:
+            cu.field(msg, "B_N")
+        for msg in self.field_out_msgs:
+            cu.stamp(msg)
+        return cu.floats(self.kernel_params())

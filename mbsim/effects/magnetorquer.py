@@ -13,10 +13,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numpy as np
 from numpy.typing import ArrayLike
 
-from mbsim.attitude import mrp_to_dcm
+from mbsim.compiled.interpreter import OP_TORQUE_RODS
+from mbsim.compiled.planner import CompiledUpdate, OwnUpdate
 from mbsim.effects.magnetic_field import MagneticFieldMsg
 from mbsim.fsw import _checks
 from mbsim.fsw.messages import MtbCmdMsg
@@ -62,13 +62,17 @@ class MagnetorquerRods(Model):
         self.torque_out_msg = TorqueAtSiteMsg(f"{self.name}.torque_out_msg")
         self.actuator: TorqueActuator = body.scene.add_torque_actuator(f"{self.name}_torque", com)
         self.actuator.torque_in_msg.subscribe_to(self.torque_out_msg)
+        self._own = OwnUpdate(self)  # update runs the kernel, OP_TORQUE_RODS
 
-    def dipole_B(self) -> np.ndarray:
-        """The rods' total dipole (A m^2, body axes) for the current command, (3,)."""
-        u = self.dipole_cmd_in_msg.read().dipoles
-        return self.axes_B @ np.clip(u, -self.m_max, self.m_max)
+    def reset(self, t: float) -> None:
+        self._own.invalidate()
 
     def update(self, t: float) -> None:
-        B_B = mrp_to_dcm(self.state_in_msg.read().sigma_BN) @ self.field_in_msg.read().B_N
-        self.torque_out_msg.payload.torque_S[:] = np.cross(self.dipole_B(), B_B)
-        self.torque_out_msg.stamp(t)
+        self._own(t)
+
+    def compiled_update(self) -> CompiledUpdate:
+        cu = CompiledUpdate(OP_TORQUE_RODS, self).int(self.n_rods)
+        cu.field(self.dipole_cmd_in_msg, "dipoles").field(self.field_in_msg, "B_N")
+        cu.field(self.state_in_msg, "sigma_BN")
+        cu.field(self.torque_out_msg, "torque_S").stamp(self.torque_out_msg)
+        return cu.floats(self.axes_B, self.m_max)
