@@ -54,6 +54,12 @@ class ReactionWheel(Model):
               \omega_0), \qquad f(\Omega) = (c_c/\omega_0 + c_v)\,\Omega \quad
               (|\Omega| < \omega_0)
 
+    The linear region has the time constant :math:`J\,\omega_0 / c_c` (2 ms for
+    J = 0.04 kg m^2, c_c = 2 mN m and the default omega_0): a step h longer
+    than that cannot resolve the stop, and the speed settles or chatters
+    anywhere within about :math:`c_c h / J` of zero (RK4 at 0.1 s left such a
+    wheel at 8.7e-4 rad/s); raise omega_0 so that the step resolves it.
+
     A hinge torque acts on the wheel and, reacted, on the bus. A coasting wheel
     of effective inertia :math:`J` (its spin inertia in series with the rest of
     the vehicle about the axis) therefore spins down as
