@@ -32,6 +32,7 @@ from mbsim.compiled.planner import FUSED, NO_PROGRAM, PythonOnly
 from mbsim.compiled.scene_kernels import tick_ns
 from mbsim.dynamic_object import NS_PER_S
 from mbsim.errors import IntegrationError
+from mbsim.integrators import ExplicitRungeKutta
 from mbsim.messages import wiring_version
 
 if TYPE_CHECKING:
@@ -197,6 +198,9 @@ class ScenePlan:
         if sc.integrator.adaptive:
             return (f"the integrator {type(sc.integrator).__name__} is adaptive; each step is "
                     "a compiled call")
+        if not isinstance(sc.integrator, ExplicitRungeKutta):
+            return (f"the integrator {type(sc.integrator).__name__} is no Runge-Kutta tableau: "
+                    "it steps in Python, one compiled evaluation per stage")
         if sc._constraints.active:
             return "joint locks or stops: each step ends in a projection in Python"
         if sc._forces is not None:

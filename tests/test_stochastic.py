@@ -121,3 +121,23 @@ def test_drag_follows_the_density_factor(backend):
         forces.append(drag.force_out_msgs[0].payload.force_S.copy())
     assert np.linalg.norm(forces[0]) > 0
     np.testing.assert_allclose(forces[1], 1.3 * forces[0], rtol=1e-14)
+
+
+def test_a_scene_integrates_its_stochastic_states():
+    # The process in a scene's dynamics task, the scene on Euler-Maruyama: the
+    # body's uniform motion is exact under Euler; the process keeps its law.
+    scene = Scene.from_xml_string(SPHERE, integrator=EulerMaruyama(max_step=0.5, seed=9))
+    body = scene.get_body("sat")
+    body.set_velocity([1.0, -2.0, 0.5])
+    process = OrnsteinUhlenbeckProcess(TAU, SIGMA, MEAN)
+    scene.add_model_to_dynamics_task(process)
+    rec = process.value_out_msg.recorder()
+    sim = Simulation(progress=False)
+    sim.add_task("dynamics", 2.0)
+    sim.add_model_to_task("dynamics", scene)
+    sim.add_model_to_task("dynamics", rec, priority=-1)
+    sim.run(1000 * TAU)
+    r = body.get_origin().state_out_msg.payload.r_BN_N
+    np.testing.assert_allclose(r, [1e4, -2e4, 5e3], rtol=1e-12)
+    assert np.std(rec.value) == pytest.approx(SIGMA, rel=0.2)
+    assert "EulerMaruyama is no Runge-Kutta tableau" in sim.describe()
