@@ -148,6 +148,8 @@ def test_bad_parameters_are_named():
         OrbitalElementControl(MU_EARTH, np.eye(5))
     with pytest.raises(ConfigurationError, match="mu"):
         OrbitalElementControl(-1.0, np.eye(6))
+    with pytest.raises(ConfigurationError, match="singular"):
+        gauss_control_matrix(MU_EARTH, OrbitalElements(7e6, 0.0, 0.5, 0.0, 0.0, 0.0))
     with pytest.raises(ConfigurationError, match="offset"):
         OsculatingElements(MU_EARTH, offset=[1.0, 2.0])
     # An integral gain needs the dynamics task (its integral is a continuous state).

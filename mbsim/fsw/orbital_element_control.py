@@ -64,6 +64,11 @@ def gauss_control_matrix(mu: float, oe: OrbitalElements) -> np.ndarray:
     along-track, orbit normal] (Schaub & Junkins, AMSS, ch. 12); elliptic, non-equatorial,
     non-circular orbits (the rows of argp and M divide by e, raan's by sin i)."""
     a, e, i, w, f = oe.a, oe.e, oe.i, oe.argp, oe.f
+    if not (0.0 < e < 1.0 and math.sin(i) != 0.0 and a > 0.0):
+        raise ConfigurationError(
+            f"gauss_control_matrix: classical elements are singular or not elliptic here "
+            f"(a = {a!r} m, e = {e!r}, i = {i!r} rad): argp and M need 0 < e < 1, raan "
+            f"needs sin i != 0")
     eta = math.sqrt(1.0 - e * e)
     p = a * (1.0 - e * e)
     h = math.sqrt(mu * p)
