@@ -22,8 +22,10 @@ arena offset of its first element, a message's write time by its slot start):
 * ``OP_SET_COPY``: ``I = [n_set, (dst, size, f0) * n_set, n_copy, (src, dst,
   size) * n_copy, n_stamp, time slot * n_stamp]``: ``arena[dst:dst+size] =
   F[f0:f0+size]``, then the copies, then every listed message stamped.
-* ``OP_POINT_MASS_GRAVITY``: ``I = [n, r * n, m * n, force * n, time * n]``,
-  ``F = [mu]`` (:func:`mbsim.compiled.scene_kernels.point_mass_forces`).
+* ``OP_POINT_MASS_GRAVITY``: ``I = [n, r * n, m * n, force * n, time * n,
+  gradient, (sigma * n, inertia * n, torque * n, torque time * n) if gradient]``,
+  ``F = [mu]`` (:func:`mbsim.compiled.scene_kernels.point_mass_forces`, and
+  with ``gradient`` 1 :func:`mbsim.compiled.scene_kernels.gradient_torques`).
 * ``OP_ZONAL_GRAVITY``: ``I`` as ``OP_POINT_MASS_GRAVITY``, ``F = [mu, R, J2,
   J3, J4, pole (3)]`` (:func:`mbsim.compiled.scene_kernels.zonal_forces`).
 * ``OP_ATTITUDE_ERROR``: ``I`` = sigma_BN, omega_BN_B, sigma_R0N, omega_RN_N,
@@ -42,6 +44,19 @@ arena offset of its first element, a message's write time by its slot start):
 * ``OP_TRAPEZOID``: ``I = [derivative, out, time]``, ``F = [initial, final,
   sign, a_max, t_start, t_end, t1, t2, d_accel, v_peak]``
   (:func:`trapezoid_value`).
+* ``OP_REACTION_WHEEL``: ``I = [command, speed, torque, its time, jitter (0 | 1),
+  (force, its time, torque, its time) if jitter]``, ``F = [u_max, Omega_max,
+  c_coulomb, c_viscous, omega_0, U_s, U_d, d_W (3)]``
+  (:class:`mbsim.effects.reaction_wheel.ReactionWheel`).
+* ``OP_OU_PROCESS``: ``I = [x address, rate address, diffusion address, value,
+  its time]`` (1 float64 each: the state's, or the dynamic object's vectors),
+  ``F = [tau, sigma sqrt(2 / tau), mean]``
+  (:class:`mbsim.effects.stochastic.OrnsteinUhlenbeckProcess`).
+* ``OP_DIPOLE_FIELD``: ``I = [n, r * n, B * n, time * n]``, ``F`` as
+  :func:`mbsim.compiled.scene_kernels.dipole_field`.
+* ``OP_TORQUE_RODS``: ``I = [n, commands, B_N, sigma_BN, torque, its time]``,
+  ``F = [axes (3 x n, row-major), m_max (n)]``
+  (:class:`mbsim.effects.magnetorquer.MagnetorquerRods`).
 * ``OP_CUBIC``: ``I = [derivative, out, time]``, ``F = [initial, final,
   t_start, duration]`` (:func:`cubic_value`).
 * ``OP_JOINT_MOTION``: ``I = [profile opcode (OP_TRAPEZOID or OP_CUBIC), out,
@@ -71,11 +86,19 @@ from numba import carray, types
 from numba.extending import intrinsic
 
 from mbsim.compiled.jit import jit, jit_inline
-from mbsim.compiled.scene_kernels import add_mrp3, point_mass_forces, zonal_forces
+from mbsim.compiled.scene_kernels import (
+    add_mrp3,
+    dipole_field,
+    gradient_torques,
+    point_mass_forces,
+    rotate_N_to_B3,
+    zonal_forces,
+)
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR",
            "OP_MRP_FEEDBACK", "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC",
-           "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "OP_JOINT_MOTION", "run_program",
+           "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "OP_REACTION_WHEEL", "OP_OU_PROCESS",
+           "OP_DIPOLE_FIELD", "OP_TORQUE_RODS", "OP_JOINT_MOTION", "run_program",
            "trapezoid_value", "cubic_value", "profile_value", "profile_values"]
 
 OP_NOTHING = 0  # a model whose update does nothing (a dynamic object: it propagates instead)
@@ -89,7 +112,11 @@ OP_TRAPEZOID = 7
 OP_CUBIC = 8
 OP_JOINT_PID = 9
 OP_ZONAL_GRAVITY = 10
-OP_JOINT_MOTION = 11
+OP_REACTION_WHEEL = 11
+OP_OU_PROCESS = 12
+OP_DIPOLE_FIELD = 13
+OP_TORQUE_RODS = 14
+OP_JOINT_MOTION = 15
 
 @jit
 def _set_copy(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
@@ -112,10 +139,22 @@ def _set_copy(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None
 
 
 @jit
+def _gravity_gradient(I: np.ndarray, mu: float, arena: np.ndarray, t: float) -> None:
+    """The gravity-gradient part of the gravity opcodes' layout, if present."""
+    n = I[0]
+    if I[1 + 4 * n] == 0:
+        return
+    k = 2 + 4 * n
+    gradient_torques(mu, arena, I[1 : 1 + n], I[k : k + n], I[k + n : k + 2 * n],
+                     I[k + 2 * n : k + 3 * n], I[k + 3 * n : k + 4 * n], t)
+
+
+@jit
 def _point_mass_gravity(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
     n = I[0]
     point_mass_forces(F[0], arena, I[1 : 1 + n], I[1 + n : 1 + 2 * n],
                       I[1 + 2 * n : 1 + 3 * n], I[1 + 3 * n : 1 + 4 * n], t)
+    _gravity_gradient(I, F[0], arena, t)
 
 
 @jit
@@ -123,6 +162,7 @@ def _zonal_gravity(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) ->
     n = I[0]
     zonal_forces(F, arena, I[1 : 1 + n], I[1 + n : 1 + 2 * n], I[1 + 2 * n : 1 + 3 * n],
                  I[1 + 3 * n : 1 + 4 * n], t)
+    _gravity_gradient(I, F[0], arena, t)
 
 
 @jit
@@ -259,6 +299,30 @@ def _rw_motor_torque(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) 
     arena[I[3]] = t
 
 
+@jit
+def _reaction_wheel(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    u_max, omega_max, c_c, c_v, omega_0 = F[0], F[1], F[2], F[3], F[4]
+    w = arena[I[1]]
+    u = _clamp(arena[I[0]], u_max)
+    if abs(w) >= omega_max and u * w > 0.0:
+        u = 0.0  # the motor cannot drive the wheel past its speed limit
+    if abs(w) < omega_0:
+        friction = (c_c / omega_0 + c_v) * w
+    else:
+        # sign(w) written so that a NaN speed stays NaN for the non-finite guard
+        friction = c_c * (1.0 if w > 0.0 else (-1.0 if w < 0.0 else w)) + c_v * w
+    arena[I[2]] = u - friction
+    arena[I[3]] = t
+    if I[4] != 0:
+        fs, fd = F[5] * w * w, F[6] * w * w
+        force, torque = I[5], I[7]
+        for j in range(3):
+            arena[force + j] = fs * F[7 + j]
+            arena[torque + j] = fd * F[7 + j]
+        arena[I[6]] = t
+        arena[I[8]] = t
+
+
 if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # set at import from the environment
     # NUMBA_DISABLE_JIT=1 runs the kernels as Python (to debug them step by
     # step), where an intrinsic cannot run: the same view through ctypes.
@@ -278,6 +342,42 @@ else:
         """The n float64 at ``address`` (storage outside the arena), as a (n,) view."""
         # mypy sees the intrinsic's (typingctx, address): the compiler supplies typingctx
         return carray(_float_pointer(address), (n,))  # type: ignore[call-arg]
+
+
+@jit
+def _ou_process(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    x = _floats_at(I[0], 1)[0]
+    _floats_at(I[1], 1)[0] = -x / F[0]
+    _floats_at(I[2], 1)[0] = F[1]
+    arena[I[3]] = F[2] + x
+    arena[I[4]] = t
+
+
+@jit
+def _dipole_field(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    n = I[0]
+    for i in range(n):
+        r, b = I[1 + i], I[1 + n + i]
+        arena[b], arena[b + 1], arena[b + 2] = dipole_field(F, t, arena[r], arena[r + 1],
+                                                            arena[r + 2])
+        arena[I[1 + 2 * n + i]] = t
+
+
+@jit
+def _torque_rods(I: np.ndarray, F: np.ndarray, arena: np.ndarray, t: float) -> None:
+    n, cmd, field, sigma, out = I[0], I[1], I[2], I[3], I[4]
+    m0, m1, m2 = 0.0, 0.0, 0.0
+    for k in range(n):
+        m = _clamp(arena[cmd + k], F[3 * n + k])
+        m0 += F[k] * m
+        m1 += F[n + k] * m
+        m2 += F[2 * n + k] * m
+    b0, b1, b2 = rotate_N_to_B3(arena[sigma], arena[sigma + 1], arena[sigma + 2], arena[field],
+                                arena[field + 1], arena[field + 2])
+    arena[out] = m1 * b2 - m2 * b1  # m_B x B_B
+    arena[out + 1] = m2 * b0 - m0 * b2
+    arena[out + 2] = m0 * b1 - m1 * b0
+    arena[I[5]] = t
 
 
 @jit
@@ -410,6 +510,14 @@ def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start:
             _joint_pid(I, F, arena, t)
         elif op == OP_ZONAL_GRAVITY:
             _zonal_gravity(I, F, arena, t)
+        elif op == OP_REACTION_WHEEL:
+            _reaction_wheel(I, F, arena, t)
+        elif op == OP_OU_PROCESS:
+            _ou_process(I, F, arena, t)
+        elif op == OP_DIPOLE_FIELD:
+            _dipole_field(I, F, arena, t)
+        elif op == OP_TORQUE_RODS:
+            _torque_rods(I, F, arena, t)
         elif op == OP_JOINT_MOTION:
             t_piece = arena[I[3]]
             if math.isnan(t_piece):

@@ -102,7 +102,10 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
     wheel_acts = [scene.add_joint_single_actuator(f"rw{i}Act", j)
                   for i, j in enumerate(wheel_joints, 1)]
 
-    gravity = NBodyGravity("gravity")  # Listing 5
+    # Listing 5. No gravity-gradient torque about each body's own centre of mass:
+    # the peer's (Basilisk MJScene) NBodyGravity applies point forces only, and
+    # the run is compared with the peer's.
+    gravity = NBodyGravity("gravity", gravity_gradient=False)
     field = PointMassGravityModel(mu=MU_EARTH) if gravity_field is None else gravity_field
     gravity.add_gravity_source("earth", field, is_central_body=True)
     gravity.add_gravity_target("bus", bus)
@@ -157,7 +160,9 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
     }
     for rec in [recorders["guidance"], *recorders["torques"], *recorders["speeds"]]:
         sim.add_model_to_task("fsw", rec, priority=-100)
-    return {"sim": sim, "scene": scene, "recorders": recorders}
+    models = {"gravity": gravity, "nav": nav, "wheel_speeds": wheel_speeds, "control": control,
+              "torque_map": torque_map}  # for scenarios built on this one
+    return {"sim": sim, "scene": scene, "recorders": recorders, "models": models}
 
 
 def run(backend: str = "mujoco", duration: float = 600.0, **parameters: Any) -> dict:
