@@ -69,6 +69,11 @@ class UnsupportedFeatureError(MbsimError, NotImplementedError):
     """The selected backend (or mbsim) does not implement something the vehicle asks for."""
 
 
+class RenderingUnavailableError(MbsimError, RuntimeError):
+    """No offscreen OpenGL (EGL or OSMesa) to render video frames with; the message says
+    what is missing and how to install it."""
+
+
 class SlowPathWarning(UserWarning):
     """A library model, or a scene evaluation, runs outside mbsim's compiled path.
 

@@ -23,6 +23,7 @@ import os
 import pickle
 import sys
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -47,6 +48,11 @@ from mbsim.wiring_checks import check_scene_inputs_written, check_sources_propag
 __all__ = ["Simulation", "Task", "seconds_to_ns"]
 
 _tick_ns = as_python(tick_ns)  # the compiled tick loop runs the same function
+
+#: Called with every Simulation as its initialize() begins, before the wiring checks,
+#: so that a tool can attach recorders to a scenario it runs without changing it
+#: (``mbsim.video.capture``: ``mbsim run NAME --video``). Add and remove in pairs.
+INITIALIZE_HOOKS: list[Callable[[Simulation], None]] = []
 
 
 def seconds_to_ns(seconds: float, what: str = "time") -> int:
@@ -166,6 +172,8 @@ class Simulation:
                                      "to start over, or use save_state/load_state")
         if not self.tasks:
             raise ConfigurationError("the simulation has no tasks: add_task(name, period) first")
+        for hook in list(INITIALIZE_HOOKS):
+            hook(self)
         for model in self.models:
             self._check_inputs(model)
         check_sources_propagated(self.models)

@@ -29,7 +29,7 @@ import numpy as np
 
 from mbsim.errors import ConfigurationError
 
-__all__ = ["component_names", "read_parquet", "to_pandas", "write_parquet"]
+__all__ = ["component_names", "read_metadata", "read_parquet", "to_pandas", "write_parquet"]
 
 _META_KEY = b"mbsim"
 
@@ -77,11 +77,13 @@ def columns(series: Mapping[str, Any]) -> dict[str, np.ndarray]:
 
 
 def write_parquet(path: str | Path, series: Mapping[str, Any],
-                  units: Mapping[str, str] | None = None) -> Path:
+                  units: Mapping[str, str] | None = None,
+                  attributes: Mapping[str, Any] | None = None) -> Path:
     """Write ``series`` (see :func:`columns`) to the Parquet file ``path``; returns it.
 
     ``units`` maps every series but ``t`` (always s) to its unit, kept in the
-    metadata; None records no units.
+    metadata; None records no units. ``attributes`` (JSON types) are kept in the
+    metadata too, under ``"attributes"`` (:func:`read_metadata`).
     """
     import pyarrow as pa  # imported here: importing mbsim need not load pyarrow
     import pyarrow.parquet as pq
@@ -94,7 +96,10 @@ def write_parquet(path: str | Path, series: Mapping[str, Any],
     spec = {name: {"shape": list(np.shape(values)[1:]),
                    "unit": "s" if name == "t" else (units or {}).get(name)}
             for name, values in series.items()}
-    table = pa.table(data, metadata={_META_KEY: json.dumps({"series": spec}).encode()})
+    meta: dict[str, Any] = {"series": spec}
+    if attributes is not None:
+        meta["attributes"] = dict(attributes)
+    table = pa.table(data, metadata={_META_KEY: json.dumps(meta).encode()})
     path = Path(path)
     pq.write_table(table, path)
     return path
@@ -125,6 +130,18 @@ def read_parquet(path: str | Path) -> dict[str, np.ndarray]:
         out[name] = (flat[name].copy() if not shape else
                      np.column_stack([flat[c] for c in names]).reshape(-1, *shape))
     return out
+
+
+def read_metadata(path: str | Path) -> dict[str, Any]:
+    """The metadata of a file written by :func:`write_parquet`: ``{"series": {name:
+    {"shape": [...], "unit": ...}}}``, and ``"attributes"`` if it was given any."""
+    import pyarrow.parquet as pq
+
+    raw = (pq.read_schema(path).metadata or {}).get(_META_KEY)
+    if raw is None:
+        raise ConfigurationError(f"{path}: not written by mbsim (no '{_META_KEY.decode()}' "
+                                 "metadata)")
+    return dict(json.loads(raw))
 
 
 def to_pandas(series: Mapping[str, Any]) -> Any:
