@@ -1,4 +1,4 @@
-"""The ``mbsim`` command line: run scenarios, validate and inspect vehicles."""
+"""The ``mbsim`` command line: run scenarios, render their videos, validate and inspect vehicles."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from types import ModuleType
 
 from mbsim.errors import ConfigurationError, MbsimError
 from mbsim.scenarios import SCENARIOS
+from mbsim.video import options as video_options
 
 
 def load_scenario(name: str) -> ModuleType:
@@ -87,13 +88,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("name", help=f"one of {', '.join(SCENARIOS)}, or the path of a scenario "
                                 "file (.py) whose main(argv) calls mbsim.scenario.scenario_main")
     p.add_argument("options", nargs=argparse.REMAINDER,
-                   help="the scenario's options: --backend, --out, --quick")
+                   help="the scenario's options: --backend, --out, --quick, --video")
+    p = sub.add_parser("render", help="render a video of a saved run (OUT/NAME_video.parquet "
+                                      "of mbsim run NAME --video) without re-running it")
+    video_options.add_render_arguments(p)
     args = parser.parse_args(argv)
     try:
         if args.command == "validate":
             return _validate(args)
         if args.command == "info":
             return _info(args)
+        if args.command == "render":
+            return video_options.render_main(args)
         return _run(args)
     except (MbsimError, FileNotFoundError) as exc:
         print(f"mbsim {args.command}: {exc}", file=sys.stderr)

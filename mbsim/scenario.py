@@ -14,6 +14,7 @@ from typing import Any
 
 from mbsim import timeseries
 from mbsim.errors import ConfigurationError
+from mbsim.video import options as video
 
 __all__ = ["scenario_main"]
 
@@ -27,7 +28,8 @@ def scenario_main(argv: Sequence[str] | None, *, name: str, doc: str | None,
                   plot: Callable[[dict[str, Any], Path], list[Path]] | None = None,
                   summary: Callable[[dict[str, Any]], str] | None = None,
                   full: float, quick: float, quick_help: str) -> int:
-    """Parse ``--backend``, ``--out`` and ``--quick``; run; write data, figures and metrics.
+    """Parse ``--backend``, ``--out``, ``--quick`` and the video options
+    (:mod:`mbsim.video.options`); run; write data, figures, metrics and the video.
 
     ``run(backend, x)`` (``x`` is ``full`` or, with ``--quick``, ``quick``: a duration in
     s, or whatever single quantity sets the scenario's length) returns a dict whose
@@ -49,8 +51,10 @@ def scenario_main(argv: Sequence[str] | None, *, name: str, doc: str | None,
     parser.add_argument("--out", type=Path, default=Path("out"),
                         help="output folder (default out/)")
     parser.add_argument("--quick", action="store_true", help=quick_help)
+    video.add_run_arguments(parser)
     args = parser.parse_args(argv)
-    result = run(args.backend, quick if args.quick else full)
+    with video.capture_for(args) as captured:
+        result = run(args.backend, quick if args.quick else full)
     missing = [k for k in ("series", *_REQUIRED_METRICS) if k not in result]
     if missing:
         raise ConfigurationError(f"scenario {name}: run() returned no {', '.join(missing)}; "
@@ -68,4 +72,7 @@ def scenario_main(argv: Sequence[str] | None, *, name: str, doc: str | None,
     print(f"data: {data}")
     for path in figures:
         print(f"figure: {path}")
+    if captured is not None:
+        for path in video.write_video(captured, args, result["series"], units, name, args.out):
+            print(f"video: {path}")
     return 0

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from mbsim.errors import ConfigurationError
+from mbsim.errors import ConfigurationError, RenderingUnavailableError
 from mbsim.video.frames import OVERLAYS, FrameRenderer
 from mbsim.video.recording import Recording
 
@@ -106,8 +106,8 @@ def _write_mp4(path: Path, frames: Iterator[np.ndarray], width: int, height: int
     try:
         import imageio_ffmpeg
     except ImportError:
-        raise ImportError('MP4 video needs imageio-ffmpeg: pip install "mbsim[video]" (or '
-                          "write a .gif)") from None
+        raise RenderingUnavailableError('MP4 video needs imageio-ffmpeg: pip install '
+                                        '"mbsim[video]" (or write a .gif)') from None
     # ffmpeg encodes in its own process, beside the rendering of the next frames.
     writer = imageio_ffmpeg.write_frames(str(path), (width, height), fps=fps, codec="libx264",
                                          pix_fmt_out="yuv420p", macro_block_size=1,
