@@ -35,7 +35,8 @@ def _size(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, e.g. 640x480, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT, e.g. 640x480, got {text!r}") from None
     return width, height
 
 
@@ -114,8 +115,9 @@ def write_video(captured: Captured, args: argparse.Namespace, series: Mapping[st
     recording = captured.recording()
     for text in args.video_text:
         if text not in series or text == "t":
+            saved = ", ".join(k for k in series if k != "t")
             raise ConfigurationError(f"--video-text {text}: the scenario saves no series "
-                                     f"{text!r}; it saves {', '.join(k for k in series if k != 't')}")
+                                     f"{text!r}; it saves {saved}")
         values, unit = display_value(text, series[text], units.get(text, ""))
         recording.add_text(text, values, unit, t=np.asarray(series["t"], dtype=float))
     data = recording.to_parquet(out / f"{name}_video.parquet")

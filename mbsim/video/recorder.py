@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, Union
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -46,7 +46,7 @@ __all__ = ["VideoRecorder", "Position"]
 
 #: Where a body is (for a direction arrow): a FrameStateMsg (its r_BN_N, m, recorded),
 #: a constant position in N (3,) m, or a function of time (s) giving it.
-Position = Union[FrameStateMsg, np.ndarray, tuple, list, Callable[[float], Any]]
+Position = FrameStateMsg | np.ndarray | tuple | list | Callable[[float], Any]
 
 # After every other model of the task: the commands written at a tick are recorded.
 _PRIORITY = -(2**31)
