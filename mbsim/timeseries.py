@@ -11,7 +11,8 @@ series, named as the field writes the component:
   so that no two components share a name.
 
 Every series' shape and unit are kept in the file's schema metadata under the key
-``mbsim`` (JSON: ``{"series": {name: {"shape": [...], "unit": "..."}}}``), from which
+``mbsim`` (JSON: ``{"series": {name: {"shape": [...], "unit": "..."}}}``, and the
+writer's ``"attributes"`` if it gave any: :func:`read_metadata`), from which
 :func:`read_parquet` rebuilds the arrays. Values are stored as Parquet doubles, so
 they read back exactly (NaN, -0.0 and subnormals included).
 """

@@ -23,9 +23,10 @@ Both stand far enough away to frame the vehicle at every recorded time.
 
 Overlays (``overlays`` selects): ``"body_axes"`` the followed body's x, y, z axes
 (red, green, blue); ``"hinge_axes"`` every hinge and slide axis (yellow), at its
-anchor; ``"loads"`` every recorded force (magenta) and torque (violet) at its
-frame, lengths proportional to the value (the largest recorded one of each kind
-reaches 0.45 vehicle radii), none when the value is 0; ``"directions"`` the
+anchor; ``"loads"`` every recorded force (magenta, ending at its point: it pushes
+there) and torque (violet, centred on its point), lengths proportional to the
+value (the largest recorded one of each kind reaches 0.45 vehicle radii), none
+when the value is 0; ``"directions"`` the
 recorded directions (Earth blue, Sun yellow-orange), from the first free body;
 ``"text"`` the simulation time and the recording's texts, top left.
 """

@@ -60,7 +60,8 @@ def render_video(recording: Recording, path: str | Path, *, duration: float | No
         recording: What to replay.
         path: Output file; its suffix chooses the format (MP4 H.264, or GIF).
         duration: Video length (s); None: :func:`default_duration`.
-        fps: Frames per second (GIF stores frame times in 10 ms steps: fps up to 50).
+        fps: Frames per second (GIF stores frame times in 10 ms steps: fps up to 50; its
+            frames are kept in memory until written, width x height bytes each).
         width, height: Frame size (pixels); even numbers for MP4 (H.264 4:2:0).
         camera, hub, overlays, model: As for :class:`~mbsim.video.FrameRenderer`.
         poster: The poster PNG; None: ``PATH`` with ``_poster.png`` for its suffix.
@@ -111,7 +112,10 @@ def _write_mp4(path: Path, frames: Iterator[np.ndarray], width: int, height: int
     # ffmpeg encodes in its own process, beside the rendering of the next frames.
     writer = imageio_ffmpeg.write_frames(str(path), (width, height), fps=fps, codec="libx264",
                                          pix_fmt_out="yuv420p", macro_block_size=1,
-                                         quality=7, ffmpeg_log_level="error")
+                                         quality=7, ffmpeg_log_level="error",
+                                         # half the encoding time of the default preset
+                                         # ("medium"), for files 5 % larger
+                                         output_params=["-preset", "veryfast"])
     writer.send(None)
     try:
         for frame in frames:
