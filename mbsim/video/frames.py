@@ -104,11 +104,9 @@ class FrameRenderer:
                 f"the vehicle model {m.nq}; render it with the vehicle file it was recorded with")
         self.data = mujoco.MjData(m)
         self._mode = camera
-        self._free_pos = [int(m.jnt_qposadr[j]) for j in range(m.njnt)
-                          if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
-        free = [int(m.jnt_bodyid[j]) for j in range(m.njnt)
-                if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
-        self._first_free = free[0] if free else None
+        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        self._free_pos = [int(m.jnt_qposadr[j]) for j in free]
+        self._first_free = int(m.jnt_bodyid[free[0]]) if free else None
         if recording.directions and self._first_free is None:
             raise ConfigurationError("video: the recording has directions, drawn from the "
                                      "first free body, and the vehicle model has none")
@@ -254,6 +252,9 @@ class FrameRenderer:
         return body[np.clip(segid, 0, self._scene.ngeom)]
 
     def _update(self, sample: Sample) -> None:
+        if self._context is None:
+            raise ConfigurationError("video: this FrameRenderer was closed; make a new one")
+        self._context.make_current()  # another renderer's context may be current
         q = sample.q
         if self._mode == "follow":
             self._pose(q, np.zeros(3))
@@ -344,7 +345,10 @@ class FrameRenderer:
         """Free the OpenGL context (idempotent)."""
         context = getattr(self, "_context", None)
         if context is not None:
-            self._mjr = None
+            if getattr(self, "_mjr", None) is not None:
+                context.make_current()  # MuJoCo's GPU objects go with their context
+                self._mjr.free()
+                self._mjr = None
             context.free()
             self._context = None
 

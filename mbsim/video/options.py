@@ -42,7 +42,7 @@ def _size(text: str) -> tuple[int, int]:
 
 def _rendering_arguments(group: Any) -> None:
     group.add_argument("--video-seconds", type=float, default=None, metavar="S",
-                       help="video length (default: the simulated span in real time, 1-10 s)")
+                       help="video length (default: the simulated span, clipped to 1-10 s)")
     group.add_argument("--video-fps", type=float, default=30.0, metavar="FPS",
                        help="frames per second (default 30)")
     group.add_argument("--video-size", type=_size, default=(640, 480), metavar="WxH",
@@ -55,8 +55,8 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``mbsim run NAME`` that make a video of the run."""
     group = parser.add_argument_group("video (pip install \"mbsim[video]\" for MP4)")
     group.add_argument("--video", type=Path, default=None, metavar="PATH",
-                       help="render a video of the run to PATH (.mp4 or .gif), its poster "
-                            "(PATH_poster.png) and save OUT/NAME_video.parquet")
+                       help="render a video of the run to PATH (.mp4 or .gif) and a poster "
+                            "beside it (STEM_poster.png); save OUT/NAME_video.parquet")
     _rendering_arguments(group)
     group.add_argument("--video-text", action="append", default=[], metavar="SERIES",
                        help="print a saved series on every frame (repeatable; sigma_* as "
@@ -75,7 +75,7 @@ def add_render_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a saved recording (OUT/NAME_video.parquet of mbsim run NAME "
                              "--video)")
     parser.add_argument("--video", type=Path, required=True, metavar="PATH",
-                        help="the video to write (.mp4 or .gif), and PATH_poster.png")
+                        help="the video to write (.mp4 or .gif), and STEM_poster.png beside it")
     parser.add_argument("--vehicle", type=Path, default=None,
                         help="the vehicle file (default: the one the recording names)")
     _rendering_arguments(parser)
