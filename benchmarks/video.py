@@ -11,7 +11,11 @@ recorded states, software EGL (Mesa llvmpipe):
   overlays, text), no encoding;
 - mp4: :func:`mbsim.video.render_video` to H.264 (ffmpeg in its own process).
 
-Run: ``python benchmarks/video.py [--frames N] [--size 640x480]``.
+The three loops run in turn ``--repeat`` times (default 3); the table gives each
+one's fastest and median wall: the machine's load varies by minutes, and the
+fastest is the one least disturbed.
+
+Run: ``python benchmarks/video.py [--frames N] [--size 640x480] [--repeat R]``.
 """
 
 from __future__ import annotations
@@ -74,19 +78,28 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=900)
     parser.add_argument("--size", default="640x480")
+    parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     width, height = (int(v) for v in args.size.split("x"))
     recording = record()
     times = np.linspace(recording.t[0], recording.t[-1], args.frames)
-    walls = {"bare mujoco.Renderer": bare(recording, times, width, height),
-             "mbsim FrameRenderer (overlays, text)": frames(recording, times, width, height),
-             "mbsim render_video -> MP4 (H.264)": mp4(recording, args.frames, width, height)}
-    floor = walls["bare mujoco.Renderer"]
+    loops = {"bare mujoco.Renderer": lambda: bare(recording, times, width, height),
+             "mbsim FrameRenderer (overlays, text)":
+                 lambda: frames(recording, times, width, height),
+             "mbsim render_video -> MP4 (H.264)": lambda: mp4(recording, args.frames, width,
+                                                              height)}
+    walls: dict[str, list[float]] = {name: [] for name in loops}
+    for _ in range(args.repeat):
+        for name, loop in loops.items():
+            walls[name].append(loop())
+    floor = min(walls["bare mujoco.Renderer"])
     print(f"{args.frames} frames at {width}x{height}, {os.cpu_count()} cores, "
-          f"MUJOCO_GL={os.environ['MUJOCO_GL']}")
-    print(f"{'loop':40s} {'wall (s)':>9s} {'ms/frame':>9s} {'/ bare':>7s}")
-    for name, wall in walls.items():
-        print(f"{name:40s} {wall:9.2f} {1e3 * wall / args.frames:9.1f} {wall / floor:7.2f}")
+          f"MUJOCO_GL={os.environ['MUJOCO_GL']}, {args.repeat} runs each")
+    print(f"{'loop':40s} {'min (s)':>8s} {'median':>7s} {'ms/frame':>9s} {'/ bare':>7s}")
+    for name, runs in walls.items():
+        best = min(runs)
+        print(f"{name:40s} {best:8.2f} {np.median(runs):7.2f} {1e3 * best / args.frames:9.1f} "
+              f"{best / floor:7.2f}")
 
 
 if __name__ == "__main__":

@@ -155,6 +155,10 @@ class FrameRenderer:
         m.vis.headlight.ambient[:] = 0.3
         m.vis.headlight.diffuse[:] = 0.35
         m.vis.headlight.specular[:] = 0.1
+        # Round geoms and arrows with 16 slices (MuJoCo's default 28): on a software
+        # renderer the overlay arrows then cost half as much, and still look round.
+        m.vis.quality.numslices = min(int(m.vis.quality.numslices), 16)
+        m.vis.quality.numstacks = min(int(m.vis.quality.numstacks), 8)
         return m
 
     def _hub_body(self, hub: str | None) -> int:
