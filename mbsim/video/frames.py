@@ -57,9 +57,13 @@ _HINGE_RGBA = (1.0, 0.9, 0.0, 1.0)
 _DIRECTION_RGBA = {"Earth": (0.3, 0.6, 1.0, 1.0), "Sun": (1.0, 0.7, 0.1, 1.0)}
 _OTHER_DIRECTION_RGBA = (0.8, 0.8, 0.8, 1.0)
 # Overlay sizes, in vehicle radii.
-_HINGE_LENGTH, _LOAD_LENGTH, _DIRECTION_LENGTH = 0.25, 0.45, 0.9
-_AXIS_LENGTH = 1.5  # body axes, in radii of the followed body's own geoms
+_HINGE_LENGTH, _LOAD_LENGTH, _DIRECTION_LENGTH = 0.25, 0.45, 1.4
+_AXIS_LENGTH = 1.4  # body axes, in radii of the followed body's own geoms
 _WIDTH = 0.018
+# MuJoCo 4 draws an mjGEOM_ARROW over about half the length mjv_connector gives it
+# (measured on 4.1: 0.46 of it at 1 m, 0.47 at 3 m, the shaft's width exact); the
+# connector is given the doubled length, so that an arrow ends where it should.
+_ARROW_DRAWN = 0.5
 # How many recorded times the camera's framing looks at (evenly spaced).
 _FRAMING_SAMPLES = 200
 
@@ -128,7 +132,7 @@ class FrameRenderer:
         self._context = open_gl_context(self.width, self.height)
         try:
             self._scene = mujoco.MjvScene(m, maxgeom=m.ngeom + m.nsite + 16 + m.njnt
-                                          + len(recording.loads) + len(recording.directions))
+                                          + len(recording.loads) + 2 * len(recording.directions))
             self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0  # 2x the cost on llvmpipe
             self._option = mujoco.MjvOption()
             self._mjr = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
@@ -321,7 +325,9 @@ class FrameRenderer:
             origin = d.xpos[self._first_free]
             for name, u in sample.directions.items():
                 rgba = _DIRECTION_RGBA.get(name, _OTHER_DIRECTION_RGBA)
-                self._arrow(origin, origin + _DIRECTION_LENGTH * R * u, rgba, name)
+                tip = origin + _DIRECTION_LENGTH * R * u
+                self._arrow(origin, tip, rgba, "")
+                self._label(tip, name)  # at the tip: the origin is crowded
 
     def _arrow(self, start: np.ndarray, end: np.ndarray, rgba: tuple[float, ...], label: str,
                width: float = 1.0) -> None:
@@ -332,9 +338,19 @@ class FrameRenderer:
         mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3),
                             np.zeros(9), np.asarray(rgba, dtype=np.float32))
         mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW,
-                             width * _WIDTH * self._vehicle_radius, start, end)
+                             width * _WIDTH * self._vehicle_radius, start,
+                             start + (end - start) / _ARROW_DRAWN)
         g.emission = 0.6  # overlays read as flat colours whatever the light
         g.label = label
+        scn.ngeom += 1
+
+    def _label(self, at: np.ndarray, text: str) -> None:
+        """A label at ``at`` (an invisible point carries it: MuJoCo labels geoms)."""
+        scn = self._scene
+        g = scn.geoms[scn.ngeom]
+        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.full(3, 1e-9), at,
+                            np.eye(3).ravel(), np.zeros(4, dtype=np.float32))
+        g.label = text
         scn.ngeom += 1
 
     def _text(self, sample: Sample) -> None:
