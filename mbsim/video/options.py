@@ -86,15 +86,18 @@ def capture_for(args: argparse.Namespace) -> contextlib.AbstractContextManager[C
     if args.video is None:
         return contextlib.nullcontext(None)
     earth = None if args.earth_at is None else np.array(args.earth_at, dtype=float)
-    sun = None
+    sun: Any = None
     if args.sun_epoch is not None:
         if earth is None:
             raise ConfigurationError("--sun-epoch places the Sun relative to the Earth: give "
                                      "--earth-at X Y Z too")
-        from mbsim.effects import sun_position
+        from mbsim.effects.ephemeris import SECONDS_PER_DAY, sun_position
 
         epoch, r_E = float(args.sun_epoch), earth
-        sun = lambda t: r_E + sun_position(epoch + t / 86400.0)  # noqa: E731
+
+        def sun(t: float) -> np.ndarray:  # r_SunN_N (m) at simulation time t (s)
+            return r_E + sun_position(epoch + t / SECONDS_PER_DAY)
+
     return capture(earth=earth, sun=sun)
 
 

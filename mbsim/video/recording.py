@@ -166,7 +166,8 @@ class Recording:
         units: dict[str, str] = {}
         for k, name in enumerate(self.q_names):
             series[name] = self.q[:, k]
-            units[name] = "m | rad | -"
+            units[name] = ("m" if ".r_" in name else "-" if ".quat_" in name
+                           else "rad | m")  # hinge | slide
         for ld in self.loads:
             series[f"load.{ld.name}"] = ld.values
             units[f"load.{ld.name}"] = "N" if ld.kind == "force" else "N m"
