@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import imageio_ffmpeg
+import mujoco
 import numpy as np
 import pytest
 from PIL import Image
@@ -18,7 +19,7 @@ from mbsim.cli import main
 from mbsim.effects import Thruster, ThrusterOnTimeCmdMsg
 from mbsim.errors import ConfigurationError, RenderingUnavailableError
 from mbsim.scenarios import SCENARIOS, arm_thrusters, branching_panels
-from mbsim.video import FrameRenderer, Recording, VideoRecorder, capture, render_video
+from mbsim.video import FrameRenderer, Load, Recording, VideoRecorder, capture, render_video
 from mbsim.video import gl as video_gl
 
 PULSE_PERIOD, PULSE_ON = 2.0, 1.0  # s: each thruster fires 1 s of every 2 s
@@ -159,6 +160,30 @@ def test_deploying_panels_change_the_frames_where_the_panels_are():
     assert overlap.sum() < 0.5 * union.sum()  # they moved
     changed = np.abs(start.astype(int) - end.astype(int)).max(axis=2) > 30
     assert changed[union].mean() > 0.5  # where the panels are, the frames differ
+
+
+def test_a_force_arrow_is_as_long_as_its_scale_says():
+    """The largest recorded force is drawn 0.45 vehicle radii long (seen from above,
+    the arrow in the image plane: its pixel length is that over the pixel size)."""
+    xml = """<mujoco><worldbody><body name="hub"><freejoint/>
+      <geom type="sphere" size="0.05" pos="-1 0 0"/><geom type="sphere" size="0.05" pos="1 0 0"/>
+    </body></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    push = Load(name="push", kind="force", world_axes=True, body="hub",
+                pos_F_B=np.array([0.0, 0.5, 0.0]), quat_FB=np.array([1.0, 0, 0, 0]),
+                values=np.array([[2.0, 0, 0], [2.0, 0, 0]]))
+    rec = Recording(t=np.array([0.0, 1.0]), q_names=tuple(f"q{i}" for i in range(7)),
+                    q=np.tile([0, 0, 0, 1.0, 0, 0, 0], (2, 1)), quat_starts=(3,), vehicle="",
+                    loads=[push])
+    with FrameRenderer(rec, width=240, height=240, overlays=["loads"], model=model,
+                       azimuth=90.0, elevation=-89.99) as renderer:
+        frame = renderer.render(0.5)
+        fovy = np.radians(renderer.model.vis.global_.fovy)
+        pixel = 2 * renderer.camera.distance * np.tan(fovy / 2) / 240  # m
+        expected = 0.45 * renderer.vehicle_radius / pixel
+    r, g, b = (frame[..., k].astype(int) for k in range(3))
+    cols = np.flatnonzero(((r > 150) & (b > 150) & (g < 90)).any(axis=0))
+    assert abs((cols[-1] - cols[0] + 1) - expected) < 0.08 * expected
 
 
 def test_mujoco_and_pinocchio_runs_render_the_same_frames(arm_recordings):

@@ -72,7 +72,9 @@ class FrameRenderer:
     """Renders a :class:`~mbsim.video.Recording` at any time, as RGB frames.
 
     Use as a context manager (or call :meth:`close`): the OpenGL context is freed
-    then, not at interpreter exit.
+    then, not at interpreter exit. ``vehicle_radius`` (m) is the radius of the
+    sphere about the vehicle's centre that holds it at every recorded time; the
+    overlays' lengths are fractions of it.
 
     Args:
         recording: What to replay.
@@ -201,20 +203,20 @@ class FrameRenderer:
                 hub_size = max(hub_size, float(reach.max()))
         hubs_a = np.array(hubs)
         self._offset = 0.5 * (np.min(low, axis=0) + np.max(high, axis=0))  # from the hub, N
-        # The vehicle's radius about that centre, at every time: it sizes the overlays.
+        # The vehicle's radius (m) about that centre, over all times: it sizes the overlays.
         reach = np.linalg.norm(np.array(points) - self._offset, axis=2) + r[:, 0]
-        self._vehicle_radius = max(float(reach.max()), 1e-3)  # m
-        self._axis_length = _AXIS_LENGTH * max(hub_size, 0.2 * self._vehicle_radius)
-        radius = self._vehicle_radius
+        self.vehicle_radius = max(float(reach.max()), 1e-3)  # m
+        self._axis_length = _AXIS_LENGTH * max(hub_size, 0.2 * self.vehicle_radius)
+        radius = self.vehicle_radius
         if self._mode == "inertial":
             path_lo, path_hi = hubs_a.min(axis=0), hubs_a.max(axis=0)
             self._fixed_origin = 0.5 * (path_lo + path_hi) + self._offset
             radius += 0.5 * float(np.linalg.norm(path_hi - path_lo))
         # Arrows reach out of the vehicle.
         if self.recording.directions:
-            radius = max(radius, (_DIRECTION_LENGTH + 0.1) * self._vehicle_radius)
+            radius = max(radius, (_DIRECTION_LENGTH + 0.1) * self.vehicle_radius)
         if self.recording.loads:
-            radius += 0.5 * _LOAD_LENGTH * self._vehicle_radius
+            radius += 0.5 * _LOAD_LENGTH * self.vehicle_radius
         fovy = np.radians(self.model.vis.global_.fovy)
         self.camera.distance = 1.05 * radius / np.sin(fovy / 2)
         self.model.vis.map.znear = 0.01
@@ -298,7 +300,7 @@ class FrameRenderer:
         scn.nlight += 1
 
     def _draw_overlays(self, sample: Sample) -> None:
-        d, R = self.data, self._vehicle_radius
+        d, R = self.data, self.vehicle_radius
         hub, hub_dcm = d.xpos[self._hub], d.xmat[self._hub].reshape(3, 3)
         if "body_axes" in self.overlays:
             for k in range(3):
@@ -338,7 +340,7 @@ class FrameRenderer:
         mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3),
                             np.zeros(9), np.asarray(rgba, dtype=np.float32))
         mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW,
-                             width * _WIDTH * self._vehicle_radius, start,
+                             width * _WIDTH * self.vehicle_radius, start,
                              start + (end - start) / _ARROW_DRAWN)
         g.emission = 0.6  # overlays read as flat colours whatever the light
         g.label = label
