@@ -11,6 +11,7 @@ where their file puts them (their initial pose is the state, set it with
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -82,4 +83,5 @@ def compose_vehicles(parts: Sequence[str | os.PathLike | tuple[str | os.PathLike
         model = compile_spec(spec)
     except ValueError as exc:
         raise VehicleFileError(f"{source}: {str(exc).strip()}") from None
-    return VehicleDescription.from_model(model, source)
+    return dataclasses.replace(VehicleDescription.from_model(model, source),
+                               composed_mjcf=spec.to_xml())

@@ -253,6 +253,9 @@ class VehicleDescription:
     equalities: EqualityTable
     option_gravity: np.ndarray  #: (3,) the file's <option gravity>, m/s^2
     qpos0: np.ndarray  #: (nq,) reference configuration (hinge/slide 'ref', body poses)
+    #: The MJCF text of a vehicle composed in memory (mbsim.composition); '' when
+    #: ``source`` is the one file (or string) it was compiled from.
+    composed_mjcf: str = ""
 
     @property
     def nq(self) -> int:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -123,14 +124,21 @@ def write_video(captured: Captured, args: argparse.Namespace, series: Mapping[st
                                      f"{text!r}; it saves {saved}")
         values, unit = display_value(text, series[text], units.get(text, ""))
         recording.add_text(text, values, unit, t=np.asarray(series["t"], dtype=float))
+    assert captured.recorder is not None
+    composed = captured.recorder.scene.vehicle.composed_mjcf
+    if composed:  # several files in one scene: the composed vehicle, for mbsim render
+        vehicle = out / f"{name}_vehicle.xml"
+        vehicle.write_text(composed)
+        recording = dataclasses.replace(recording, vehicle=str(vehicle.resolve()))
     data = recording.to_parquet(out / f"{name}_video.parquet")
-    return [data, *_render(recording, args)]
+    # The run's own compiled model: also a vehicle composed of several files.
+    return [data, *_render(recording, args, captured.recorder.scene.vehicle.mj_model)]
 
 
-def _render(recording: Recording, args: argparse.Namespace) -> list[Path]:
+def _render(recording: Recording, args: argparse.Namespace, model: Any = None) -> list[Path]:
     width, height = args.video_size
     return render_video(recording, args.video, duration=args.video_seconds, fps=args.video_fps,
-                        width=width, height=height, camera=args.video_camera)
+                        width=width, height=height, camera=args.video_camera, model=model)
 
 
 def render_main(args: argparse.Namespace) -> int:
