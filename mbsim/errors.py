@@ -81,6 +81,14 @@ class CheckpointError(ConfigurationError):
     """A checkpoint cannot be read, or does not fit the simulation it is loaded into."""
 
 
+class FileFormatError(MbsimError, ValueError):
+    """A file mbsim reads (a checkpoint, a campaign folder's file) is malformed or not mbsim's."""
+
+
+class CampaignError(ConfigurationError):
+    """A campaign is defined inconsistently, or its folder does not fit it."""
+
+
 def unknown_name(kind: str, name: str, available: Iterable[str]) -> UnknownNameError:
     """An UnknownNameError that lists the closest existing names."""
     available = list(available)

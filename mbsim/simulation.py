@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import copy
 import math
-import os
-import pickle
 import sys
 import warnings
 from dataclasses import dataclass, field
@@ -29,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from mbsim import plain_data
 from mbsim.compiled.jit import as_python
 from mbsim.compiled.planner import FUSED, ModelSequence, combine
 from mbsim.compiled.scene_kernels import tick_ns
@@ -36,6 +35,7 @@ from mbsim.dynamic_object import NS_PER_S, DynamicObject
 from mbsim.errors import (
     CheckpointError,
     ConfigurationError,
+    FileFormatError,
     NonFiniteError,
     SlowPathWarning,
     unknown_name,
@@ -376,7 +376,11 @@ class Simulation:
                 f"{origin} has checkpoint format version {state.get('version')!r}; this mbsim "
                 f"reads version {_CHECKPOINT_VERSION}")
         models, messages, recorders = self._checkpoint_parts()
-        _compare_layouts(self._layout(models, messages, recorders), state["layout"], origin)
+        layout = state.get("layout")
+        if not isinstance(layout, dict) or not all(isinstance(v, list) for v in layout.values()):
+            raise CheckpointError(f"{origin} is malformed: its layout is not a dict of lists")
+        _compare_layouts(self._layout(models, messages, recorders), layout, origin)
+        _check_parts(state, models, messages, recorders, origin)
         state = copy.deepcopy(state)  # the simulation must not share arrays with the caller
         for name, ticks in state["ticks"].items():
             self.get_task(name).ticks = ticks
@@ -389,52 +393,45 @@ class Simulation:
                          key=lambda e: isinstance(e[0], DynamicObject))
         for model, s in ordered:
             if hasattr(model, "load_state_dict"):
-                model.load_state_dict(s)
+                try:
+                    model.load_state_dict(s)
+                except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+                    raise CheckpointError(
+                        f"{origin} is malformed: the state of {_describe(model)} does not load "
+                        f"({type(exc).__name__}: {exc}); the simulation is now partly "
+                        "restored: build it again") from None
         self.time_ns = state["time_ns"]
 
     def save_state(self, path: str | Path) -> None:
         """Write a checkpoint that ``load_state`` restores bit for bit.
 
-        The file is a pickle of :meth:`state_dict`. Pickle because a checkpoint
-        holds arbitrary model state (numpy arrays, random-generator states,
-        whatever a user model's ``state_dict`` returns) and must restore every
-        float64 bit; pickle does both without a schema, JSON neither, and ``.npz``
-        needs pickle for nested objects anyway. Unpickling can run arbitrary
-        code: load only checkpoints you (or someone you trust) wrote. The file is
-        written to a temporary name and renamed, so an interrupted save leaves
+        The file is :meth:`state_dict` as plain-data JSON (:mod:`mbsim.plain_data`:
+        arrays as their bytes, every float exact), so reading it cannot run code:
+        a checkpoint from anyone can be opened. A model's ``state_dict`` must hold
+        numbers, strings, None, numpy arrays of numbers, and lists, tuples and
+        dicts of these (ConfigurationError names the part that does not). The file
+        is written to a temporary name and renamed, so an interrupted save leaves
         any earlier checkpoint at ``path`` intact.
         """
-        path = Path(path)
-        data = pickle.dumps(self.state_dict(), protocol=pickle.HIGHEST_PROTOCOL)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        try:
-            with open(tmp, "wb") as fh:
-                fh.write(data)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
+        plain_data.write_json(path, self.state_dict(), "the simulation's state_dict()")
 
     def load_state(self, path: str | Path) -> None:
-        """Restore a checkpoint written by ``save_state`` (trusted files only: it is a pickle).
+        """Restore a checkpoint written by ``save_state``.
 
         Build the simulation with the same script first; ``initialize()`` is called
         if it was not. The run then continues exactly as the saved one would have.
+        A file that is not an mbsim checkpoint, or is malformed, raises
+        CheckpointError; nothing in it is executed.
         """
         path = Path(path)
+        origin = f"checkpoint {str(path)!r}"
         try:
-            with open(path, "rb") as fh:
-                state = pickle.load(fh)
-        except FileNotFoundError:
-            raise
-        except Exception as exc:  # truncated, corrupted or not a pickle at all
-            raise CheckpointError(f"cannot read checkpoint {str(path)!r}: "
-                                  f"{type(exc).__name__}: {exc}") from None
+            state = plain_data.read_json(path)
+        except FileFormatError as exc:
+            raise CheckpointError(f"cannot read {origin}: {exc}") from None
         if not self._initialized:
             self.initialize()
-        self.load_state_dict(state, origin=f"checkpoint {str(path)!r}")
+        self.load_state_dict(state, origin=origin)
 
     def _all_models(self) -> list[Any]:
         out: list[Any] = []
@@ -487,11 +484,45 @@ class Simulation:
 
 
 _CHECKPOINT_FORMAT = "mbsim checkpoint"
-_CHECKPOINT_VERSION = 2  # 2: state names bus.r_x ... (was busFree.v_x (position))
+# 2: state names bus.r_x ... (was busFree.v_x (position)); 3: plain-data JSON (was a pickle)
+_CHECKPOINT_VERSION = 3
 
 
 def _describe(model: Any) -> str:
     return f"{type(model).__name__} {getattr(model, 'name', '')!r}"
+
+
+def _check_parts(state: dict[str, Any], models: list[Any], messages: list[Message],
+                 recorders: list[Recorder], origin: str) -> None:
+    """Raise CheckpointError unless the clock, task counters, message slots and recorder
+    samples of ``state`` have the types and shapes of this simulation's (a file that
+    passed the layout check can still have been edited)."""
+    def bad(what: str) -> CheckpointError:
+        return CheckpointError(f"{origin} is malformed: {what}")
+
+    time_ns = state.get("time_ns")
+    if type(time_ns) is not int or time_ns < 0:
+        raise bad(f"time_ns must be an integer >= 0, got {time_ns!r}")
+    ticks = state.get("ticks")
+    if not isinstance(ticks, dict) or not all(type(n) is int and n >= 0
+                                              for n in ticks.values()):
+        raise bad("ticks must map task names to integers >= 0")
+    parts = {"models": len(models), "messages": len(messages), "recorders": len(recorders)}
+    for key, n in parts.items():
+        if not isinstance(state.get(key), list) or len(state[key]) != n:
+            raise bad(f"{key} must be a list of {n}")
+    for msg, buf in zip(messages, state["messages"]):
+        if (not isinstance(buf, np.ndarray) or buf.dtype != msg.buffer.dtype
+                or buf.shape != msg.buffer.shape):
+            raise bad(f"message {msg.name!r} needs a {msg.buffer.dtype} array of shape "
+                      f"{msg.buffer.shape}")
+    for rec, s in zip(recorders, state["recorders"]):
+        data = s.get("data") if isinstance(s, dict) else None
+        if (not isinstance(data, np.ndarray) or data.dtype != np.float64 or data.ndim != 2
+                or data.shape[1] != rec.msg._size):
+            raise bad(f"recorder {rec.name!r} needs float64 samples of {rec.msg._size} columns")
+    if not all(isinstance(s, dict) for s in state["models"]):
+        raise bad("every model's state must be a dict")
 
 
 def _compare_layouts(here: dict[str, list[Any]], saved: dict[str, list[Any]], origin: str) -> None:

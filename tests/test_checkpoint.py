@@ -11,6 +11,7 @@ different hash seeds, gives bit-identical recordings.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import pickle
 import subprocess
@@ -20,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mbsim import RK4, RKF45, ConfigurationError, Model, Scene, Simulation
+from mbsim import RK4, RKF45, ConfigurationError, Model, Scene, Simulation, plain_data
 from mbsim.cli import load_scenario
 from mbsim.effects.gravity import NBodyGravity
 from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
@@ -222,7 +223,7 @@ def test_unreadable_checkpoints_fail_clearly(tmp_path):
     sim = adaptive_setup("mujoco")["sim"]
     with pytest.raises(FileNotFoundError):
         sim.load_state(tmp_path / "missing.ckpt")
-    (tmp_path / "junk.ckpt").write_bytes(b"not a pickle at all")
+    (tmp_path / "junk.ckpt").write_bytes(b"not a checkpoint at all")
     with pytest.raises(CheckpointError, match=r"cannot read checkpoint .*junk\.ckpt"):
         sim.load_state(tmp_path / "junk.ckpt")
     good = tmp_path / "good.ckpt"
@@ -231,13 +232,85 @@ def test_unreadable_checkpoints_fail_clearly(tmp_path):
     (tmp_path / "cut.ckpt").write_bytes(good.read_bytes()[:100])
     with pytest.raises(CheckpointError, match="cannot read checkpoint"):
         sim.load_state(tmp_path / "cut.ckpt")
-    (tmp_path / "other.ckpt").write_bytes(pickle.dumps({"weights": [1, 2, 3]}))
+    (tmp_path / "other.ckpt").write_text('{"weights": [1, 2, 3]}')
     with pytest.raises(CheckpointError, match="is not an mbsim checkpoint"):
         sim.load_state(tmp_path / "other.ckpt")
-    state = pickle.loads(good.read_bytes())
+    state = plain_data.read_json(good)
     state["version"] = 99
     with pytest.raises(CheckpointError, match="format version 99"):
         sim.load_state_dict(state)
+
+
+class _Explodes:
+    """Unpickling this runs code: what a hostile pickle does."""
+
+    def __reduce__(self):
+        return (Path.touch, (Path(os.environ["MBSIM_TEST_MARK"]),))
+
+
+def test_hostile_checkpoints_run_no_code_and_fail_clearly(tmp_path, monkeypatch):
+    """A pickle that would run code (the old format), and plain-data files edited to
+    smuggle in objects, wrong types, shapes and sizes: each is refused, naming the
+    fault, and the simulation is left as it was."""
+    mark = tmp_path / "code_ran"
+    monkeypatch.setenv("MBSIM_TEST_MARK", str(mark))
+    setup = adaptive_setup("mujoco")
+    sim = setup["sim"]
+    sim.run(1.0)
+    good = tmp_path / "good.ckpt"
+    sim.save_state(good)
+    y = setup["scene"].y.copy()
+    (tmp_path / "pickle.ckpt").write_bytes(pickle.dumps(_Explodes()))
+    with pytest.raises(CheckpointError, match="cannot read checkpoint"):
+        sim.load_state(tmp_path / "pickle.ckpt")
+    assert not mark.exists()
+
+    text = good.read_text()
+    edits = {
+        "unknown tag": ('{"$tuple"', '{"$object"', "unknown tag"),
+        "object dtype": ('"dtype":"<f8"', '"dtype":"|O"', "dtype"),
+        "lying shape": ('"shape":[', '"shape":[1000000,', "bytes do not make an array"),
+        "wrong version": ('"version":3', '"version":"3"', "version '3'"),
+    }
+    for name, (old, new, message) in edits.items():
+        assert old in text, name
+        path = tmp_path / f"{name}.ckpt"
+        path.write_text(text.replace(old, new, 1))
+        with pytest.raises(CheckpointError, match=message):
+            sim.load_state(path)
+    state = plain_data.read_json(good)
+    state["messages"][0] = state["messages"][0][:2]
+    with pytest.raises(CheckpointError, match=r"malformed: message .* array of shape"):
+        sim.load_state_dict(state)
+    state = plain_data.read_json(good)
+    state["time_ns"] = -5
+    with pytest.raises(CheckpointError, match="time_ns must be an integer"):
+        sim.load_state_dict(state)
+    deep = tmp_path / "deep.ckpt"
+    deep.write_text("[" * 100000 + "]" * 100000)
+    with pytest.raises(CheckpointError, match="cannot read checkpoint"):
+        sim.load_state(deep)
+    np.testing.assert_array_equal(setup["scene"].y, y)  # nothing was restored
+
+
+def test_plain_data_round_trips_every_state_type_exactly():
+    value = {"f": [0.1, -0.0, 5e-324, float("nan"), float("inf")], "t": (1, "a", None),
+             "big": 2**100, "keys": {3: "int key", ("a", 1): "tuple key", "$x": True},
+             "arrays": [np.arange(6.0).reshape(2, 3), np.array([np.nan, -0.0]),
+                        np.array([1, 2], dtype=np.int32), np.zeros((0, 4)), np.array(True)],
+             "scalars": [np.float64(0.3), np.int64(-7), np.bool_(False)],
+             "rng": np.random.default_rng(5).bit_generator.state}
+    back = plain_data.decode(json.loads(json.dumps(plain_data.encode(value))))
+    assert repr(back["t"]) == repr(value["t"]) and back["big"] == 2**100
+    assert back["keys"] == value["keys"] and back["rng"] == value["rng"]
+    assert np.array(back["f"]).tobytes() == np.array(value["f"]).tobytes()
+    for a, b in zip(back["arrays"] + back["scalars"], value["arrays"] + value["scalars"]):
+        assert type(a) is type(b) and a.dtype == b.dtype and a.shape == b.shape
+        assert a.tobytes() == b.tobytes()
+    with pytest.raises(ConfigurationError, match=r"value\['bad'\]: a object has no plain"):
+        plain_data.encode({"bad": object()})
+    with pytest.raises(ConfigurationError, match="dtype <U1 has no plain-data form"):
+        plain_data.encode(np.array(["a"]))
 
 
 def test_save_needs_an_initialized_simulation_and_writes_atomically(tmp_path):
