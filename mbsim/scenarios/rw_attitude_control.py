@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mbsim import RK4, Scene, Simulation
+from mbsim.campaign import Inertia, Retain, ScenarioCampaign, Uniform, UniformAttitude
 from mbsim.effects.gravity import NBodyGravity
 from mbsim.effects.gravity_models import MU_EARTH, PointMassGravityModel
 from mbsim.errors import ConfigurationError
@@ -63,7 +64,8 @@ SERIES_UNITS = {"sigma_BR": "-", "omega_BR_B": "rad/s", "u_s": "N m", "Omega": "
 def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
           orbit: OrbitalElements = ORBIT, sigma_BN: ArrayLike = (0.1, 0.2, -0.3),
           omega_BN_B: ArrayLike = (0.001, -0.01, 0.03), Omega: ArrayLike = WHEEL_SPEEDS,
-          I_sc_B: ArrayLike = BUS_INERTIA, K: float = 3.5, P: float = 30.0, Ki: float = -1.0,
+          I_sc_B: ArrayLike = BUS_INERTIA, I_bus_B: ArrayLike | None = None,
+          K: float = 3.5, P: float = 30.0, Ki: float = -1.0,
           Js: float = WHEEL_JS, u_max: float = WHEEL_U_MAX,
           sigma_RN: ArrayLike = (0.0, 0.0, 0.0), fsw_period: float = 0.1) -> dict:
     """The scenario's simulation and the recorders the figures and metrics use.
@@ -79,7 +81,9 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
         omega_BN_B: Initial angular velocity of the bus, B relative to N, B components (rad/s).
         Omega: Initial wheel speeds relative to the bus (rad/s), one per wheel.
         I_sc_B: Bus inertia the flight software assumes, about its centre of mass, B
-            components (kg m^2); the dynamics use the vehicle file's.
+            components (kg m^2).
+        I_bus_B: Bus body inertia of the dynamics, about its centre of mass, B components
+            (kg m^2); None: the vehicle file's.
         K: MRP feedback proportional gain (N m).
         P: MRP feedback rate gain (N m s).
         Ki: MRP feedback integral gain (1/(kg m^2)); <= 0 disables the integral term.
@@ -134,6 +138,8 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
                                                torque_map))):
         sim.add_model_to_task("fsw", model, priority=priority)
 
+    if I_bus_B is not None:
+        bus.set_mass_properties(I_B=I_bus_B)
     r_N, v_N = elements_to_rv(MU_EARTH, orbit)
     bus.set_position(r_N)
     bus.set_velocity(v_N)
@@ -171,9 +177,7 @@ def run(backend: str = "mujoco", duration: float = 600.0, **parameters: Any) -> 
     return {
         "backend": backend,
         "simulated_s": duration,
-        "final_sigma_BR_norm": float(np.linalg.norm(sigma_BR[-1])),
-        "final_omega_BR_norm_rad_s": float(np.linalg.norm(omega_BR_B[-1])),
-        "max_wheel_torque_N_m": float(max(np.abs(r.input).max() for r in rec["torques"])),
+        **{name: metric(setup) for name, metric in CAMPAIGN.metrics.items()},
         "derivative_evaluations": scene.integrator.n_evaluations,
         "wall_s": wall,
         "us_per_evaluation": 1e6 * wall / max(1, scene.integrator.n_evaluations),
@@ -185,6 +189,38 @@ def run(backend: str = "mujoco", duration: float = 600.0, **parameters: Any) -> 
             "Omega": np.column_stack([r.state for r in rec["speeds"]]),
         },
     }
+
+
+def final_sigma_BR_norm(setup: dict) -> float:
+    """|sigma_BR| at the end of the run (-)."""
+    return float(np.linalg.norm(setup["recorders"]["guidance"].sigma_BR[-1]))
+
+
+def final_omega_BR_norm(setup: dict) -> float:
+    """|omega_BR| at the end of the run (rad/s)."""
+    return float(np.linalg.norm(setup["recorders"]["guidance"].omega_BR_B[-1]))
+
+
+def max_wheel_torque(setup: dict) -> float:
+    """The largest wheel motor torque commanded during the run (N m)."""
+    return float(max(np.abs(r.input).max() for r in setup["recorders"]["torques"]))
+
+
+#: ``mbsim campaign rw_attitude_control``: initial attitude within 67 deg of the
+#: nominal (|sigma| <= 0.3 about the identity), rates +-0.03 rad/s per axis, bus
+#: inertia +-10 % per principal moment with its axes within 5 deg, wheel torque
+#: limit 0.2 N m +-20 %; the tracking errors every second.
+CAMPAIGN = ScenarioCampaign(
+    dispersions={"sigma_BN": UniformAttitude(max_angle=4 * np.arctan(0.3)),
+                 "omega_BN_B": Uniform(-0.03, 0.03, shape=(3,)),
+                 "I_bus_B": Inertia(np.diag(BUS_INERTIA), scale=Uniform(0.9, 1.1, shape=(3,)),
+                                    axes_max_angle=np.radians(5.0)),
+                 "u_max": Uniform(0.8 * WHEEL_U_MAX, 1.2 * WHEEL_U_MAX)},
+    retain=[Retain("recorders.guidance.msg", ("sigma_BR", "omega_BR_B"), period=1.0)],
+    metrics={"final_sigma_BR_norm": final_sigma_BR_norm,
+             "final_omega_BR_norm_rad_s": final_omega_BR_norm,
+             "max_wheel_torque_N_m": max_wheel_torque},
+    full=600.0, quick=60.0)
 
 
 def plot(result: dict, out: Path) -> list[Path]:
