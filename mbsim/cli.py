@@ -88,8 +88,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 "file (.py) whose main(argv) calls mbsim.scenario.scenario_main")
     p.add_argument("options", nargs=argparse.REMAINDER,
                    help="the scenario's options: --backend, --out, --quick")
+    p = sub.add_parser("campaign", help="run (or --resume) a scenario's Monte Carlo campaign")
+    from mbsim.campaign.command import add_arguments as add_campaign_arguments
+
+    add_campaign_arguments(p)
     args = parser.parse_args(argv)
     try:
+        if args.command == "campaign":
+            from mbsim.campaign.command import main as campaign_main
+
+            return campaign_main(args)
         if args.command == "validate":
             return _validate(args)
         if args.command == "info":

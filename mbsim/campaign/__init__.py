@@ -24,6 +24,7 @@ from mbsim.campaign.dispersions import (
     Distribution,
     Elements,
     Inertia,
+    KeyedOffsets,
     Normal,
     TruncatedNormal,
     Uniform,
@@ -33,6 +34,7 @@ from mbsim.campaign.folder import CampaignFolder
 from mbsim.campaign.runner import SerialExecutor, dask_executor, local_pool, run_campaign
 from mbsim.campaign.scenario import ScenarioCampaign
 
-__all__ = ["Campaign", "CampaignFolder", "Distribution", "Elements", "Inertia", "Normal",
+__all__ = ["Campaign", "CampaignFolder", "Distribution", "Elements", "Inertia", "KeyedOffsets",
+           "Normal",
            "Retain", "RunResult", "ScenarioCampaign", "SerialExecutor", "TruncatedNormal",
            "Uniform", "UniformAttitude", "dask_executor", "local_pool", "run_campaign"]

@@ -93,6 +93,9 @@ class Campaign:
         parameters: Fixed keyword arguments of ``build`` (the backend, say).
         seed_parameter: A build parameter that receives a per-run integer seed (drawn
             from the run's generator after the dispersions), for models with noise.
+        procedure: ``procedure(setup, duration)`` runs what ``build`` returned, for a
+            run in stages (locks released between legs, say); None: ``sim.run(duration)``.
+            Module-level, as ``build``.
         name: The campaign's name (default: the build function's).
     """
 
@@ -105,6 +108,7 @@ class Campaign:
     metrics: Mapping[str, Callable[[Any], float]] = field(default_factory=dict)
     parameters: Mapping[str, Any] = field(default_factory=dict)
     seed_parameter: str | None = None
+    procedure: Callable[[Any, float], None] | None = None
     name: str = ""
 
     def __post_init__(self) -> None:
@@ -190,6 +194,7 @@ class Campaign:
             "parameters": dict(self.parameters), "seed_parameter": self.seed_parameter,
             "retain": [r.describe() for r in self.retain],
             "metrics": {k: _qualified(f) for k, f in self.metrics.items()},
+            "procedure": None if self.procedure is None else _qualified(self.procedure),
         }
 
 
@@ -298,7 +303,10 @@ def run_one(campaign: Campaign, i: int) -> RunResult:
         setup = campaign.build(**campaign.parameters, **drawn)
         sim = simulation_of(setup, campaign.name)
         retained = _attach(campaign.retain, setup, sim)
-        sim.run(campaign.duration)
+        if campaign.procedure is None:
+            sim.run(campaign.duration)
+        else:
+            campaign.procedure(setup, campaign.duration)
         for name, metric in campaign.metrics.items():
             value = float(metric(setup))
             if not math.isfinite(value):

@@ -25,8 +25,8 @@ from mbsim.errors import CampaignError
 from mbsim.orbits import OrbitalElements
 from mbsim.timeseries import component_names
 
-__all__ = ["Distribution", "Elements", "Inertia", "Normal", "TruncatedNormal", "Uniform",
-           "UniformAttitude", "columns_of"]
+__all__ = ["Distribution", "Elements", "Inertia", "KeyedOffsets", "Normal", "TruncatedNormal",
+           "Uniform", "UniformAttitude", "columns_of"]
 
 
 class Distribution(ABC):
@@ -238,10 +238,33 @@ class Elements(Distribution):
                 "offsets": {k: d.describe() for k, d in self.offsets.items()}}
 
 
+@dataclass(frozen=True)
+class KeyedOffsets(Distribution):
+    """A dict parameter (key -> value, as the branching panels' ``stowed`` angles):
+    ``nominal`` plus offsets drawn from ``offset``, a distribution of shape
+    ``(len(nominal),)``, one per key in the order of ``nominal``."""
+
+    nominal: Mapping[str, float]
+    offset: Distribution
+
+    def draw(self, rng: np.random.Generator) -> dict[str, float]:
+        offsets = np.asarray(self.offset.draw(rng), dtype=float)
+        if offsets.shape != (len(self.nominal),):
+            raise CampaignError(f"KeyedOffsets: offset drew shape {offsets.shape}; give a "
+                                f"distribution of shape ({len(self.nominal)},)")
+        return {k: float(v) + float(d) for (k, v), d in zip(self.nominal.items(), offsets)}
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "KeyedOffsets", "nominal": {k: float(v) for k, v in self.nominal.items()},
+                "offset": self.offset.describe()}
+
+
 def columns_of(name: str, value: Any) -> dict[str, float]:
     """A drawn value as summary columns: a scalar is ``name``; an array's components are
     named as :mod:`mbsim.timeseries` names them (``sigma_BN_1``, ``I_B_11``); orbital
-    elements are ``name_a``, ``name_e``, ..."""
+    elements are ``name_a``, ``name_e``, ...; a dict's values ``name_KEY``."""
+    if isinstance(value, Mapping):
+        return {f"{name}_{k}": float(v) for k, v in value.items()}
     if isinstance(value, OrbitalElements):
         return {f"{name}_{k}": float(v) for k, v in dataclasses.asdict(value).items()}
     array = np.asarray(value, dtype=float)

@@ -93,6 +93,7 @@ from numpy.typing import ArrayLike
 
 from mbsim import RKF45, Scene, Simulation
 from mbsim.attitude import quat_to_dcm
+from mbsim.campaign import Retain, ScenarioCampaign, Uniform, UniformAttitude
 from mbsim.errors import ConfigurationError
 from mbsim.fsw.arm_thruster_control import (
     ArmJointControl,
@@ -308,6 +309,31 @@ def pose_errors(series: dict) -> tuple[np.ndarray, np.ndarray]:
     position = np.linalg.norm(series["r_BN_N"], axis=1)
     attitude = np.degrees(4.0 * np.arctan(np.linalg.norm(series["sigma_BN"], axis=1)))
     return position, attitude
+
+
+def final_position_error_m(setup: dict) -> float:
+    """|r_BN_N| of the hub origin at the end of the run (m)."""
+    return float(np.linalg.norm(setup["recorders"]["hub"].r_BN_N[-1]))
+
+
+def final_attitude_error_deg(setup: dict) -> float:
+    """The hub's principal attitude angle from the target at the end of the run (deg)."""
+    hub = setup["recorders"]["hub"]
+    return float(pose_errors({"r_BN_N": hub.r_BN_N[-1:], "sigma_BN": hub.sigma_BN[-1:]})[1][0])
+
+
+#: ``mbsim campaign arm_thrusters``: initial hub position +-0.2 m per axis about the
+#: nominal, attitude within 5 deg of it, rates +-1 mrad/s, thrust limit 5 N +-10 %;
+#: the hub's position and attitude every second.
+CAMPAIGN = ScenarioCampaign(
+    dispersions={"r_BN_N": Uniform(R0_N - 0.2, R0_N + 0.2, shape=(3,)),
+                 "sigma_BN": UniformAttitude(math.radians(5.0), about=SIGMA0),
+                 "omega_BN_B": Uniform(-1e-3, 1e-3, shape=(3,)),
+                 "max_thrust": Uniform(0.9 * MAX_THRUST, 1.1 * MAX_THRUST)},
+    retain=[Retain("recorders.hub.msg", ("r_BN_N", "sigma_BN"), period=1.0)],
+    metrics={"final_position_error_m": final_position_error_m,
+             "final_attitude_error_deg": final_attitude_error_deg},
+    full=600.0, quick=60.0)
 
 
 def run(backend: str = "mujoco", duration: float = 600.0, **parameters: Any) -> dict:

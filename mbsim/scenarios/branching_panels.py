@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from mbsim import RKF45, ScalarJointStateMsg, Scene, Simulation
+from mbsim.campaign import KeyedOffsets, Retain, ScenarioCampaign, TruncatedNormal, Uniform
 from mbsim.errors import ConfigurationError
 from mbsim.fsw import JointPID, generate_profiles
 from mbsim.scenario import scenario_main
@@ -129,46 +130,78 @@ def build(backend: str = "mujoco", leg_duration: float = 5400.0, *,
             "desired": desired, "leg_duration": leg_duration, "stowed": dict(stowed)}
 
 
+def deploy(setup: dict, leg_duration: float) -> None:
+    """Run the three legs of ``leg_duration`` (s) on what :func:`build` returned: every
+    panel locked stowed, each leg's panels released, then latched where they stand."""
+    sim, joints = setup["sim"], setup["joints"]
+
+    def lock(pid: str, angle: float) -> None:  # Listing 2
+        joints[pid].constrained_state_in_msg.subscribe_to(lock_message(angle))
+
+    for pid in PANELS:
+        lock(pid, setup["stowed"][pid])
+    for leg, panels in enumerate(LEGS):
+        for pid in panels:
+            joints[pid].constrained_state_in_msg.unsubscribe()
+        sim.run((leg + 1) * leg_duration)
+        for pid in panels:
+            lock(pid, float(joints[pid].state_out_msg.payload.state))  # latched deployed
+
+
+def tracking_errors_deg(setup: dict) -> dict[str, float]:
+    """Each panel's largest |theta - theta_ref| during its leg (deg), after :func:`deploy`."""
+    rec, leg_duration = setup["recorders"], setup["leg_duration"]
+    t = rec[PANELS[0]].times
+    tracking = {}
+    for leg, panels in enumerate(LEGS):
+        deploying = (t >= leg * leg_duration) & (t < (leg + 1) * leg_duration)
+        for pid in panels:
+            err = rec[pid].state[deploying] - rec[f"{pid}_desired"].state[deploying]
+            tracking[pid] = float(np.degrees(np.max(np.abs(err))))
+    return tracking
+
+
+def max_tracking_error_deg(setup: dict) -> float:
+    """The largest tracking error of any panel during its leg (deg)."""
+    return max(tracking_errors_deg(setup).values())
+
+
+def max_final_angle_deg(setup: dict) -> float:
+    """The largest |theta| of any panel at the end, latched deployed (deg)."""
+    return max(abs(float(np.degrees(r.state[-1]))) for pid, r in setup["recorders"].items()
+               if pid in PANELS)
+
+
+#: ``mbsim campaign branching_panels``: the PID gains +-20 % and the stowed angles
+#: up to 1 deg short of their stops (truncated normal, 0.5 deg); the centre panels'
+#: angles at every task tick.
+CAMPAIGN = ScenarioCampaign(
+    dispersions={"K_p": Uniform(0.08, 0.12), "K_d": Uniform(0.0016, 0.0024),
+                 "stowed": KeyedOffsets(STOWED, TruncatedNormal(
+                     0.0, np.radians(0.5), np.radians(-1.0), 0.0, shape=(len(PANELS),)))},
+    retain=[Retain(f"joints.{pid}.state_out_msg", ("state",), prefix=f"theta_{pid}_")
+            for pid in ("10", "20")],
+    metrics={"max_tracking_error_deg": max_tracking_error_deg,
+             "max_final_angle_deg": max_final_angle_deg},
+    procedure=deploy, length_parameter="leg_duration", full=5400.0, quick=1500.0)
+
+
 def run(backend: str = "mujoco", leg_duration: float = 5400.0, **parameters: Any) -> dict:
     """Run the three legs of ``leg_duration`` (s); returns metrics and time histories.
 
     ``parameters`` go to :func:`build` (keyword arguments, SI units).
     """
     setup = build(backend, leg_duration, **parameters)
-    sim, scene, joints = setup["sim"], setup["scene"], setup["joints"]
-
-    def lock(pid: str, angle: float) -> None:  # Listing 2
-        joints[pid].constrained_state_in_msg.subscribe_to(lock_message(angle))
-
-    def unlock(pid: str) -> None:
-        joints[pid].constrained_state_in_msg.unsubscribe()
-
+    scene, rec = setup["scene"], setup["recorders"]
     start = time.perf_counter()
-    for pid in PANELS:
-        lock(pid, setup["stowed"][pid])
-    for leg, panels in enumerate(LEGS):
-        for pid in panels:
-            unlock(pid)
-        sim.run((leg + 1) * leg_duration)
-        for pid in panels:
-            lock(pid, float(joints[pid].state_out_msg.payload.state))  # latched deployed
+    deploy(setup, leg_duration)
     wall = time.perf_counter() - start
-
-    rec = setup["recorders"]
     t = rec[PANELS[0]].times
-    tracking, final = {}, {}
-    for leg, panels in enumerate(LEGS):
-        deploying = (t >= leg * leg_duration) & (t < (leg + 1) * leg_duration)
-        for pid in panels:
-            err = rec[pid].state[deploying] - rec[f"{pid}_desired"].state[deploying]
-            tracking[pid] = float(np.degrees(np.max(np.abs(err))))
-    for pid in PANELS:
-        final[pid] = float(np.degrees(rec[pid].state[-1]))
     return {
         "backend": backend,
         "simulated_s": 3 * leg_duration,
-        "max_tracking_error_deg": tracking,
-        "final_angle_deg": final,
+        "max_tracking_error_deg": tracking_errors_deg(setup),
+        "final_angle_deg": {pid: float(np.degrees(rec[pid].state[-1])) for pid in PANELS},
         "derivative_evaluations": scene.integrator.n_evaluations,
         "wall_s": wall,
         "us_per_evaluation": 1e6 * wall / max(1, scene.integrator.n_evaluations),
