@@ -377,4 +377,8 @@ def render(results: dict) -> str:
         if "skipped" not in sc:
             out += scenario_section(name, sc, mode)
     out += scaling_section(results) + kernel_section(results) + profile_section(results)
+    if "campaign" in results:
+        from campaign import section as campaign_section
+
+        out += campaign_section(results["campaign"])
     return "\n".join(out + [METHOD])

@@ -154,8 +154,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="short scenarios, fewer runs")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
     parser.add_argument("--json", type=Path, help="also write the raw results here")
-    parser.add_argument("--sections", default="scenarios,scaling,kernel,profile",
-                        help="comma-separated subset of scenarios,scaling,kernel,profile")
+    parser.add_argument("--sections", default="scenarios,scaling,kernel,profile,campaign",
+                        help="comma-separated subset of scenarios,scaling,kernel,profile,"
+                             "campaign")
     parser.add_argument("--scenarios", help="comma-separated scenario names (default: all); "
                         "the others are left out of the report")
     args = parser.parse_args(argv)
@@ -204,6 +205,11 @@ def main(argv: list[str] | None = None) -> int:
                 p.update(scenario=name, backend=backend)
                 results["profiles"].append(p)
         log("  profiles: done")
+    if "campaign" in sections:
+        from campaign import measure as measure_campaign
+
+        results["campaign"] = measure_campaign(mode["quick"])
+        log("  campaign: done")
     results["suite_s"] = time.perf_counter() - start
 
     from report import render
