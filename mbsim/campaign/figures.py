@@ -68,10 +68,14 @@ def _envelope(folder: CampaignFolder, runs: list[int], name: str, failed: int) -
         lo, mid, hi = np.percentile(values, [5, 50, 95], axis=0)
         ax.fill_between(t, lo, hi, color="C1", alpha=0.3, label="5-95 %")
         ax.plot(t, mid, color="C1", lw=1.2, label="median")
-        ax.set(title=label, xlabel="t [s]")
+        ax.set_title(label)
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(panels):]:
-        ax.set_visible(False)
+    for k, ax in enumerate(axes.flat):
+        if k >= len(panels):
+            ax.set_visible(False)
+        elif k + cols >= len(panels):  # the lowest panel of its column
+            ax.set_xlabel("t [s]")
+            ax.tick_params(labelbottom=True)
     axes.flat[0].legend(loc="upper right", fontsize=8)
     fig.suptitle(f"{name}: {len(series)} runs" + (f" ({failed} failed, not shown)"
                                                    if failed else ""))
