@@ -17,10 +17,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mbsim.campaign import CampaignFolder, SerialExecutor, local_pool, run_campaign
+from mbsim.campaign import (
+    CampaignFolder,
+    Elements,
+    SerialExecutor,
+    Uniform,
+    local_pool,
+    run_campaign,
+)
 from mbsim.campaign.campaign import Retain
 from mbsim.cli import main as cli_main
+from mbsim.effects.gravity_models import MU_EARTH
 from mbsim.errors import CampaignError
+from mbsim.orbits import elements_to_rv
 from mbsim.scenarios import rw_attitude_control as rw
 
 from campaign_builds import KICK_TIME, faulty_campaign, rw_campaign
@@ -44,7 +53,8 @@ def assert_same_campaign(a: CampaignFolder, b: CampaignFolder, runs: int) -> Non
 
 def test_dispersed_values_are_those_of_the_live_simulation():
     """Each drawn value read back from the objects the run integrates (basilisk#1164)."""
-    campaign = rw_campaign(4)
+    campaign = rw_campaign(4, orbit=Elements(rw.ORBIT, {"a": Uniform(-1e4, 1e4),
+                                                         "f": Uniform(-0.01, 0.01)}))
     for i in range(campaign.runs):
         drawn, setup = campaign.setup(i)
         sim, scene = setup["sim"], setup["scene"]
@@ -53,6 +63,10 @@ def test_dispersed_values_are_those_of_the_live_simulation():
         state = bus.get_origin().state_out_msg.read()
         np.testing.assert_allclose(state.sigma_BN, drawn["sigma_BN"], rtol=0, atol=1e-15)
         np.testing.assert_allclose(state.omega_BN_B, drawn["omega_BN_B"], rtol=0, atol=1e-15)
+        r_N, v_N = elements_to_rv(MU_EARTH, drawn["orbit"])
+        assert drawn["orbit"] != rw.ORBIT
+        np.testing.assert_allclose(state.r_BN_N, r_N, rtol=1e-15)
+        np.testing.assert_allclose(state.v_BN_N, v_N, rtol=1e-15)
         _, _, I_B = scene.backend.body_mass_properties(bus.id)
         np.testing.assert_allclose(I_B, drawn["I_bus_B"], rtol=1e-14)
         models = {type(m).__name__: m for m in sim.models}
@@ -187,6 +201,9 @@ def test_campaign_files_are_json_and_parquet_and_hostile_ones_fail_clearly(tmp_p
                                 hive_partitioning=True)
     assert frame.height == len(series)
 
+    folder.series_path(2).write_bytes(b"PAR1 not really")
+    with pytest.raises(CampaignError, match=r"run=2/data\.parquet is not a readable series"):
+        folder.series(2)
     row = folder.row_path(1)
     row.write_text(row.read_text().replace('"status":"ok"', '"status":{"$array":1}'))
     with pytest.raises(CampaignError, match=r"000001\.json.*delete the file"):
@@ -232,5 +249,5 @@ def test_command_line_runs_and_resumes_a_scenario_campaign(tmp_path, capsys):
     folder.row_path(1).unlink()
     assert cli_main(["campaign", "--resume", str(out)]) == 0
     pd.testing.assert_frame_equal(table(folder), summary.drop(columns="wall_s"))
-    assert cli_main(["campaign", "branching_panels", "--resume", str(out)]) == 2
-    assert "takes no NAME" in capsys.readouterr().err
+    assert cli_main(["campaign", "--resume", str(out), "--runs", "5"]) == 2
+    assert "--resume DIR takes no --runs" in capsys.readouterr().err

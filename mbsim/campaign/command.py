@@ -29,13 +29,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``mbsim campaign``."""
     parser.add_argument("name", nargs="?", help="a packaged scenario, or a scenario file (.py) "
                                                 "with a module-level CAMPAIGN")
-    parser.add_argument("--runs", type=int, default=100, help="number of runs (default 100)")
+    parser.add_argument("--runs", type=int, help="number of runs (default 100)")
     parser.add_argument("--workers", type=int, default=None,
                         help="worker processes (default: the cores)")
-    parser.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    parser.add_argument("--seed", type=int, help="campaign seed (default 0)")
     parser.add_argument("--out", type=Path, help="the campaign's folder")
-    parser.add_argument("--backend", default="mujoco", choices=["mujoco", "pinocchio"])
-    parser.add_argument("--quick", action="store_true", help="the scenario's short runs")
+    parser.add_argument("--backend", choices=["mujoco", "pinocchio"],
+                        help="multibody backend (default mujoco)")
+    parser.add_argument("--quick", action="store_true", default=None,
+                        help="the scenario's short runs")
     parser.add_argument("--resume", type=Path, metavar="DIR",
                         help="resume the campaign in DIR (runs only the runs not done)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
@@ -44,10 +46,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run or resume; prints the folder and the count of runs by status."""
+    definition = {"NAME": args.name, "--out": args.out, "--runs": args.runs,
+                  "--seed": args.seed, "--backend": args.backend, "--quick": args.quick}
     if args.resume is not None:
-        if args.name is not None or args.out is not None:
-            raise CampaignError("--resume DIR takes no NAME or --out: the folder says what "
-                                "it holds")
+        given = [k for k, v in definition.items() if v is not None]
+        if given:
+            raise CampaignError(f"--resume DIR takes no {', '.join(given)}: the folder says "
+                                "what it holds (--workers and --scheduler may change)")
         saved = CampaignFolder(args.resume).manifest().get("scenario")
         if not isinstance(saved, dict):
             raise CampaignError(f"{args.resume} was not made by mbsim campaign NAME: resume it "
@@ -59,8 +64,9 @@ def main(args: argparse.Namespace) -> int:
         if args.name is None or args.out is None:
             raise CampaignError("give a scenario NAME and --out DIR (or --resume DIR)")
         name = str(Path(args.name).resolve()) if args.name.endswith(".py") else args.name
-        options = {"name": name, "runs": args.runs, "seed": args.seed,
-                   "backend": args.backend, "quick": args.quick}
+        options = {"name": name, "runs": 100 if args.runs is None else args.runs,
+                   "seed": 0 if args.seed is None else args.seed,
+                   "backend": args.backend or "mujoco", "quick": bool(args.quick)}
         out = args.out
     from mbsim.cli import load_scenario
 

@@ -129,7 +129,14 @@ class CampaignFolder:
     def series(self, i: int) -> dict[str, np.ndarray]:
         """Run i's retained series, ``{"t": (n,), name: (n, ...)}`` (empty if none)."""
         path = self.series_path(i)
-        return timeseries.read_parquet(path) if path.is_file() else {}
+        if not path.is_file():
+            return {}
+        try:
+            return timeseries.read_parquet(path)
+        except (OSError, ValueError, KeyError, TypeError) as exc:  # pyarrow's and the metadata's
+            raise CampaignError(f"{path} is not a readable series file ({type(exc).__name__}: "
+                                f"{exc}); delete it and its run's row to run the run again"
+                                ) from None
 
     # -- summary ---------------------------------------------------------------------
     def write_summary(self, runs: int) -> Path:
