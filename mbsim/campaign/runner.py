@@ -2,8 +2,9 @@
 
 Any :class:`concurrent.futures.Executor` runs the runs: the default is a local
 process pool (:func:`local_pool`) whose workers are forked from this process (so
-they start with mbsim imported), warm the compiled kernels once with a short run of
-the campaign, and stay alive for every later run and campaign of this process;
+they start with mbsim imported; from a fork server when this process runs other
+threads), warm the compiled kernels once with a short run of the campaign, and stay
+alive for every later run and campaign of this process;
 :class:`SerialExecutor` runs them here, one after the other; :func:`dask_executor`
 runs them on a Dask cluster (``pip install "mbsim[cluster]"``). Each run's result
 comes back to this process, which alone writes the folder, so the workers need no
@@ -17,6 +18,7 @@ import functools
 import multiprocessing
 import os
 import sys
+import threading
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -64,10 +66,19 @@ def local_pool(workers: int | None = None, campaign: Campaign | None = None) -> 
         raise CampaignError(f"workers must be an integer >= 1, got {workers!r}")
     pool = _POOLS.get(workers)
     if pool is None:
+        # Forking copies this process's threads' locks in whatever state they are: fork
+        # only while this process runs one thread (then the workers start at once, with
+        # mbsim imported); else a fork server, whose workers import the build function's
+        # module by name.
         methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        method = ("fork" if "fork" in methods and threading.active_count() == 1 else
+                  "forkserver" if "forkserver" in methods else "spawn")
+        context = multiprocessing.get_context(method)
+        if method == "forkserver":
+            context.set_forkserver_preload(["mbsim.campaign"])
         warm = None if campaign is None else functools.partial(_warm_up, campaign)
         pool = ProcessPoolExecutor(workers, mp_context=context, initializer=warm)
+        pool.submit(int).result()  # start the workers now, before any thread of ours
         _POOLS[workers] = pool
     return pool
 
