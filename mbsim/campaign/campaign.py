@@ -11,12 +11,14 @@ the order runs finish in, or whether it runs again alone (:meth:`Campaign.rerun`
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import math
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import PurePath
 from typing import Any
 
 import numpy as np
@@ -191,11 +193,23 @@ class Campaign:
             "name": self.name, "build": _qualified(self.build), "duration": self.duration,
             "runs": self.runs, "seed": self.seed,
             "dispersions": {k: d.describe() for k, d in self.dispersions.items()},
-            "parameters": dict(self.parameters), "seed_parameter": self.seed_parameter,
+            "parameters": {k: _described(v) for k, v in self.parameters.items()},
+            "seed_parameter": self.seed_parameter,
             "retain": [r.describe() for r in self.retain],
             "metrics": {k: _qualified(f) for k, f in self.metrics.items()},
             "procedure": None if self.procedure is None else _qualified(self.procedure),
         }
+
+
+def _described(value: Any) -> Any:
+    """A fixed parameter as plain data for the manifest: a dataclass (orbital elements)
+    as its class and fields, a path as its text; numbers, strings, arrays as they are."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {"class": type(value).__qualname__, **{k: _described(v) for k, v in
+                                                       dataclasses.asdict(value).items()}}
+    if isinstance(value, PurePath):
+        return str(value)
+    return value
 
 
 def _qualified(function: Callable[..., Any]) -> str:

@@ -5,7 +5,9 @@ recorders, whose keyword arguments (initial state, vehicle file, gains, ...;
 SI units in its docstring) default to the paper's values, so that a dispersion
 needs no edited file; ``run(backend, x, **parameters)``, the metrics and time
 series of one run (``x`` sets its length; ``parameters`` go to ``build``);
-``plot`` and ``main(argv)``, the command line (:func:`mbsim.scenario.scenario_main`).
+``plot`` and ``main(argv)``, the command line (:func:`mbsim.scenario.scenario_main`);
+``CAMPAIGN``, the dispersions, retained series and metrics of ``mbsim campaign NAME``
+(:class:`mbsim.campaign.ScenarioCampaign`).
 """
 
 #: The scenarios' module names, as ``mbsim run`` takes them.
