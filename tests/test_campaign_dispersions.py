@@ -128,3 +128,17 @@ def test_campaign_definition_errors_name_the_fix():
         Campaign(rw.build, duration=1.0, runs=2, seed=-1, dispersions={})
     with pytest.raises(CampaignError, match="not a Distribution"):
         Campaign(rw.build, duration=1.0, runs=2, seed=0, dispersions={"u_max": 0.2})
+
+
+def test_seed_parameter_is_drawn_after_the_dispersions_from_the_run_generator():
+    def build(backend: str = "mujoco", *, u_max: float = 0.2, noise_seed: int = 0) -> None:
+        """A build with a noise seed (never called here)."""
+
+    campaign = Campaign(build, duration=1.0, runs=3, seed=9, seed_parameter="noise_seed",
+                        dispersions={"u_max": Uniform(0.1, 0.3)})
+    for i in range(3):
+        rng = np.random.default_rng(np.random.SeedSequence(9).spawn(3)[i])
+        assert campaign.draw(i) == {"u_max": rng.uniform(0.1, 0.3),
+                                    "noise_seed": int(rng.integers(2**63))}
+    with pytest.raises(CampaignError, match="takes no parameter 'seed'"):
+        Campaign(build, duration=1.0, runs=3, seed=9, seed_parameter="seed", dispersions={})
