@@ -380,7 +380,7 @@ class Simulation:
         if not isinstance(layout, dict) or not all(isinstance(v, list) for v in layout.values()):
             raise CheckpointError(f"{origin} is malformed: its layout is not a dict of lists")
         _compare_layouts(self._layout(models, messages, recorders), layout, origin)
-        _check_parts(state, models, messages, recorders, origin)
+        _check_parts(state, [t.name for t in self.tasks], models, messages, recorders, origin)
         state = copy.deepcopy(state)  # the simulation must not share arrays with the caller
         for name, ticks in state["ticks"].items():
             self.get_task(name).ticks = ticks
@@ -492,8 +492,8 @@ def _describe(model: Any) -> str:
     return f"{type(model).__name__} {getattr(model, 'name', '')!r}"
 
 
-def _check_parts(state: dict[str, Any], models: list[Any], messages: list[Message],
-                 recorders: list[Recorder], origin: str) -> None:
+def _check_parts(state: dict[str, Any], tasks: list[str], models: list[Any],
+                 messages: list[Message], recorders: list[Recorder], origin: str) -> None:
     """Raise CheckpointError unless the clock, task counters, message slots and recorder
     samples of ``state`` have the types and shapes of this simulation's (a file that
     passed the layout check can still have been edited)."""
@@ -504,9 +504,9 @@ def _check_parts(state: dict[str, Any], models: list[Any], messages: list[Messag
     if type(time_ns) is not int or time_ns < 0:
         raise bad(f"time_ns must be an integer >= 0, got {time_ns!r}")
     ticks = state.get("ticks")
-    if not isinstance(ticks, dict) or not all(type(n) is int and n >= 0
-                                              for n in ticks.values()):
-        raise bad("ticks must map task names to integers >= 0")
+    if (not isinstance(ticks, dict) or sorted(ticks) != sorted(tasks)
+            or not all(type(n) is int and n >= 0 for n in ticks.values())):
+        raise bad(f"ticks must map each task ({', '.join(tasks)}) to an integer >= 0")
     parts = {"models": len(models), "messages": len(messages), "recorders": len(recorders)}
     for key, n in parts.items():
         if not isinstance(state.get(key), list) or len(state[key]) != n:

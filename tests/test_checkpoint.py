@@ -283,6 +283,10 @@ def test_hostile_checkpoints_run_no_code_and_fail_clearly(tmp_path, monkeypatch)
     with pytest.raises(CheckpointError, match=r"malformed: message .* array of shape"):
         sim.load_state_dict(state)
     state = plain_data.read_json(good)
+    state["ticks"] = {"elsewhere": 3}
+    with pytest.raises(CheckpointError, match=r"ticks must map each task \(fsw\)"):
+        sim.load_state_dict(state)
+    state = plain_data.read_json(good)
     state["time_ns"] = -5
     with pytest.raises(CheckpointError, match="time_ns must be an integer"):
         sim.load_state_dict(state)
