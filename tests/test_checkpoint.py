@@ -284,7 +284,7 @@ def test_hostile_checkpoints_run_no_code_and_fail_clearly(tmp_path, monkeypatch)
         sim.load_state_dict(state)
     state = plain_data.read_json(good)
     state["ticks"] = {"elsewhere": 3}
-    with pytest.raises(CheckpointError, match=r"ticks must map each task \(fsw\)"):
+    with pytest.raises(CheckpointError, match=r"ticks must map each task \(dynamics, fsw\)"):
         sim.load_state_dict(state)
     state = plain_data.read_json(good)
     state["time_ns"] = -5
