@@ -8,9 +8,10 @@ The issue's 40-run dispersed reaction-wheel campaign: initial MRP of norm up to 
 bus inertia +-10 % per diagonal term, 600 s each, the guidance error retained every
 10 s. Measured side by side:
 
-- mbsim's runs one after the other in this process (the sum of the single runs' walls),
-  then the same campaign on a 2-process pool: cold (a new pool, whose workers fork and
-  warm up) and warm (the pool kept from the cold campaign);
+- mbsim's runs one after the other in one process (the sum of the single runs' walls),
+  and the same campaign on a 2-process pool: cold (a new pool, whose workers fork and
+  warm up) and warm (the pool kept from the cold campaign), the serial and warm ones
+  three times, interleaved, the best of each reported;
 - Basilisk 2.12.1's ``MonteCarlo.Controller`` on 2 processes with the same cases (the
   same drawn values, handed to each of its runs by a dispersion that looks up the case
   of the run from the seed the Controller sets, ``np.random.seed(10 k)``), with and
@@ -54,38 +55,44 @@ def mbsim_campaign(runs: int, duration: float) -> Any:
         metrics=rw.CAMPAIGN.metrics, name="rw_40")
 
 
-def measure_mbsim(runs: int, duration: float) -> dict:
+def measure_mbsim(runs: int, duration: float, reps: int) -> dict:
+    """The campaign one run after the other, then on a cold and a warm pool; the serial
+    and warm measurements ``reps`` times, interleaved (the best of each is reported:
+    the machine is shared, and its load varies within seconds)."""
     from mbsim.campaign import SerialExecutor, local_pool, run_campaign
+    from mbsim.campaign.figures import write_figures
 
     campaign = mbsim_campaign(runs, duration)
-    out: dict[str, Any] = {}
+    out: dict[str, Any] = {"serial_sums": [], "warm_walls": [], "in_pool_sums": [],
+                           "parent_cpu": [], "load": []}
     with tempfile.TemporaryDirectory() as tmp:
         run_campaign(mbsim_campaign(2, 1.0), f"{tmp}/warm", executor=SerialExecutor(),
                      figures=False)  # this process's kernels loaded, as for one run alone
         start = time.perf_counter()
-        serial = run_campaign(campaign, f"{tmp}/serial", executor=SerialExecutor(),
-                              figures=False)
-        out["serial_wall_s"] = time.perf_counter() - start
-        columns = serial.summary_columns()
-        out["sum_of_runs_s"] = float(columns["wall_s"].sum())
-        out["final_sigma"] = columns["final_sigma_BR_norm"].tolist()
-        start = time.perf_counter()
         pool = local_pool(WORKERS, campaign)
         run_campaign(campaign, f"{tmp}/cold", executor=pool, figures=False)
         out["cold_wall_s"] = time.perf_counter() - start
-        before, start = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
-        warm = run_campaign(campaign, f"{tmp}/pool", executor=pool, figures=False)
-        out["warm_wall_s"] = time.perf_counter() - start
-        after = resource.getrusage(resource.RUSAGE_SELF)
-        out["warm_parent_cpu_s"] = (after.ru_utime - before.ru_utime
-                                    + after.ru_stime - before.ru_stime)
-        out["sum_of_runs_in_pool_s"] = float(warm.summary_columns()["wall_s"].sum())
-        out["load_average"] = os.getloadavg()[0]
-        same = warm.summary_columns()["final_sigma_BR_norm"].tolist() == out["final_sigma"]
-        out["pool_equals_serial"] = bool(same)
+        for k in range(reps):
+            serial = run_campaign(campaign, f"{tmp}/serial{k}", executor=SerialExecutor(),
+                                  figures=False).summary_columns()
+            out["serial_sums"].append(float(serial["wall_s"].sum()))
+            before, start = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
+            warm = run_campaign(campaign, f"{tmp}/pool{k}", executor=pool, figures=False)
+            out["warm_walls"].append(time.perf_counter() - start)
+            after = resource.getrusage(resource.RUSAGE_SELF)
+            out["parent_cpu"].append(after.ru_utime - before.ru_utime
+                                     + after.ru_stime - before.ru_stime)
+            pooled = warm.summary_columns()
+            out["in_pool_sums"].append(float(pooled["wall_s"].sum()))
+            out["load"].append(os.getloadavg()[0])
+            out["final_sigma"] = serial["final_sigma_BR_norm"].tolist()
+            out["pool_equals_serial"] = pooled["final_sigma_BR_norm"].tolist() == \
+                out["final_sigma"]
+        best = int(np.argmin(out["warm_walls"]))
+        out.update(sum_of_runs_s=min(out["serial_sums"]), warm_wall_s=out["warm_walls"][best],
+                   sum_of_runs_in_pool_s=out["in_pool_sums"][best],
+                   warm_parent_cpu_s=out["parent_cpu"][best], load_average=out["load"][best])
         start = time.perf_counter()
-        from mbsim.campaign.figures import write_figures
-
         write_figures(warm, campaign)
         out["figures_s"] = time.perf_counter() - start
     out["cases"] = [{k: np.asarray(v).tolist() for k, v in campaign.draw(i).items()}
@@ -196,16 +203,16 @@ def _spawn(args: list[str], stdin: str = "") -> dict:
 
 
 def measure(quick: bool) -> dict:
-    runs, duration = (12, 60.0) if quick else (40, 600.0)
+    runs, duration, reps = (12, 60.0, 2) if quick else (40, 600.0, 3)
     sizes = (50, 200) if quick else (100, 1000)
     results: dict[str, Any] = {"runs": runs, "duration_s": duration, "workers": WORKERS}
-    results["mbsim"] = _spawn(["--job", "mbsim", str(runs), str(duration)])
+    results["mbsim"] = _spawn(["--job", "mbsim", str(runs), str(duration), str(reps)])
     cases = json.dumps(results["mbsim"].get("cases", []))
     for retain in (False, True):
         key = "basilisk_retained" if retain else "basilisk"
-        results[key] = _spawn(["--job", key, "0", str(duration)], cases) if cases != "[]" \
+        results[key] = _spawn(["--job", key, "0", str(duration), "1"], cases) if cases != "[]" \
             else {"error": "no cases (the mbsim job failed)"}
-    results["memory"] = [_spawn(["--job", "memory", str(n), "1.0"]) for n in sizes]
+    results["memory"] = [_spawn(["--job", "memory", str(n), "1.0", "1"]) for n in sizes]
     return results
 
 
@@ -232,7 +239,10 @@ def section(r: dict) -> list[str]:
                        ("Basilisk 2.12.1 Controller, one message retained", br)):
         lines.append(f"| {label} | " + (f"{res['wall_s']:.2f} | {res['wall_s'] / total:.2f} | |"
                                        if "error" not in res else f"failed: {res['error']} | |"))
-    lines += ["", f"In the warm pool the runs' own walls add up to "
+    lines += ["", f"Best of {len(m['warm_walls'])} interleaved repetitions: warm pool "
+                  f"{', '.join(f'{w:.2f}' for w in m['warm_walls'])} s, sums of single runs "
+                  f"{', '.join(f'{w:.2f}' for w in m['serial_sums'])} s. "
+                  f"In the best warm pool the runs' own walls add up to "
                   f"{m['sum_of_runs_in_pool_s']:.2f} s ({m['sum_of_runs_in_pool_s'] / total:.2f} "
                   "x the same runs one after the other: the cores are shared with whatever else "
                   f"runs, load average {m['load_average']:.1f} at the time), so the campaign "
@@ -260,13 +270,14 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", type=Path, help="also write the raw results here")
-    parser.add_argument("--job", nargs=3, metavar=("KIND", "N", "DURATION"),
+    parser.add_argument("--job", nargs=4, metavar=("KIND", "N", "DURATION", "REPS"),
                         help=argparse.SUPPRESS)  # one measurement, in its own process
     args = parser.parse_args(argv)
     if args.job:
-        kind, n, duration = args.job[0], int(args.job[1]), float(args.job[2])
+        kind, n, duration, reps = args.job[0], int(args.job[1]), float(args.job[2]), \
+            int(args.job[3])
         if kind == "mbsim":
-            result = measure_mbsim(n, duration)
+            result = measure_mbsim(n, duration, reps)
         elif kind == "memory":
             result = memory_job(n)
         else:
