@@ -19,7 +19,7 @@ folder (:mod:`mbsim.campaign.folder`) and resumes it there::
 packaged scenario with the dispersions it declares (:class:`ScenarioCampaign`).
 """
 
-from mbsim.campaign.campaign import Campaign, Retain, RunResult
+from mbsim.campaign.campaign import Campaign, Retain
 from mbsim.campaign.dispersions import (
     Distribution,
     Elements,
@@ -31,6 +31,7 @@ from mbsim.campaign.dispersions import (
     UniformAttitude,
 )
 from mbsim.campaign.folder import CampaignFolder
+from mbsim.campaign.one_run import RunResult
 from mbsim.campaign.runner import SerialExecutor, dask_executor, local_pool, run_campaign
 from mbsim.campaign.scenario import ScenarioCampaign
 

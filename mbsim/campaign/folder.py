@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from mbsim import plain_data, timeseries
-from mbsim.campaign.campaign import FAILED, NON_FINITE, OK, Campaign, RunResult
+from mbsim.campaign.campaign import FAILED, NON_FINITE, OK, Campaign
+from mbsim.campaign.one_run import RunResult
 from mbsim.errors import CampaignError, FileFormatError
 
 __all__ = ["CampaignFolder"]

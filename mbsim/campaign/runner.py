@@ -24,8 +24,9 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExe
 from pathlib import Path
 from typing import Any
 
-from mbsim.campaign.campaign import Campaign, run_one, simulation_of
+from mbsim.campaign.campaign import Campaign
 from mbsim.campaign.folder import CampaignFolder
+from mbsim.campaign.one_run import run_one, simulation_of
 from mbsim.errors import CampaignError
 
 __all__ = ["SerialExecutor", "dask_executor", "local_pool", "run_campaign"]
