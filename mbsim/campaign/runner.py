@@ -66,6 +66,9 @@ def local_pool(workers: int | None = None, campaign: Campaign | None = None) -> 
     if type(workers) is not int or workers < 1:
         raise CampaignError(f"workers must be an integer >= 1, got {workers!r}")
     pool = _POOLS.get(workers)
+    if pool is not None and getattr(pool, "_broken", False):  # a worker died: start anew
+        pool.shutdown(wait=False, cancel_futures=True)
+        pool = None
     if pool is None:
         # Forking copies this process's threads' locks in whatever state they are: fork
         # only while this process runs one thread (then the workers start at once, with
