@@ -6,8 +6,9 @@ A value is written as JSON, with the types JSON lacks tagged by a one-key object
   booleans, integers, floats or complex numbers, its bytes in base64 (so every bit
   comes back, NaN payloads and -0.0 included);
 - ``{"$scalar": {"dtype": "<i8", "value": 3}}``: a numpy scalar;
-- ``{"$float": "nan" | "inf" | "-inf"}``: a non-finite Python float (a finite one is a
-  JSON number, written by ``repr`` and so read back exactly);
+- ``{"$float": "nan" | "inf" | "-inf" | "0x7ff8000000000001"}``: a non-finite Python
+  float (a NaN of another sign or payload as its 16 hex digits, most significant
+  first); a finite one is a JSON number, written by ``repr`` and so read back exactly;
 - ``{"$tuple": [...]}``: a tuple;
 - ``{"$dict": [[key, value], ...]}``: a dict whose keys are not all strings, or one
   that has a key starting with ``$``.
@@ -25,6 +26,8 @@ import binascii
 import json
 import math
 import os
+import re
+import struct
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -38,6 +41,7 @@ __all__ = ["decode", "encode", "read_json", "replaced_atomically", "write_atomic
 
 _ARRAY_KINDS = "biufc"  # bool, signed and unsigned integers, floats, complex
 _NON_FINITE = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}
+_NAN_BITS = re.compile(r"0x[0-9a-f]{16}")
 
 
 def encode(value: Any, where: str = "value") -> Any:
@@ -52,7 +56,12 @@ def encode(value: Any, where: str = "value") -> Any:
     if value is None or isinstance(value, (bool, int, str)):
         return value
     if isinstance(value, float):
-        return value if math.isfinite(value) else {"$float": repr(value)}
+        if math.isfinite(value):
+            return value
+        bits = struct.pack("<d", value)
+        named = repr(value)
+        return {"$float": named if struct.pack("<d", _NON_FINITE[named]) == bits
+                else "0x" + bits[::-1].hex()}  # a NaN with a payload or a sign: its bits
     if isinstance(value, np.ndarray):
         return {"$array": {"dtype": _dtype_of(value.dtype, where), "shape": list(value.shape),
                            "base64": base64.b64encode(np.ascontiguousarray(value).tobytes())
@@ -93,11 +102,22 @@ def decode(data: Any, where: str = "the file") -> Any:
         value = decode(fields["value"], where)
         if not isinstance(value, (bool, int, float)):
             raise FileFormatError(f"{where}: a numpy scalar needs a number, got {value!r}")
-        return _dtype(fields["dtype"], where).type(value)
+        dtype = _dtype(fields["dtype"], where)
+        try:
+            return dtype.type(value)
+        except (OverflowError, ValueError, TypeError):
+            raise FileFormatError(f"{where}: {value!r} is not a {dtype.str} number") from None
     if tag == "$float":
-        if body not in _NON_FINITE:
-            raise FileFormatError(f"{where}: $float must be 'nan', 'inf' or '-inf', got {body!r}")
-        return _NON_FINITE[body]
+        if isinstance(body, str) and body in _NON_FINITE:
+            return _NON_FINITE[body]
+        if isinstance(body, str) and _NAN_BITS.fullmatch(body):
+            value = struct.unpack("<d", bytes.fromhex(body[2:])[::-1])[0]
+            if not math.isnan(value):
+                raise FileFormatError(f"{where}: $float {body} is not a NaN (write numbers "
+                                      "as JSON numbers)")
+            return value
+        raise FileFormatError(f"{where}: $float must be 'nan', 'inf', '-inf' or a NaN's 16 hex "
+                              f"digits, got {body!r}")
     if tag == "$tuple":
         if not isinstance(body, list):
             raise FileFormatError(f"{where}: $tuple needs a list")
@@ -186,7 +206,7 @@ def _dtype(text: Any, where: str) -> np.dtype:
                               f"got {text!r}")
     try:
         dtype = np.dtype(text)
-    except TypeError:
+    except (TypeError, ValueError):
         raise FileFormatError(f"{where}: unknown dtype {text!r}") from None
     if dtype.kind not in _ARRAY_KINDS or dtype.str != text:
         raise FileFormatError(f"{where}: dtype {text!r} is not one of booleans, integers, "

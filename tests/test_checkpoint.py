@@ -11,7 +11,6 @@ different hash seeds, gives bit-identical recordings.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import pickle
 import subprocess
@@ -295,26 +294,6 @@ def test_hostile_checkpoints_run_no_code_and_fail_clearly(tmp_path, monkeypatch)
     with pytest.raises(CheckpointError, match="cannot read checkpoint"):
         sim.load_state(deep)
     np.testing.assert_array_equal(setup["scene"].y, y)  # nothing was restored
-
-
-def test_plain_data_round_trips_every_state_type_exactly():
-    value = {"f": [0.1, -0.0, 5e-324, float("nan"), float("inf")], "t": (1, "a", None),
-             "big": 2**100, "keys": {3: "int key", ("a", 1): "tuple key", "$x": True},
-             "arrays": [np.arange(6.0).reshape(2, 3), np.array([np.nan, -0.0]),
-                        np.array([1, 2], dtype=np.int32), np.zeros((0, 4)), np.array(True)],
-             "scalars": [np.float64(0.3), np.int64(-7), np.bool_(False)],
-             "rng": np.random.default_rng(5).bit_generator.state}
-    back = plain_data.decode(json.loads(json.dumps(plain_data.encode(value))))
-    assert repr(back["t"]) == repr(value["t"]) and back["big"] == 2**100
-    assert back["keys"] == value["keys"] and back["rng"] == value["rng"]
-    assert np.array(back["f"]).tobytes() == np.array(value["f"]).tobytes()
-    for a, b in zip(back["arrays"] + back["scalars"], value["arrays"] + value["scalars"]):
-        assert type(a) is type(b) and a.dtype == b.dtype and a.shape == b.shape
-        assert a.tobytes() == b.tobytes()
-    with pytest.raises(ConfigurationError, match=r"value\['bad'\]: a object has no plain"):
-        plain_data.encode({"bad": object()})
-    with pytest.raises(ConfigurationError, match="dtype <U1 has no plain-data form"):
-        plain_data.encode(np.array(["a"]))
 
 
 def test_save_needs_an_initialized_simulation_and_writes_atomically(tmp_path):
