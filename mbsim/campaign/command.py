@@ -26,7 +26,9 @@ __all__ = ["add_arguments", "main"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``mbsim campaign``."""
+    """The options of ``mbsim campaign`` (and this module's docstring as its description)."""
+    parser.description = __doc__
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.add_argument("name", nargs="?", help="a packaged scenario, or a scenario file (.py) "
                                                 "with a module-level CAMPAIGN")
     parser.add_argument("--runs", type=int, help="number of runs (default 100)")
