@@ -92,8 +92,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = sub.add_parser("render", help="render a video of a saved run (OUT/NAME_video.parquet "
                                       "of mbsim run NAME --video) without re-running it")
     video_options.add_render_arguments(p)
+    p = sub.add_parser("campaign", help="run (or --resume) a scenario's Monte Carlo campaign")
+    from mbsim.campaign.command import add_arguments as add_campaign_arguments
+
+    add_campaign_arguments(p)
     args = parser.parse_args(argv)
     try:
+        if args.command == "campaign":
+            from mbsim.campaign.command import main as campaign_main
+
+            return campaign_main(args)
         if args.command == "validate":
             return _validate(args)
         if args.command == "info":
