@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike
 
 from mbsim import RK4, Scene, Simulation
 from mbsim.attitude import mrp_to_dcm, sub_mrp
+from mbsim.campaign import Retain, ScenarioCampaign, Uniform
 from mbsim.composition import SiteEquality
 from mbsim.errors import ConfigurationError
 from mbsim.messages import (
@@ -244,6 +245,29 @@ def run(backend: str = "mujoco", duration: float = 400.0, **parameters: Any) -> 
             "latched": rec["latch"].active,
         },
     }
+
+
+def captured(setup: dict) -> float:
+    """1 if the weld engaged during the run, else 0."""
+    return float(np.isfinite(setup["latch"].capture_time))
+
+
+def final_port_distance(setup: dict) -> float:
+    """The ports' distance at the end of the run (m)."""
+    rec = setup["recorders"]
+    return float(np.linalg.norm(rec["chaser"].r_BN_N[-1] - rec["target"].r_BN_N[-1]))
+
+
+#: ``mbsim campaign docking``: the chaser's start dispersed by +-0.5 m across the
+#: approach axis and +-1 m along it, its yaw by +-5 deg, the target's rate by +-1 mrad/s.
+CAMPAIGN = ScenarioCampaign(
+    dispersions={"r_chaser_N": Uniform(np.array([-11.6, -0.5, -0.5]), np.array([-9.6, 0.5, 0.5]),
+                                       shape=(3,)),
+                 "yaw_chaser": Uniform(-math.radians(5.0), math.radians(5.0)),
+                 "omega_target_B": Uniform(-1e-3, 1e-3, shape=(3,))},
+    retain=[Retain("recorders.chaser.msg", ("r_BN_N",), period=1.0)],
+    metrics={"captured": captured, "final_port_distance_m": final_port_distance},
+    full=400.0, quick=40.0)
 
 
 def plot(result: dict, out: Path) -> list[Path]:

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mbsim.campaign import Retain, ScenarioCampaign, Uniform
 from mbsim.effects.gravity_models import R_EARTH
 from mbsim.effects.magnetic_field import TiltedDipoleField
 from mbsim.effects.magnetorquer import MagnetorquerRods
@@ -113,6 +114,30 @@ def run(backend: str = "mujoco", duration: float = 11400.0, **parameters: Any) -
         "series": {"t": rec["speeds"][0].times, "h_B": h_B,
                    "sigma_BR": sigma_BR, "dipoles": rec["dipoles"].dipoles},
     }
+
+
+def final_wheel_momentum(setup: dict) -> float:
+    """|h| of the wheels at the end of the run (N m s)."""
+    return float(np.linalg.norm([r.state[-1] for r in setup["recorders"]["speeds"]])
+                 * rw.WHEEL_JS)
+
+
+def max_attitude_error(setup: dict) -> float:
+    """The largest |sigma_BR| of the run (-)."""
+    return float(np.linalg.norm(setup["recorders"]["guidance"].sigma_BR, axis=1).max())
+
+
+#: ``mbsim campaign momentum_dumping``: dispersed initial wheel speeds (+-300 rpm each),
+#: unloading gain (+-50 %) and rod dipole limit (+-20 %).
+CAMPAIGN = ScenarioCampaign(
+    dispersions={"Omega": Uniform(np.array(WHEEL_SPEEDS) - 300 * rw.RPM,
+                                  np.array(WHEEL_SPEEDS) + 300 * rw.RPM, shape=(3,)),
+                 "K_unload": Uniform(0.5e-3, 1.5e-3),
+                 "m_max": Uniform(80.0, 120.0)},
+    retain=[Retain("recorders.guidance.msg", ("sigma_BR",), period=10.0)],
+    metrics={"final_wheel_momentum_N_m_s": final_wheel_momentum,
+             "max_sigma_BR_norm": max_attitude_error},
+    full=11400.0, quick=600.0)
 
 
 def plot(result: dict, out: Path) -> list[Path]:
