@@ -57,6 +57,7 @@ from mbsim.generalized_forces import GeneralizedForces
 from mbsim.handles import Body, Equality, Frame, FreeJoint, ScalarJoint, vector
 from mbsim.integrators import Integrator
 from mbsim.joint_constraints import JointConstraints
+from mbsim.linearization import LinearPlant, linearize
 from mbsim.mass_inputs import MassInputs
 from mbsim.messages import (
     CenterOfMassStateMsg,
@@ -577,6 +578,13 @@ class Scene(SceneActuators, DynamicObject):
 
     def total_mass(self) -> float:
         return self.backend.total_mass()
+
+    def linearize(self, inputs: Sequence[_Actuator] = (), outputs: Sequence[tuple[Message, str]]
+                  = (), **options: Any) -> LinearPlant:
+        """The linear plant A, B, C, D about the current (or a given) state: see
+        :func:`mbsim.linearization.linearize` for ``inputs`` (actuator handles),
+        ``outputs`` ((message, field) pairs) and the options (y, t, method, step)."""
+        return linearize(self, inputs, outputs, **options)
 
     @property
     def generalized_forces_out_msg(self) -> Message:
