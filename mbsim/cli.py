@@ -45,10 +45,17 @@ def load_scenario(name: str) -> ModuleType:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from mbsim.validate import format_report, validate_model
+    from mbsim.validate import (
+        format_linearization_report,
+        format_report,
+        validate_linearization,
+        validate_model,
+    )
 
-    result = validate_model(args.model, samples=args.samples, seed=args.seed)
-    print(json.dumps(result, indent=2) if args.json else format_report(result))
+    check, report = ((validate_linearization, format_linearization_report) if args.linearization
+                     else (validate_model, format_report))
+    result = check(args.model, samples=args.samples, seed=args.seed)
+    print(json.dumps(result, indent=2) if args.json else report(result))
     return 0 if result["passed"] else 1
 
 
@@ -80,6 +87,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--samples", type=int, default=20, help="random states (default 20)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--linearization", action="store_true",
+                   help="compare scene.linearize's analytic and fd methods instead (A, B)")
     p = sub.add_parser("info", help="print a vehicle's bodies, joints, sites and actuators")
     p.add_argument("model", help="MJCF vehicle file")
     p = sub.add_parser("run", help="run a scenario (options after the name go to it; "

@@ -31,9 +31,11 @@ from mbsim.backends import get_backend_class
 from mbsim.backends.base import MultibodyBackend
 from mbsim.vehicle import VehicleDescription, explicit_gravity, load_vehicle
 
-__all__ = ["validate_model", "format_report", "describe_model", "random_state"]
+__all__ = ["validate_model", "format_report", "describe_model", "random_state",
+           "validate_linearization", "format_linearization_report"]
 
 REL_TOL = 1e-9
+LIN_REL_TOL = 1e-7  # linearize's methods (central differences: ~1e-10 at best)
 POS_TOL = 1e-12  # m
 
 _RELATIVE = (
@@ -251,3 +253,103 @@ def describe_model(source: str | os.PathLike) -> str:
             out.append(f"  {name(E.names, e):<24}{E.type[e]:<9}"
                        f"objects {E.obj1[e]}, {E.obj2[e]} ({state})")
     return "\n".join(out)
+
+
+def _linearization_scene(vehicle_source: str | os.PathLike, backend: str) -> tuple[Any, list]:
+    """A scene of the file on ``backend``, initialized, with an actuator on every
+    hinge and slide, the file's motors and a force and torque at the first free
+    body's CoM, every input read from a message of its own (written later)."""
+    from mbsim.messages import ForceAtSiteMsg, SingleActuatorMsg, TorqueAtSiteMsg
+    from mbsim.scene import Scene
+    from mbsim.simulation import Simulation
+
+    scene = Scene.from_file(vehicle_source, backend=backend)
+    v = scene.vehicle
+    acts = list(scene.actuators)
+    for k, jtype in enumerate(v.joints.type):
+        body = scene.get_body(v.bodies.names[v.joints.body[k]])
+        if jtype in ("hinge", "slide"):
+            joint = body.get_scalar_joint(v.joints.names[k])
+            acts.append(scene.add_joint_single_actuator(f"lin_{joint.name}", joint))
+    free = [k for k, t in enumerate(v.joints.type) if t == "free"]
+    if free:
+        body = scene.get_body(v.bodies.names[v.joints.body[free[0]]])
+        acts.append(scene.add_force_torque_actuator("lin_wrench", body.get_center_of_mass()))
+    for act in acts:
+        for inp in act.input_messages():
+            msg_type = {"actuator_in_msg": SingleActuatorMsg, "force_in_msg": ForceAtSiteMsg,
+                        "torque_in_msg": TorqueAtSiteMsg}[inp.name]
+            msg = msg_type(f"{act.name}.{inp.name}.source")
+            msg.write(None, 0.0)
+            inp.subscribe_to(msg)
+    sim = Simulation(progress=False)
+    sim.add_task("dynamics", 1.0)
+    sim.add_model_to_task("dynamics", scene)
+    sim.initialize()
+    return scene, acts
+
+
+def validate_linearization(source: str | os.PathLike, *, samples: int = 20,
+                           seed: int = 0) -> dict[str, Any]:
+    """Compare ``linearize``'s methods on ``samples`` random operating points.
+
+    Each backend's scene of the file (:func:`_linearization_scene`) is
+    linearized at the same random states (:func:`random_state`) and random
+    inputs (N(0, 1) N or N m), by ``method="analytic"`` and by ``"fd"``; the
+    worst relative error ``max|a - b| / max(1, max|b|)`` of A and of B
+    between the methods (on each backend), and between the backends' fd, is
+    reported. ``passed`` when all are <= 1e-7.
+    """
+    vehicle = load_vehicle(source)
+    scenes = {be: _linearization_scene(source, be) for be in ("mujoco", "pinocchio")}
+    rng = np.random.default_rng(seed)
+    keys = ("max_rel_err_A_analytic_mujoco", "max_rel_err_B_analytic_mujoco",
+            "max_rel_err_A_analytic_pinocchio", "max_rel_err_B_analytic_pinocchio",
+            "max_rel_err_A_fd_backends", "max_rel_err_B_fd_backends")
+    worst = dict.fromkeys(keys, 0.0)
+    for _ in range(samples):
+        q, v = random_state(vehicle, rng)
+        u = None
+        plants = {}
+        for be, (scene, acts) in scenes.items():
+            if u is None:
+                n_inputs = sum(inp.source.buffer.size - 1 for a in acts
+                               for inp in a.input_messages())
+                u = rng.normal(size=n_inputs)
+            i = 0
+            for act in acts:
+                for inp in act.input_messages():
+                    size = inp.source.buffer.size - 1
+                    inp.source.buffer[1:] = u[i : i + size]
+                    i += size
+            y = np.r_[q, v]
+            plants[be] = {m: scene.linearize(acts, y=y, method=m) for m in ("fd", "analytic")}
+        for be, p in plants.items():
+            worst[f"max_rel_err_A_analytic_{be}"] = max(
+                worst[f"max_rel_err_A_analytic_{be}"], _rel(p["analytic"].A, p["fd"].A))
+            worst[f"max_rel_err_B_analytic_{be}"] = max(
+                worst[f"max_rel_err_B_analytic_{be}"], _rel(p["analytic"].B, p["fd"].B))
+        a, b = plants["pinocchio"]["fd"], plants["mujoco"]["fd"]
+        worst["max_rel_err_A_fd_backends"] = max(worst["max_rel_err_A_fd_backends"],
+                                                 _rel(a.A, b.A))
+        worst["max_rel_err_B_fd_backends"] = max(worst["max_rel_err_B_fd_backends"],
+                                                 _rel(a.B, b.B))
+    return {"model": str(source), "samples": samples, "seed": seed, "nv": vehicle.nv,
+            "n_inputs": len(plants["mujoco"]["fd"].input_names), **worst,
+            "rel_tol": LIN_REL_TOL, "passed": all(worst[k] <= LIN_REL_TOL for k in keys)}
+
+
+def format_linearization_report(result: dict[str, Any]) -> str:
+    """A table of :func:`validate_linearization`'s result."""
+    lines = [f"model    {result['model']}",
+             f"linearize: analytic vs fd, and fd mujoco vs pinocchio: {result['samples']} random "
+             f"states and inputs (seed {result['seed']}), nv={result['nv']} "
+             f"inputs={result['n_inputs']}", "",
+             f"{'quantity':<32}{'worst error':>13}{'tolerance':>12}  ok"]
+    for key, err in result.items():
+        if key.startswith("max_rel_err_"):
+            ok = "yes" if err <= result["rel_tol"] else "NO"
+            lines.append(f"{key.removeprefix('max_rel_err_').replace('_', ' '):<32}{err:>13.3e}"
+                         f"{result['rel_tol']:>12.0e}  {ok}")
+    lines += ["", "PASSED" if result["passed"] else "FAILED"]
+    return "\n".join(lines)
