@@ -332,6 +332,25 @@ def test_analytic_matches_finite_differences_per_joint_type(jtype, loaded):
             1e-7 if loaded else 1e-12)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_analytic_matches_finite_differences_on_a_second_free_body(backend):
+    """Seen from the co-moving origin (the first free body) only the second body
+    moves: its velocity in the pin model exercises the free joint's v_B terms."""
+    scene = rigid_body(backend, n=2)
+    force = scene.add_force_torque_actuator("ft", scene.get_body("b1").get_center_of_mass())
+    f, m = ForceAtSiteMsg("f"), TorqueAtSiteMsg("m")
+    f.write(None, 0.0, force_S=[1.0, -2.0, 0.5])
+    m.write(None, 0.0, torque_S=[0.3, 0.1, -0.2])
+    force.force_in_msg.subscribe_to(f)
+    force.torque_in_msg.subscribe_to(m)
+    initialized(scene)
+    rng = np.random.default_rng(7)
+    y = scene.y.copy()
+    scene.manifold.step(scene.y, rng.normal(size=scene.n_t), 1.0, y)
+    fd, an = (scene.linearize([force], y=y, method=m) for m in METHODS)
+    assert rel(an.A, fd.A) < 1e-8 and rel(an.B, fd.B) < 1e-8
+
+
 # -- the scene is left as it was; errors name the fix ---------------------------------
 
 def test_linearize_leaves_the_scene_and_its_messages_as_they_were():
