@@ -45,6 +45,8 @@ from mbsim.fsw import (
     VehicleConfigMsg,
 )
 from mbsim.fsw.adapters import ScalarJointStatesToRWSpeed
+from mbsim.fsw.lqr import AttitudeLqr
+from mbsim.model import Model
 from mbsim.orbits import OrbitalElements, elements_to_rv
 from mbsim.scenario import scenario_main
 
@@ -65,7 +67,8 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
           omega_BN_B: ArrayLike = (0.001, -0.01, 0.03), Omega: ArrayLike = WHEEL_SPEEDS,
           I_sc_B: ArrayLike = BUS_INERTIA, K: float = 3.5, P: float = 30.0, Ki: float = -1.0,
           Js: float = WHEEL_JS, u_max: float = WHEEL_U_MAX,
-          sigma_RN: ArrayLike = (0.0, 0.0, 0.0), fsw_period: float = 0.1) -> dict:
+          sigma_RN: ArrayLike = (0.0, 0.0, 0.0), fsw_period: float = 0.1,
+          K_lqr: ArrayLike | None = None) -> dict:
     """The scenario's simulation and the recorders the figures and metrics use.
 
     Every keyword defaults to the paper's value.
@@ -87,6 +90,9 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
         u_max: Wheel motor torque limit (N m), each wheel.
         sigma_RN: Reference attitude, R relative to N (-), held fixed (inertial pointing).
         fsw_period: Flight-software period and RK4 step (s).
+        K_lqr: (3, 6) state-feedback gain on [theta_BR (rad), omega_BR_B (rad/s)] to
+            the wheel motor torques (N m), :class:`mbsim.fsw.lqr.AttitudeLqr`, in
+            place of the MRP feedback and torque mapping; None: the paper's loop.
     """
     sim = Simulation()
     sim.add_task("fsw", fsw_period)
@@ -121,17 +127,23 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
     wheel_speeds = ScalarJointStatesToRWSpeed(3, name="wheel_speeds")
     for inp, joint in zip(wheel_speeds.joint_state_in_msgs, wheel_joints):
         inp.subscribe_to(joint.state_dot_out_msg)
-    control = MrpFeedback(K=K, P=P, Ki=Ki, name="mrp_feedback")
-    control.guid_in_msg.subscribe_to(error.att_guid_out_msg)
-    control.veh_config_in_msg.subscribe_to(veh_config)
-    control.rw_params_in_msg.subscribe_to(rw_config)
-    control.rw_speeds_in_msg.subscribe_to(wheel_speeds.rw_speed_out_msg)
-    torque_map = RwMotorTorque(Gs_B, u_max=u_max, name="rw_motor_torque")
-    torque_map.veh_control_in_msg.subscribe_to(control.cmd_torque_out_msg)
-    for act, msg in zip(wheel_acts, torque_map.actuator_out_msgs):  # Listing 7
+    control: tuple[Model, ...]
+    if K_lqr is None:
+        mrp = MrpFeedback(K=K, P=P, Ki=Ki, name="mrp_feedback")
+        mrp.guid_in_msg.subscribe_to(error.att_guid_out_msg)
+        mrp.veh_config_in_msg.subscribe_to(veh_config)
+        mrp.rw_params_in_msg.subscribe_to(rw_config)
+        mrp.rw_speeds_in_msg.subscribe_to(wheel_speeds.rw_speed_out_msg)
+        torque_map = RwMotorTorque(Gs_B, u_max=u_max, name="rw_motor_torque")
+        torque_map.veh_control_in_msg.subscribe_to(mrp.cmd_torque_out_msg)
+        commands, control = torque_map.actuator_out_msgs, (mrp, torque_map)
+    else:  # the wheel torques straight from a state-feedback gain (rw_lqr_attitude)
+        lqr = AttitudeLqr(K_lqr, u_max=u_max, name="attitude_lqr")
+        lqr.guid_in_msg.subscribe_to(error.att_guid_out_msg)
+        commands, control = lqr.actuator_out_msgs, (lqr,)
+    for act, msg in zip(wheel_acts, commands):  # Listing 7
         act.actuator_in_msg.subscribe_to(msg)
-    for priority, model in enumerate(reversed((nav, guidance, error, wheel_speeds, control,
-                                               torque_map))):
+    for priority, model in enumerate(reversed((nav, guidance, error, wheel_speeds, *control))):
         sim.add_model_to_task("fsw", model, priority=priority)
 
     r_N, v_N = elements_to_rv(MU_EARTH, orbit)
@@ -148,7 +160,7 @@ def build(backend: str = "mujoco", *, vehicle: str | Path = MODEL,
 
     recorders: dict[str, Any] = {  # a recorder, or a list of them, per quantity
         "guidance": error.att_guid_out_msg.recorder(),
-        "torques": [m.recorder() for m in torque_map.actuator_out_msgs],
+        "torques": [m.recorder() for m in commands],
         "speeds": [j.state_dot_out_msg.recorder() for j in wheel_joints],
     }
     for rec in [recorders["guidance"], *recorders["torques"], *recorders["speeds"]]:
