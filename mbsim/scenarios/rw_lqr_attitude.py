@@ -19,6 +19,10 @@ Writes DIR/rw_lqr_attitude.parquet (t, sigma_BR_lqr_1..3, sigma_BR_mrp_1..3,
 omega_BR_B_lqr_1..3, omega_BR_B_mrp_1..3, u_s_lqr_1..3, u_s_mrp_1..3),
 DIR/rw_lqr_attitude.png (the comparison) and DIR/rw_lqr_attitude.json (settling
 times, peak wheel torques, the gain and its difference between backends).
+
+Dispersions, from Python: design(backend, **parameters) and run(backend, duration,
+**parameters) take rw_attitude_control.build's keyword arguments (initial state,
+inertia, wheel parameters; SI units in its docstring), the same for both loops.
 """
 
 from __future__ import annotations
