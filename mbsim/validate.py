@@ -330,7 +330,7 @@ def validate_linearization(source: str | os.PathLike, *, samples: int = 20,
 def format_linearization_report(result: dict[str, Any]) -> str:
     """A table of :func:`validate_linearization`'s result."""
     lines = [f"model    {result['model']}",
-             f"linearize: analytic vs fd, and fd mujoco vs pinocchio: {result["samples"]} random "
+             f"linearize: analytic vs fd, and fd mujoco vs pinocchio: {result['samples']} random "
              f"states, inputs zero (seed {result['seed']}), nv={result['nv']} "
              f"inputs={result['n_inputs']}", "",
              f"{'quantity':<32}{'worst error':>13}{'tolerance':>12}  ok"]
