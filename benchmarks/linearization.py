@@ -6,7 +6,8 @@ backends) beside the bare library calls, in one run.
 Per paper vehicle: a scene of the file with a motor on every hinge (the file's
 own motors as well), no dynamics task, at a random state (seeded), inputs
 zero; and the reaction-wheel scenario's scene (gravity on four bodies in the
-dynamics task, the three wheel motors). Columns: microseconds per call (median
+dynamics task, the three wheel motors). Each method runs as a prepared
+:class:`mbsim.linearization.Linearizer` (inputs resolved once). Columns: microseconds per call (median
 of ``repeats`` batches of ``calls``), scene evaluations per fd call, and the
 ratios to the bare calls: ``pinocchio.computeABADerivatives`` on mbsim's
 Pinocchio model of the same vehicle at the same state, and
@@ -115,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--calls", type=int, default=50)
     args = parser.parse_args(argv)
+    from mbsim.linearization import Linearizer
+
     cases = [(name, lambda be, n=name: vehicle_scene(REPO / "mbsim" / "vehicles" / f"{n}.xml",
                                                       be, seed=1)) for name in MODELS]
     cases.append(("reaction_wheels + gravity (rw scenario)", rw_scenario_scene))
@@ -127,8 +130,9 @@ def main(argv: list[str] | None = None) -> int:
             scene, acts = make(backend)
             n_eval = 2 * (scene.n_t + sum(
                 inp.source.buffer.size - 1 for a in acts for inp in a.input_messages())) + 2
-            fd = per_call_us(lambda: scene.linearize(acts, method="fd"), args.repeats, args.calls)
-            an = per_call_us(lambda: scene.linearize(acts, method="analytic"), args.repeats,
+            fd = per_call_us(Linearizer(scene, acts, method="fd").linearize, args.repeats,
+                             args.calls)
+            an = per_call_us(Linearizer(scene, acts, method="analytic").linearize, args.repeats,
                              args.calls)
             aba = per_call_us(bare_aba_derivatives(scene), args.repeats, args.calls)
             mjd_call, nu = bare_transition_fd(scene)

@@ -20,6 +20,10 @@ free joint, the blocks added below (``[a x]`` the cross-product matrix)::
     d a_N / d theta = R (d a_B / d theta + [omega x][v_B x] - [(a_B + omega x v_B) x])
     d a_N / d v_N = R (d a_B / d v_B R^T + [omega x] R^T),   d a_N / d omega += -R [v_B x]
 
+(The Galilean shift of the scene's backend, :meth:`mbsim.scene.Scene._set_backend_state`,
+leaves every acceleration and its derivatives unchanged: the model is evaluated
+at the shifted state, as the scene's backend is.)
+
 ``d tau / dx`` is exact (damping, springs) when the dynamics task is empty and
 no frame load acts at the operating point; otherwise it is the central
 difference of the assembled ``tau`` (no analytic form of an effect's load
@@ -35,9 +39,10 @@ import numpy as np
 import pinocchio as pin
 
 from mbsim.actuators import SingleActuator
-from mbsim.backends.base import quat_to_dcm
+from mbsim.backends._pinocchio_kernels import _rotate
 from mbsim.backends.pinocchio_backend import PinocchioBackend
 from mbsim.compiled import scene_kernels as _k
+from mbsim.compiled.jit import jit
 from mbsim.errors import UnsupportedFeatureError
 
 if TYPE_CHECKING:
@@ -46,8 +51,68 @@ if TYPE_CHECKING:
 __all__ = ["analytic_jacobians"]
 
 
-def _skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+@jit
+def _cross_matrix(a: np.ndarray, out: np.ndarray) -> None:
+    """out (3, 3) = [a x]."""
+    out[0, 0], out[0, 1], out[0, 2] = 0.0, -a[2], a[1]
+    out[1, 0], out[1, 1], out[1, 2] = a[2], 0.0, -a[0]
+    out[2, 0], out[2, 1], out[2, 2] = -a[1], a[0], 0.0
+
+
+@jit
+def forces_to_pin(tau: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
+                  free_lin: np.ndarray, tau_pin: np.ndarray) -> None:
+    """mbsim's generalized force (nv,) -> pin's: a free joint's force into body axes."""
+    tau_pin[:] = tau
+    for i in range(free_lin.size):
+        d = free_lin[i]
+        _rotate(quat[free_quat[i]], tau[d], tau[d + 1], tau[d + 2], -1.0, tau_pin[d : d + 3])
+
+
+@jit
+def to_mbsim(d_q: np.ndarray, d_v: np.ndarray, minv: np.ndarray, ddq: np.ndarray,
+             v_pin: np.ndarray, tau_pin: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
+             free_lin: np.ndarray, dq: np.ndarray, dv: np.ndarray, mi: np.ndarray,
+             qacc: np.ndarray) -> None:
+    """Pin's ``d_q, d_v, minv`` (nv, nv) and ``ddq`` (nv,) at ``v_pin`` under
+    pin's force ``tau_pin`` (nv,) -> mbsim's ``dq, dv, mi`` (d qacc / d
+    [x_q, v, tau]) and ``qacc``: the chain rule of the module docstring, per
+    free joint (quaternion ``quat[free_quat[i]]``, first dof ``free_lin[i]``)."""
+    dq[:, :] = d_q
+    dv[:, :] = d_v
+    mi[:, :] = minv
+    qacc[:] = ddq
+    R, X, Y, Z = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    t3 = np.empty(3)
+    for i in range(free_lin.size):
+        d = free_lin[i]
+        for k in range(3):
+            t3[:] = 0.0
+            t3[k] = 1.0
+            _rotate(quat[free_quat[i]], t3[0], t3[1], t3[2], 1.0, R[:, k])
+        lin, rot = slice(d, d + 3), slice(d + 3, d + 6)
+        v_B = np.ascontiguousarray(v_pin[lin])
+        f_B = np.ascontiguousarray(tau_pin[lin])
+        # Columns: x_q, v and tau of mbsim into pin's.
+        _cross_matrix(v_B, X)
+        _cross_matrix(f_B, Y)
+        dq[:, rot] += np.ascontiguousarray(d_v[:, lin]) @ X + np.ascontiguousarray(
+            minv[:, lin]) @ Y
+        dq[:, lin] = np.ascontiguousarray(d_q[:, lin]) @ R.T
+        dv[:, lin] = np.ascontiguousarray(d_v[:, lin]) @ R.T
+        mi[:, lin] = np.ascontiguousarray(minv[:, lin]) @ R.T
+        # Rows: a_N = R (a_B + omega x v_B).
+        omega = np.ascontiguousarray(v_pin[rot])
+        _cross_matrix(omega, Y)
+        w = ddq[lin] + Y @ v_B
+        qacc[lin] = R @ w
+        dq[lin, :] = R @ np.ascontiguousarray(dq[lin, :])
+        dv[lin, :] = R @ np.ascontiguousarray(dv[lin, :])
+        mi[lin, :] = R @ np.ascontiguousarray(mi[lin, :])
+        _cross_matrix(w, Z)
+        dq[lin, rot] += R @ (Y @ X - Z)
+        dv[lin, lin] += R @ Y @ R.T
+        dv[lin, rot] -= R @ X
 
 
 def _unsupported(scene: Scene) -> str:
@@ -98,17 +163,24 @@ class _PinState:
         self.be.set_state(q, v)
 
 
-def _applied_forces(scene: Scene, t: float, y: np.ndarray, out: np.ndarray,
-                    kinematics: bool = True) -> np.ndarray:
-    """``out`` (nv,) = tau + J^T w: every load the scene assembles at ``(t, y)``,
-    the dynamics task run first (with ``kinematics``; else at the state last set)."""
+def _loads(scene: Scene) -> Any:
+    return (scene._plan.args or scene._plan.kernel_args()).loads
+
+
+def _applied_forces(probe: Any, y: np.ndarray, out: np.ndarray, kinematics: bool = True
+                    ) -> np.ndarray:
+    """``out`` (nv,) = tau + J^T w: every load the scene assembles at state ``y``
+    and the probe's time, the dynamics task run first (with ``kinematics``;
+    else at the kinematics last computed)."""
+    scene = probe.scene
     if kinematics:
+        probe.touched = True
         scene.y[:] = y
-        scene._before_models(t)
-        scene._dynamics_sequence.run(t)
+        scene._before_models(probe.t)
+        scene._dynamics_sequence.run(probe.t)
     if scene._load_slots.needs_pull:
         scene._load_slots.pull()
-    loads = (scene._plan.args or scene._plan.kernel_args()).loads
+    loads = _loads(scene)
     _k.assemble_loads(*loads)
     scene.backend.frame_wrench_forces(loads.frame_wrench, out)
     out += loads.tau
@@ -117,23 +189,33 @@ def _applied_forces(scene: Scene, t: float, y: np.ndarray, out: np.ndarray,
 
 def _load_jacobians(scene: Scene, probe: Any, steps: np.ndarray, u_steps: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(tau0 (nv,), dtau/dx (nv, 2 nv), dtau/du (nv, m))`` at the operating point."""
-    nv, t, y0, u0 = scene.nv, probe.t, probe.y0, probe.u0
+    """``(tau0 (nv,), dtau/dx (nv, 2 nv), dtau/du (nv, m))`` at the operating point.
+
+    Without dynamics-task models and frame wrenches at the operating point (a
+    wrench is R f in world axes: zero exactly when its input f is, whatever
+    the frame's attitude) the loads are the joint actuators, damping and
+    springs: assembled at y0 alone, with no kinematics, and differentiated
+    exactly. Otherwise every load is differenced."""
+    nv, y0, u0 = scene.nv, probe.y0, probe.u0
     m = len(u0)
-    tau0 = _applied_forces(scene, t, y0, np.zeros(nv))
-    loads = (scene._plan.args or scene._plan.kernel_args()).loads
+    loads = _loads(scene)
+    scene.y[:] = y0  # assemble_loads reads q and v there (the caller restores it)
+    if scene._load_slots.needs_pull:
+        scene._load_slots.pull()
+    _k.assemble_loads(*loads)
+    exact = not scene.dynamics_models and not np.any(loads.frame_wrench)
     dtau_dx = np.zeros((nv, 2 * nv))
-    task = bool(scene.dynamics_models)
-    if task or np.any(loads.frame_wrench):
-        tp, tm = np.zeros(nv), np.zeros(nv)
-        for j in range(2 * nv):
-            _applied_forces(scene, t, probe.state(j, steps[j]), tp)
-            _applied_forces(scene, t, probe.state(j, -steps[j]), tm)
-            dtau_dx[:, j] = (tp - tm) / (2 * steps[j])
-        _applied_forces(scene, t, y0, np.zeros(nv))  # the kinematics of y0 again
-    else:  # joint damping and springs, exactly
+    if exact:
+        tau0 = loads.tau.copy()
         dtau_dx[:, nv:] = -np.diag(loads.damping)
         dtau_dx[loads.stiff_v, loads.stiff_v] -= loads.stiff_k
+    else:
+        tp, tm = np.zeros(nv), np.zeros(nv)
+        for j in range(2 * nv):
+            _applied_forces(probe, probe.state(j, steps[j]), tp)
+            _applied_forces(probe, probe.state(j, -steps[j]), tm)
+            dtau_dx[:, j] = (tp - tm) / (2 * steps[j])
+        tau0 = _applied_forces(probe, y0, np.zeros(nv))  # and the kinematics of y0 again
     dtau_du = np.zeros((nv, m))
     col = 0
     for act, size in probe.inputs.blocks:
@@ -143,25 +225,29 @@ def _load_jacobians(scene: Scene, probe: Any, steps: np.ndarray, u_steps: np.nda
                 dtau_du[act.dof, col] = float(act.gear)
             col += size
             continue
+        if not probe.touched:  # the frame's kinematics at y0, for its J^T
+            _applied_forces(probe, y0, np.zeros(nv))
         tp, tm = np.zeros(nv), np.zeros(nv)
+        du = np.zeros(m)
         for j in range(col, col + size):
-            du = np.zeros(m)
             du[j] = u_steps[j]
             for sign, out in ((1.0, tp), (-1.0, tm)):
                 probe.inputs.write(u0 + sign * du)
-                _applied_forces(scene, t, y0, out, kinematics=task)
-            probe.inputs.write(u0)
+                _applied_forces(probe, y0, out, kinematics=bool(scene.dynamics_models))
+            du[j] = 0.0
             dtau_du[:, j] = (tp - tm) / (2 * u_steps[j])
+        probe.inputs.write(u0)
         col += size
     return tau0, dtau_dx, dtau_du
 
 
 def analytic_jacobians(scene: Scene, probe: Any, steps: np.ndarray, u_steps: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray]:
-    """``(A (2 nv, 2 nv), B (2 nv, m))`` of ``scene`` at ``probe``'s operating
-    point (a :class:`mbsim.linearization._Probe`), without the chart's rotation
-    term (see the module docstring; ``steps`` and ``u_steps`` are the central
-    differences' for the loads)."""
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(A (2 nv, 2 nv), B (2 nv, m), f0 (2 nv,))`` of ``scene`` at ``probe``'s
+    operating point (a :class:`mbsim.linearization._Probe`), A without the
+    chart's rotation term (see the module docstring; ``steps`` and ``u_steps``
+    are the central differences' for the loads). ``f0 = [v, qacc]`` is the
+    forward dynamics under the operating point's loads, from the same ABA."""
     reason = _unsupported(scene)
     if reason:
         raise UnsupportedFeatureError(
@@ -173,36 +259,16 @@ def analytic_jacobians(scene: Scene, probe: Any, steps: np.ndarray, u_steps: np.
     pstate.set(probe.y0[:nq], probe.y0[nq : nq + nv])
     be = pstate.be
     q_pin, v_pin = be._q_pin, be._v_pin
-    free = [(int(d), quat_to_dcm(be._quat[int(i)])) for i, d in zip(be._free_quat, be._free_lin)]
-    tau_pin = tau0.copy()
-    for d, R in free:
-        tau_pin[d : d + 3] = R.T @ tau0[d : d + 3]
+    tau_pin = np.empty(nv)
+    forces_to_pin(tau0, be._quat, be._free_quat, be._free_lin, tau_pin)
     d_q, d_v, minv = pin.computeABADerivatives(be.model, be.data, q_pin, v_pin, tau_pin)
-    ddq = be.data.ddq
-    # Columns: mbsim's coordinates into pin's (the maps of the module docstring).
-    dq, dv, mi = d_q.copy(), d_v.copy(), minv.copy()
-    for d, R in free:
-        lin, rot = slice(d, d + 3), slice(d + 3, d + 6)
-        dq[:, lin] = d_q[:, lin] @ R.T
-        dq[:, rot] += d_v[:, lin] @ _skew(v_pin[lin]) + minv[:, lin] @ _skew(tau_pin[lin])
-        dv[:, lin] = d_v[:, lin] @ R.T
-        mi[:, lin] = minv[:, lin] @ R.T
-    # Rows: pin's accelerations into mbsim's a_N = R (a_B + omega x v_B).
-    for d, R in free:
-        lin, rot = slice(d, d + 3), slice(d + 3, d + 6)
-        v_B, omega = v_pin[lin], v_pin[rot]
-        w = ddq[lin] + np.cross(omega, v_B)
-        dq[lin] = R @ dq[lin]
-        dq[lin, rot] += R @ (_skew(omega) @ _skew(v_B) - _skew(w))
-        dv[lin] = R @ dv[lin]
-        dv[lin, lin] += R @ _skew(omega) @ R.T
-        dv[lin, rot] -= R @ _skew(v_B)
-        mi[lin] = R @ mi[lin]
     n = scene.n_t
-    A = np.zeros((n, n))
-    A[:nv, nv : 2 * nv] = np.eye(nv)
-    A[nv : 2 * nv, :nv] = dq + mi @ dtau_dx[:, :nv]
-    A[nv : 2 * nv, nv : 2 * nv] = dv + mi @ dtau_dx[:, nv:]
-    B = np.zeros((n, dtau_du.shape[1]))
-    B[nv : 2 * nv] = mi @ dtau_du
-    return A, B
+    A, B = np.zeros((n, n)), np.zeros((n, dtau_du.shape[1]))
+    mi, f0 = np.empty((nv, nv)), np.empty(n)
+    to_mbsim(d_q, d_v, minv, be.data.ddq, v_pin, tau_pin, be._quat, be._free_quat, be._free_lin,
+             A[nv:, :nv], A[nv:, nv:], mi, f0[nv:])
+    np.fill_diagonal(A[:nv, nv:], 1.0)
+    A[nv:] += mi @ dtau_dx
+    np.matmul(mi, dtau_du, out=B[nv:])
+    f0[:nv] = probe.y0[nq : nq + nv]
+    return A, B, f0

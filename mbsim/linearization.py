@@ -68,13 +68,13 @@ import scipy.linalg
 from mbsim.actuators import SingleActuator, _Actuator
 from mbsim.backends.base import quat_to_dcm
 from mbsim.errors import ConfigurationError, UnsupportedFeatureError
-from mbsim.messages import Message
+from mbsim.messages import Message, wiring_version
 from mbsim.recorder import in_trial_stage
 
 if TYPE_CHECKING:
     from mbsim.scene import Scene
 
-__all__ = ["LinearPlant", "DiscretePlant", "linearize", "fd_steps", "rotation_chart", "METHODS"]
+__all__ = ["LinearPlant", "DiscretePlant", "Linearizer", "linearize", "fd_steps", "rotation_chart", "METHODS"]
 
 METHODS = ("fd", "analytic")
 
@@ -196,10 +196,10 @@ def _dynamics_outputs(scene: Scene) -> dict[int, str]:
             for msg in model.output_messages()}
 
 
-def _inputs(scene: Scene, actuators: Sequence[_Actuator]) -> tuple[_Port, list[str]]:
-    """The input fields of ``actuators`` (the messages their inputs read) and notes."""
+def _inputs(scene: Scene, actuators: Sequence[_Actuator]) -> _Port:
+    """The input fields of ``actuators`` (the messages their inputs read)."""
     written_in_task = _dynamics_outputs(scene)
-    views, names, notes = [], [], []
+    views, names = [], []
     blocks: list[tuple[Any, int]] = []
     for act in actuators:
         if not isinstance(act, _Actuator) or act.scene is not scene:
@@ -228,14 +228,7 @@ def _inputs(scene: Scene, actuators: Sequence[_Actuator]) -> tuple[_Port, list[s
                 views.append(getattr(src.payload, f.name))
                 names += _field_names(act.name, f.name, f.size)
         blocks.append((act, sum(inp.msg_type._size - 1 for inp in inputs)))
-        if isinstance(act, SingleActuator) and act.ctrl_range is not None:
-            u = float(getattr(inputs[0].source.payload, "input"))
-            lo, hi = act.ctrl_range
-            if not lo < u < hi:
-                notes.append(f"{act.name}.input = {u:g} is saturated at its ctrl_range "
-                             f"[{lo:g}, {hi:g}]: its column of B and D is not the unsaturated "
-                             "actuator's")
-    return _Port(views, names, blocks), notes
+    return _Port(views, names, blocks)
 
 
 def _outputs(scene: Scene, outputs: Sequence[tuple[Message, str]]) -> _Port:
@@ -300,24 +293,27 @@ def _skew(w: np.ndarray) -> np.ndarray:
 
 
 class _Probe:
-    """Evaluations of a scene around an operating point, restored afterwards."""
+    """Evaluations of a scene around an operating point (:meth:`at`); ``touched``
+    once one changed the scene's messages (its caller then restores them)."""
 
-    def __init__(self, scene: Scene, y0: np.ndarray, t: float, inputs: _Port,
-                 outputs: _Port) -> None:
-        self.scene, self.y0, self.t = scene, y0, t
-        self.inputs, self.outputs = inputs, outputs
-        self.u0 = inputs.read()
-        self._y = np.empty_like(y0)
+    def __init__(self, scene: Scene, inputs: _Port, outputs: _Port) -> None:
+        self.scene, self.inputs, self.outputs = scene, inputs, outputs
+        self._unit = np.eye(scene.n_t)
+        self._y = np.empty(scene.n_y)
+        self.touched = False
+
+    def at(self, y0: np.ndarray, t: float) -> None:
+        self.y0, self.t, self.u0 = y0, t, self.inputs.read()
+        self.touched = False
 
     def state(self, j: int, h: float) -> np.ndarray:
-        """y0 ⊕ h e_j."""
-        dx = np.zeros(self.scene.n_t)
-        dx[j] = 1.0
-        self.scene.manifold.step(self.y0, dx, h, self._y)
+        """y0 ⊕ h e_j (a reused array)."""
+        self.scene.manifold.step(self.y0, self._unit[j], h, self._y)
         return self._y
 
     def evaluate(self, y: np.ndarray, u: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(dx/dt, outputs) at state ``y`` and inputs ``u`` (default u0), copies."""
+        self.touched = True
         if u is not None:
             self.inputs.write(u)
         f = self.scene.derivative(self.t, y).copy()
@@ -336,18 +332,95 @@ class _Probe:
         A, C = np.zeros((n, n)), np.zeros((p, n))
         B, D = np.zeros((n, m)), np.zeros((p, m))
         for j in range(n):
-            fp, op = self.evaluate(self.state(j, steps[j]).copy())
-            fm, om = self.evaluate(self.state(j, -steps[j]).copy())
+            fp, op = self.evaluate(self.state(j, steps[j]))
+            fm, om = self.evaluate(self.state(j, -steps[j]))
             A[:, j] = (fp - fm) / (2 * steps[j])
             C[:, j] = (op - om) / (2 * steps[j])
+        du = np.zeros(m)
         for j in range(m):
-            du = np.zeros(m)
             du[j] = u_steps[j]
             fp, op = self.evaluate(self.y0, self.u0 + du)
             fm, om = self.evaluate(self.y0, self.u0 - du)
+            du[j] = 0.0
             B[:, j] = (fp - fm) / (2 * u_steps[j])
             D[:, j] = (op - om) / (2 * u_steps[j])
         return A, B, C, D
+
+
+def _saturated(inputs: _Port, u0: np.ndarray) -> list[str]:
+    """A note for each single actuator whose operating input is at its ctrl_range."""
+    notes, col = [], 0
+    for act, size in inputs.blocks:
+        if isinstance(act, SingleActuator) and act.ctrl_range is not None:
+            lo, hi = act.ctrl_range
+            if not lo < u0[col] < hi:
+                notes.append(f"{act.name}.input = {u0[col]:g} is saturated at its ctrl_range "
+                             f"[{lo:g}, {hi:g}]: its column of B and D is not the unsaturated "
+                             "actuator's")
+        col += size
+    return notes
+
+
+class Linearizer:
+    """A scene's linearization with its inputs and outputs resolved once, for
+    repeated calls (:meth:`linearize`); arguments as :func:`linearize`'s. The
+    inputs and outputs are resolved again when the scene's wiring changed."""
+
+    def __init__(self, scene: Scene, inputs: Sequence[_Actuator] = (),
+                 outputs: Sequence[tuple[Message, str]] = (), *, method: str = "fd",
+                 step: float = STEP) -> None:
+        if method not in METHODS:
+            raise ConfigurationError(
+                f"linearize: method {method!r} unknown; give one of {METHODS}")
+        if not 0 < step < 1:
+            raise ConfigurationError(f"linearize: step {step!r} must be in (0, 1) (default "
+                                     f"{STEP:.3g}, eps^(1/3))")
+        self.scene, self.method, self.step = scene, method, float(step)
+        self._actuators, self._outputs = list(inputs), list(outputs)
+        self._version = -1
+
+    def _probe(self) -> _Probe:
+        if self._version != wiring_version():
+            inputs = _inputs(self.scene, self._actuators)
+            self._probe_ = _Probe(self.scene, inputs, _outputs(self.scene, self._outputs))
+            self._version = wiring_version()
+        return self._probe_
+
+    def linearize(self, y: Any = None, t: float | None = None) -> LinearPlant:
+        """The plant about ``y`` (n_y,) at ``t`` (s), defaults the scene's state and time."""
+        scene = self.scene
+        y0, t0 = _check_operating_point(scene, y, t)
+        probe = self._probe()
+        probe.at(y0, t0)
+        saved_y, saved_ydot = scene.y.copy(), scene.ydot.copy()
+        steps = fd_steps(scene, y0, self.step)
+        u_steps = self.step * np.maximum(1.0, np.abs(probe.u0))
+        with in_trial_stage():
+            try:
+                if self.method == "analytic":
+                    # Imported here: pinocchio loads only when it is asked for.
+                    from mbsim.aba_linearization import analytic_jacobians
+
+                    A, B, f0 = analytic_jacobians(scene, probe, steps, u_steps)
+                    out0 = probe.outputs.read()
+                    if out0.size:
+                        _, out0 = probe.evaluate(y0)
+                        _, _, C, D = probe.jacobians(steps, u_steps)
+                    else:
+                        C, D = np.zeros((0, scene.n_t)), np.zeros((0, len(probe.u0)))
+                else:
+                    f0, out0 = probe.evaluate(y0)
+                    A, B, C, D = probe.jacobians(steps, u_steps)
+                rotation_chart(A, f0, scene.manifold.rot_v)
+            finally:
+                if probe.touched:
+                    probe.inputs.write(probe.u0)
+                    scene.derivative(scene.time, saved_y)
+                scene.y[:], scene.ydot[:] = saved_y, saved_ydot
+        return LinearPlant(A, B, C, D, tuple(scene.tangent_names()), tuple(probe.inputs.names),
+                           tuple(probe.outputs.names), t0, y0, probe.u0, f0, out0,
+                           self.method, scene.backend_name,
+                           tuple(_saturated(probe.inputs, probe.u0)))
 
 
 def linearize(scene: Scene, inputs: Sequence[_Actuator] = (),
@@ -367,37 +440,8 @@ def linearize(scene: Scene, inputs: Sequence[_Actuator] = (),
         step: Central-difference step per unit of scale (see the module docstring).
 
     The scene's state and its messages are those of its current state again
-    on return; the evaluations are trial stages for the recorders.
+    on return; the evaluations are trial stages for the recorders. Repeated
+    linearizations of one scene: :class:`Linearizer` resolves the inputs and
+    outputs once.
     """
-    if method not in METHODS:
-        raise ConfigurationError(f"linearize: method {method!r} unknown; give one of {METHODS}")
-    if not 0 < step < 1:
-        raise ConfigurationError(f"linearize: step {step!r} must be in (0, 1) (default "
-                                 f"{STEP:.3g}, eps^(1/3))")
-    y0, t0 = _check_operating_point(scene, y, t)
-    in_port, notes = _inputs(scene, inputs)
-    out_port = _outputs(scene, outputs)
-    saved_y, saved_ydot = scene.y.copy(), scene.ydot.copy()
-    probe = _Probe(scene, y0, t0, in_port, out_port)
-    with in_trial_stage():
-        try:
-            steps = fd_steps(scene, y0, step)
-            u_steps = step * np.maximum(1.0, np.abs(probe.u0))
-            f0, out0 = probe.evaluate(y0)
-            if method == "fd" or out0.size:
-                A, B, C, D = probe.jacobians(steps, u_steps)
-            else:
-                C, D = np.zeros((0, scene.n_t)), np.zeros((0, len(probe.u0)))
-            if method == "analytic":
-                # Imported here: pinocchio loads only when it is asked for.
-                from mbsim.aba_linearization import analytic_jacobians
-
-                A, B = analytic_jacobians(scene, probe, steps, u_steps)
-            rotation_chart(A, f0, scene.manifold.rot_v)
-        finally:
-            in_port.write(probe.u0)
-            scene.derivative(scene.time, saved_y)
-            scene.y[:], scene.ydot[:] = saved_y, saved_ydot
-    return LinearPlant(A, B, C, D, tuple(scene.tangent_names()), tuple(in_port.names),
-                       tuple(out_port.names), t0, y0, probe.u0, f0, out0, method,
-                       scene.backend_name, tuple(notes))
+    return Linearizer(scene, inputs, outputs, method=method, step=step).linearize(y, t)

@@ -324,6 +324,8 @@ def test_analytic_matches_finite_differences_per_joint_type(jtype, loaded):
             assert rel(an.A, fd.A) < 1e-7, (be, rel(an.A, fd.A))
             assert rel(an.B, fd.B) < 1e-7, (be, rel(an.B, fd.B))
             np.testing.assert_array_equal(an.C, fd.C)  # the same differences
+            # the analytic f0 is the ABA's qacc, the fd one the scene's evaluation
+            assert rel(an.f0, fd.f0) < 1e-12, (be, rel(an.f0, fd.f0))
         a, b = plants["pinocchio"]["fd"], plants["mujoco"]["fd"]
         assert rel(a.A, b.A) < 1e-7 and rel(a.B, b.B) < 1e-7 and rel(a.C, b.C) < 1e-7
         # The analytic multibody part is one Pinocchio model, whichever backend:
