@@ -126,9 +126,11 @@ def _unsupported(scene: Scene) -> str:
     if scene._mass_inputs.active:
         return "time-varying mass properties"
     jt = scene.vehicle.joints
-    armed = [jt.names[k] for k, kind in enumerate(jt.type) if kind == "free" and jt.armature[k]]
-    if armed:
-        return f"armature on the free joint {armed[0]!r}"
+    if np.any(jt.armature):
+        armed = [jt.names[k] for k, kind in enumerate(jt.type)
+                 if kind == "free" and jt.armature[k]]
+        if armed:
+            return f"armature on the free joint {armed[0]!r}"
     return ""
 
 
@@ -187,8 +189,7 @@ def _applied_forces(probe: Any, y: np.ndarray, out: np.ndarray, kinematics: bool
     return out
 
 
-def _load_jacobians(scene: Scene, probe: Any, steps: np.ndarray, u_steps: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _load_jacobians(scene: Scene, probe: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(tau0 (nv,), dtau/dx (nv, 2 nv), dtau/du (nv, m))`` at the operating point.
 
     Without dynamics-task models and frame wrenches at the operating point (a
@@ -210,7 +211,7 @@ def _load_jacobians(scene: Scene, probe: Any, steps: np.ndarray, u_steps: np.nda
         dtau_dx[:, nv:] = -np.diag(loads.damping)
         dtau_dx[loads.stiff_v, loads.stiff_v] -= loads.stiff_k
     else:
-        tp, tm = np.zeros(nv), np.zeros(nv)
+        tp, tm, steps = np.zeros(nv), np.zeros(nv), probe.steps
         for j in range(2 * nv):
             _applied_forces(probe, probe.state(j, steps[j]), tp)
             _applied_forces(probe, probe.state(j, -steps[j]), tm)
@@ -227,7 +228,7 @@ def _load_jacobians(scene: Scene, probe: Any, steps: np.ndarray, u_steps: np.nda
             continue
         if not probe.touched:  # the frame's kinematics at y0, for its J^T
             _applied_forces(probe, y0, np.zeros(nv))
-        tp, tm = np.zeros(nv), np.zeros(nv)
+        tp, tm, u_steps = np.zeros(nv), np.zeros(nv), probe.u_steps
         du = np.zeros(m)
         for j in range(col, col + size):
             du[j] = u_steps[j]
@@ -241,12 +242,11 @@ def _load_jacobians(scene: Scene, probe: Any, steps: np.ndarray, u_steps: np.nda
     return tau0, dtau_dx, dtau_du
 
 
-def analytic_jacobians(scene: Scene, probe: Any, steps: np.ndarray, u_steps: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def analytic_jacobians(scene: Scene, probe: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(A (2 nv, 2 nv), B (2 nv, m), f0 (2 nv,))`` of ``scene`` at ``probe``'s
     operating point (a :class:`mbsim.linearization._Probe`), A without the
-    chart's rotation term (see the module docstring; ``steps`` and ``u_steps``
-    are the central differences' for the loads). ``f0 = [v, qacc]`` is the
+    chart's rotation term (see the module docstring; the loads' central
+    differences take the probe's steps). ``f0 = [v, qacc]`` is the
     forward dynamics under the operating point's loads, from the same ABA."""
     reason = _unsupported(scene)
     if reason:
@@ -254,7 +254,7 @@ def analytic_jacobians(scene: Scene, probe: Any, steps: np.ndarray, u_steps: np.
             f"{scene.name}.linearize(method='analytic') does not cover {reason}; use "
             "method='fd', which differentiates the whole evaluation")
     nq, nv = scene.nq, scene.nv
-    tau0, dtau_dx, dtau_du = _load_jacobians(scene, probe, steps, u_steps)
+    tau0, dtau_dx, dtau_du = _load_jacobians(scene, probe)
     pstate = _PinState(scene)
     pstate.set(probe.y0[:nq], probe.y0[nq : nq + nv])
     be = pstate.be

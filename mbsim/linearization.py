@@ -269,12 +269,14 @@ def _check_operating_point(scene: Scene, y: np.ndarray | None, t: float | None
         raise ConfigurationError(
             f"{scene.name}.linearize: y must be {scene.n_y} finite numbers in the layout of "
             f"scene.state_names(), got shape {np.shape(y)}")
-    for i in scene.manifold.rot_q:
-        norm = float(np.linalg.norm(y0[i : i + 4]))
-        if abs(norm - 1.0) > 1e-9:
-            raise ConfigurationError(
-                f"{scene.name}.linearize: quaternion {scene.state_names()[i]}.. has norm "
-                f"{norm:.12g}; give a unit quaternion")
+    rot_q = scene.manifold.rot_q
+    if y is not None and len(rot_q):  # (the scene's own are unit: the integrator keeps them)
+        norms = np.sqrt(np.square(y0[rot_q[:, None] + np.arange(4)]).sum(axis=1))
+        for i, norm in zip(rot_q, norms):
+            if abs(norm - 1.0) > 1e-9:
+                raise ConfigurationError(
+                    f"{scene.name}.linearize: quaternion {scene.state_names()[i]}.. has norm "
+                    f"{norm:.12g}; give a unit quaternion")
     t0 = scene.time if t is None else float(t)
     if not np.isfinite(t0):
         raise ConfigurationError(f"{scene.name}.linearize: t must be finite seconds, got {t!r}")
@@ -283,13 +285,14 @@ def _check_operating_point(scene: Scene, y: np.ndarray | None, t: float | None
 
 def rotation_chart(A: np.ndarray, f0: np.ndarray, rot_v: np.ndarray) -> None:
     """Add the chart's ``-[omega0 x] / 2`` to each rotation's block of A, in place."""
-    for j in rot_v:
-        w = f0[j : j + 3]
-        A[j : j + 3, j : j + 3] -= 0.5 * _skew(w)
-
-
-def _skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    for j in rot_v.tolist():
+        x, y, z = 0.5 * f0[j], 0.5 * f0[j + 1], 0.5 * f0[j + 2]
+        A[j, j + 1] += z
+        A[j, j + 2] -= y
+        A[j + 1, j] -= z
+        A[j + 1, j + 2] += x
+        A[j + 2, j] += y
+        A[j + 2, j + 1] -= x
 
 
 class _Probe:
@@ -302,9 +305,22 @@ class _Probe:
         self._y = np.empty(scene.n_y)
         self.touched = False
 
-    def at(self, y0: np.ndarray, t: float) -> None:
+    def at(self, y0: np.ndarray, t: float, step: float) -> None:
         self.y0, self.t, self.u0 = y0, t, self.inputs.read()
         self.touched = False
+        self._step, self._steps = step, None
+
+    @property
+    def steps(self) -> np.ndarray:
+        """The central differences' steps of the state (:func:`fd_steps`), on first use."""
+        if self._steps is None:
+            self._steps = fd_steps(self.scene, self.y0, self._step)
+        return self._steps
+
+    @property
+    def u_steps(self) -> np.ndarray:
+        """The inputs' steps, ``step * max(1, |u0|)``."""
+        return self._step * np.maximum(1.0, np.abs(self.u0))
 
     def state(self, j: int, h: float) -> np.ndarray:
         """y0 ⊕ h e_j (a reused array)."""
@@ -322,12 +338,12 @@ class _Probe:
             self.inputs.write(self.u0)
         return f, out
 
-    def jacobians(self, steps: np.ndarray, u_steps: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def jacobians(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(A, B, C, D)`` by central differences, each column j
-        ``(g(+h_j) - g(-h_j)) / 2 h_j``, steps ``steps`` (n_t,) and ``u_steps`` (m,);
-        A without the chart's rotation term (:func:`rotation_chart`)."""
+        ``(g(+h_j) - g(-h_j)) / 2 h_j`` (:attr:`steps`, :attr:`u_steps`); A without
+        the chart's rotation term (:func:`rotation_chart`)."""
         n, m = self.scene.n_t, len(self.u0)
+        steps, u_steps = self.steps, self.u_steps
         p = self.outputs.read().size
         A, C = np.zeros((n, n)), np.zeros((p, n))
         B, D = np.zeros((n, m)), np.zeros((p, m))
@@ -391,26 +407,24 @@ class Linearizer:
         scene = self.scene
         y0, t0 = _check_operating_point(scene, y, t)
         probe = self._probe()
-        probe.at(y0, t0)
+        probe.at(y0, t0, self.step)
         saved_y, saved_ydot = scene.y.copy(), scene.ydot.copy()
-        steps = fd_steps(scene, y0, self.step)
-        u_steps = self.step * np.maximum(1.0, np.abs(probe.u0))
         with in_trial_stage():
             try:
                 if self.method == "analytic":
                     # Imported here: pinocchio loads only when it is asked for.
                     from mbsim.aba_linearization import analytic_jacobians
 
-                    A, B, f0 = analytic_jacobians(scene, probe, steps, u_steps)
+                    A, B, f0 = analytic_jacobians(scene, probe)
                     out0 = probe.outputs.read()
                     if out0.size:
                         _, out0 = probe.evaluate(y0)
-                        _, _, C, D = probe.jacobians(steps, u_steps)
+                        _, _, C, D = probe.jacobians()
                     else:
                         C, D = np.zeros((0, scene.n_t)), np.zeros((0, len(probe.u0)))
                 else:
                     f0, out0 = probe.evaluate(y0)
-                    A, B, C, D = probe.jacobians(steps, u_steps)
+                    A, B, C, D = probe.jacobians()
                 rotation_chart(A, f0, scene.manifold.rot_v)
             finally:
                 if probe.touched:
