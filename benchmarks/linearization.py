@@ -7,9 +7,10 @@ Per paper vehicle: a scene of the file with a motor on every hinge (the file's
 own motors as well), no dynamics task, at a random state (seeded), inputs
 zero; and the reaction-wheel scenario's scene (gravity on four bodies in the
 dynamics task, the three wheel motors). Each method runs as a prepared
-:class:`mbsim.linearization.Linearizer` (inputs resolved once). Columns: microseconds per call (median
-of ``repeats`` batches of ``calls``), scene evaluations per fd call, and the
-ratios to the bare calls: ``pinocchio.computeABADerivatives`` on mbsim's
+:class:`mbsim.linearization.Linearizer` (inputs resolved once). Columns:
+microseconds per call (median of ``repeats`` batches of ``calls``), scene
+evaluations per fd call, and the ratios to the bare calls:
+``pinocchio.computeABADerivatives`` on mbsim's
 Pinocchio model of the same vehicle at the same state, and
 ``mujoco.mjd_transitionFD`` (centred, eps 1e-6) on the MuJoCo backend's model,
 which differentiates MuJoCo's own discrete step (its timestep and integrator,
@@ -22,8 +23,9 @@ import argparse
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

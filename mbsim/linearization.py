@@ -66,15 +66,15 @@ import numpy as np
 import scipy.linalg
 
 from mbsim.actuators import SingleActuator, _Actuator
-from mbsim.backends.base import quat_to_dcm
-from mbsim.errors import ConfigurationError, UnsupportedFeatureError
+from mbsim.errors import ConfigurationError
 from mbsim.messages import Message, wiring_version
 from mbsim.recorder import in_trial_stage
 
 if TYPE_CHECKING:
     from mbsim.scene import Scene
 
-__all__ = ["LinearPlant", "DiscretePlant", "Linearizer", "linearize", "fd_steps", "rotation_chart", "METHODS"]
+__all__ = ["LinearPlant", "DiscretePlant", "Linearizer", "linearize", "fd_steps",
+           "rotation_chart", "METHODS"]
 
 METHODS = ("fd", "analytic")
 
@@ -258,7 +258,7 @@ def _outputs(scene: Scene, outputs: Sequence[tuple[Message, str]]) -> _Port:
 
 # -- the linearization ----------------------------------------------------------------
 
-def _check_operating_point(scene: Scene, y: np.ndarray | None, t: float | None
+def _check_operating_point(scene: Scene, y: Any, t: float | None
                            ) -> tuple[np.ndarray, float]:
     if not scene._initialized:
         raise ConfigurationError(
@@ -308,14 +308,16 @@ class _Probe:
     def at(self, y0: np.ndarray, t: float, step: float) -> None:
         self.y0, self.t, self.u0 = y0, t, self.inputs.read()
         self.touched = False
-        self._step, self._steps = step, None
+        self._step = step
+        self._steps: np.ndarray | None = None
 
     @property
     def steps(self) -> np.ndarray:
         """The central differences' steps of the state (:func:`fd_steps`), on first use."""
-        if self._steps is None:
-            self._steps = fd_steps(self.scene, self.y0, self._step)
-        return self._steps
+        steps = self._steps
+        if steps is None:
+            steps = self._steps = fd_steps(self.scene, self.y0, self._step)
+        return steps
 
     @property
     def u_steps(self) -> np.ndarray:

@@ -10,7 +10,6 @@ of their own scale unless said otherwise.
 
 import numpy as np
 import pytest
-import scipy.linalg
 
 from mbsim import ConfigurationError, Scene, Simulation
 from mbsim.attitude import mrp_to_dcm
