@@ -229,15 +229,13 @@ def _load_jacobians(scene: Scene, probe: Any) -> tuple[np.ndarray, np.ndarray, n
         if not probe.touched:  # the frame's kinematics at y0, for its J^T
             _applied_forces(probe, y0, np.zeros(nv))
         tp, tm, u_steps = np.zeros(nv), np.zeros(nv), probe.u_steps
-        du = np.zeros(m)
+        task = bool(scene.dynamics_models)
         for j in range(col, col + size):
-            du[j] = u_steps[j]
             for sign, out in ((1.0, tp), (-1.0, tm)):
-                probe.inputs.write(u0 + sign * du)
-                _applied_forces(probe, y0, out, kinematics=bool(scene.dynamics_models))
-            du[j] = 0.0
+                probe.inputs.set(j, u0[j] + sign * u_steps[j])
+                _applied_forces(probe, y0, out, kinematics=task)
+            probe.inputs.set(j, u0[j])
             dtau_du[:, j] = (tp - tm) / (2 * u_steps[j])
-        probe.inputs.write(u0)
         col += size
     return tau0, dtau_dx, dtau_du
 

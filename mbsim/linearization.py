@@ -180,11 +180,18 @@ class _Port:
     def read(self) -> np.ndarray:
         return np.concatenate([v.reshape(-1) for v in self.views]) if self.views else np.zeros(0)
 
+    def __post_init__(self) -> None:
+        # Component j of the port is element k of the flat view: set one in O(1).
+        self._slots = [(v.reshape(-1), k) for v in self.views for k in range(v.size)]
+
     def write(self, values: np.ndarray) -> None:
-        i = 0
-        for v in self.views:
-            v.reshape(-1)[:] = values[i : i + v.size]
-            i += v.size
+        for (flat, k), value in zip(self._slots, values.tolist()):
+            flat[k] = value
+
+    def set(self, j: int, value: float) -> None:
+        """Component ``j`` to ``value``."""
+        flat, k = self._slots[j]
+        flat[k] = value
 
 
 def _field_names(label: str, name: str, size: int) -> list[str]:
@@ -329,15 +336,17 @@ class _Probe:
         self.scene.manifold.step(self.y0, self._unit[j], h, self._y)
         return self._y
 
-    def evaluate(self, y: np.ndarray, u: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(dx/dt, outputs) at state ``y`` and inputs ``u`` (default u0), copies."""
+    def evaluate(self, y: np.ndarray, j: int = -1, du: float = 0.0
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """(dx/dt, outputs) at state ``y``, the inputs at u0 but input ``j``
+        (if >= 0) at ``u0[j] + du``; copies."""
         self.touched = True
-        if u is not None:
-            self.inputs.write(u)
+        if j >= 0:
+            self.inputs.set(j, self.u0[j] + du)
         f = self.scene.derivative(self.t, y).copy()
         out = self.outputs.read()
-        if u is not None:
-            self.inputs.write(self.u0)
+        if j >= 0:
+            self.inputs.set(j, self.u0[j])
         return f, out
 
     def jacobians(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -354,12 +363,9 @@ class _Probe:
             fm, om = self.evaluate(self.state(j, -steps[j]))
             A[:, j] = (fp - fm) / (2 * steps[j])
             C[:, j] = (op - om) / (2 * steps[j])
-        du = np.zeros(m)
         for j in range(m):
-            du[j] = u_steps[j]
-            fp, op = self.evaluate(self.y0, self.u0 + du)
-            fm, om = self.evaluate(self.y0, self.u0 - du)
-            du[j] = 0.0
+            fp, op = self.evaluate(self.y0, j, u_steps[j])
+            fm, om = self.evaluate(self.y0, j, -u_steps[j])
             B[:, j] = (fp - fm) / (2 * u_steps[j])
             D[:, j] = (op - om) / (2 * u_steps[j])
         return A, B, C, D
