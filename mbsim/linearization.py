@@ -336,39 +336,40 @@ class _Probe:
         self.scene.manifold.step(self.y0, self._unit[j], h, self._y)
         return self._y
 
-    def evaluate(self, y: np.ndarray, j: int = -1, du: float = 0.0
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """(dx/dt, outputs) at state ``y``, the inputs at u0 but input ``j``
-        (if >= 0) at ``u0[j] + du``; copies."""
+    def evaluate(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(dx/dt, outputs) at state ``y`` and the inputs u0; copies."""
         self.touched = True
-        if j >= 0:
-            self.inputs.set(j, self.u0[j] + du)
-        f = self.scene.derivative(self.t, y).copy()
-        out = self.outputs.read()
-        if j >= 0:
-            self.inputs.set(j, self.u0[j])
-        return f, out
+        return self.scene.derivative(self.t, y).copy(), self.outputs.read()
 
     def jacobians(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(A, B, C, D)`` by central differences, each column j
         ``(g(+h_j) - g(-h_j)) / 2 h_j`` (:attr:`steps`, :attr:`u_steps`); A without
         the chart's rotation term (:func:`rotation_chart`)."""
-        n, m = self.scene.n_t, len(self.u0)
+        scene, n, m = self.scene, self.scene.n_t, len(self.u0)
         steps, u_steps = self.steps, self.u_steps
         p = self.outputs.read().size
-        A, C = np.zeros((n, n)), np.zeros((p, n))
-        B, D = np.zeros((n, m)), np.zeros((p, m))
+        # Row k of plus/minus: the evaluation at +/- the k-th step (states, then inputs).
+        plus, minus = np.empty((n + m, n)), np.empty((n + m, n))
+        out_plus, out_minus = np.empty((n + m, p)), np.empty((n + m, p))
+        self.touched = True
+        derivative, t, outputs = scene.derivative, self.t, self.outputs
         for j in range(n):
-            fp, op = self.evaluate(self.state(j, steps[j]))
-            fm, om = self.evaluate(self.state(j, -steps[j]))
-            A[:, j] = (fp - fm) / (2 * steps[j])
-            C[:, j] = (op - om) / (2 * steps[j])
+            for h, rows, out_rows in ((steps[j], plus, out_plus), (-steps[j], minus, out_minus)):
+                rows[j] = derivative(t, self.state(j, h))
+                if p:
+                    out_rows[j] = outputs.read()
         for j in range(m):
-            fp, op = self.evaluate(self.y0, j, u_steps[j])
-            fm, om = self.evaluate(self.y0, j, -u_steps[j])
-            B[:, j] = (fp - fm) / (2 * u_steps[j])
-            D[:, j] = (op - om) / (2 * u_steps[j])
-        return A, B, C, D
+            for h, rows, out_rows in ((u_steps[j], plus, out_plus),
+                                      (-u_steps[j], minus, out_minus)):
+                self.inputs.set(j, self.u0[j] + h)
+                rows[n + j] = derivative(t, self.y0)
+                if p:
+                    out_rows[n + j] = outputs.read()
+            self.inputs.set(j, self.u0[j])
+        scale = 0.5 / np.r_[steps, u_steps]
+        AB = ((plus - minus) * scale[:, None]).T
+        CD = ((out_plus - out_minus) * scale[:, None]).T
+        return AB[:, :n], AB[:, n:], CD[:, :n], CD[:, n:]
 
 
 def _saturated(inputs: _Port, u0: np.ndarray) -> list[str]:
