@@ -393,3 +393,28 @@ def test_analytic_refuses_a_locked_joint_and_names_fd():
         scene.linearize(method="analytic")
     plant = scene.linearize()  # the lock holds the rate: no acceleration at all
     np.testing.assert_allclose(plant.A[1], 0.0, atol=1e-9)
+
+
+def test_a_saturated_input_is_noted_and_its_column_is_zero():
+    xml = PENDULUM.replace("</worldbody>", "</worldbody><actuator><motor name=\"m\" "
+                           "joint=\"swing\" ctrllimited=\"true\" ctrlrange=\"-1 1\"/></actuator>")
+    scene = Scene.from_xml_string(xml)
+    motor = scene.get_single_actuator("m")
+    command = SingleActuatorMsg("command")
+    command.write(None, 0.0, input=2.0)  # beyond the range: clamped to 1
+    motor.actuator_in_msg.subscribe_to(command)
+    initialized(scene)
+    for method in METHODS:
+        plant = scene.linearize([motor], method=method)
+        assert any("saturated" in note for note in plant.notes)
+        np.testing.assert_allclose(plant.B, 0.0, atol=1e-12)
+
+
+def test_mbsim_validate_linearization_passes_on_the_reaction_wheel_vehicle(capsys):
+    from pathlib import Path
+
+    from mbsim.cli import main
+
+    model = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "reaction_wheels.xml"
+    assert main(["validate", str(model), "--linearization", "--samples", "3"]) == 0
+    assert "PASSED" in capsys.readouterr().out
