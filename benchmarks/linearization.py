@@ -6,8 +6,10 @@ backends) beside the bare library calls, in one run.
 Per paper vehicle: a scene of the file with a motor on every hinge (the file's
 own motors as well), no dynamics task, at a random state (seeded), inputs
 zero; and the reaction-wheel scenario's scene (gravity on four bodies in the
-dynamics task, the three wheel motors). Each method runs as a prepared
-:class:`mbsim.linearization.Linearizer` (inputs resolved once). Columns:
+dynamics task, the three wheel motors). An fd call takes 2 (n + m) + 2 scene
+evaluations (n tangent states, m inputs; f0, and the scene's state restored):
+its cost per evaluation is shown beside one bare ``scene.derivative``. Each
+method runs as a prepared :class:`mbsim.linearization.Linearizer` (inputs resolved once). Columns:
 microseconds per call (median of ``repeats`` batches of ``calls``), scene
 evaluations per fd call, and the ratios to the bare calls:
 ``pinocchio.computeABADerivatives`` on mbsim's
@@ -24,6 +26,7 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -123,8 +126,9 @@ def main(argv: list[str] | None = None) -> int:
     cases = [(name, lambda be, n=name: vehicle_scene(REPO / "mbsim" / "vehicles" / f"{n}.xml",
                                                       be, seed=1)) for name in MODELS]
     cases.append(("reaction_wheels + gravity (rw scenario)", rw_scenario_scene))
-    header = (f"| {'case':<40} | nv | nu | backend   | fd us (evals) | analytic us | "
-              "bare ABA derivs us | mjd_transitionFD us (nu) | fd / mjd | analytic / ABA |")
+    header = (f"| {'case':<40} | nv | nu | backend   | fd us (evals) | us/eval (scene "
+              "derivative) | analytic us | bare ABA derivs us | mjd_transitionFD us (nu) | "
+              "fd / mjd | analytic / ABA |")
     print(header)
     print("|" + "|".join("-" * (len(c)) for c in header.split("|")[1:-1]) + "|")
     for name, make in cases:
@@ -137,10 +141,13 @@ def main(argv: list[str] | None = None) -> int:
             an = per_call_us(Linearizer(scene, acts, method="analytic").linearize, args.repeats,
                              args.calls)
             aba = per_call_us(bare_aba_derivatives(scene), args.repeats, args.calls)
+            der = per_call_us(partial(scene.derivative, scene.time, scene.y.copy()),
+                              args.repeats, 20 * args.calls)
             mjd_call, nu = bare_transition_fd(scene)
             mjd = per_call_us(mjd_call, args.repeats, args.calls)
             print(f"| {name:<40} | {scene.nv:>2} | {len(acts):>2} | {backend:<9} | "
-                  f"{fd:>7.0f} ({n_eval:>3}) | {an:>11.1f} | {aba:>18.1f} | "
+                  f"{fd:>7.0f} ({n_eval:>3}) | {fd / n_eval:>8.1f} ({der:>8.1f}) | "
+                  f"{an:>11.1f} | {aba:>18.1f} | "
                   f"{mjd:>19.0f} ({nu:>2}) | {fd / mjd:>8.2f} | {an / aba:>14.2f} |", flush=True)
     return 0
 

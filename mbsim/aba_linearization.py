@@ -117,16 +117,16 @@ def to_mbsim(d_q: np.ndarray, d_v: np.ndarray, minv: np.ndarray, ddq: np.ndarray
 
 def _unsupported(scene: Scene) -> str:
     """Why the analytic method does not cover this scene ('' when it does)."""
-    owned = [s.label for s in scene._states]
-    if owned:
-        return f"model-owned continuous states ({', '.join(owned[:4])})"
+    if scene._states:
+        owned = ", ".join(s.label for s in scene._states[:4])
+        return f"model-owned continuous states ({owned})"
     cons = scene._constraints
-    if len(cons._lock_v) or np.any(cons._contact):
+    if len(cons._lock_v) or cons._contact.any():
         return "a joint lock or a joint stop in contact"
     if scene._mass_inputs.active:
         return "time-varying mass properties"
     jt = scene.vehicle.joints
-    if np.any(jt.armature):
+    if jt.armature.any():
         armed = [jt.names[k] for k, kind in enumerate(jt.type)
                  if kind == "free" and jt.armature[k]]
         if armed:
@@ -204,7 +204,7 @@ def _load_jacobians(scene: Scene, probe: Any) -> tuple[np.ndarray, np.ndarray, n
     if scene._load_slots.needs_pull:
         scene._load_slots.pull()
     _k.assemble_loads(*loads)
-    exact = not scene.dynamics_models and not np.any(loads.frame_wrench)
+    exact = not scene._dynamics_models and not loads.frame_wrench.any()
     dtau_dx = np.zeros((nv, 2 * nv))
     if exact:
         tau0 = loads.tau.copy()
