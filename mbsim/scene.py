@@ -57,7 +57,7 @@ from mbsim.generalized_forces import GeneralizedForces
 from mbsim.handles import Body, Equality, Frame, FreeJoint, ScalarJoint, vector
 from mbsim.integrators import Integrator
 from mbsim.joint_constraints import JointConstraints
-from mbsim.linearization import LinearPlant, linearize
+from mbsim.linearization import STEP, LinearPlant, linearize
 from mbsim.mass_inputs import MassInputs
 from mbsim.messages import (
     CenterOfMassStateMsg,
@@ -579,12 +579,14 @@ class Scene(SceneActuators, DynamicObject):
     def total_mass(self) -> float:
         return self.backend.total_mass()
 
-    def linearize(self, inputs: Sequence[_Actuator] = (), outputs: Sequence[tuple[Message, str]]
-                  = (), **options: Any) -> LinearPlant:
-        """The linear plant A, B, C, D about the current (or a given) state: see
-        :func:`mbsim.linearization.linearize` for ``inputs`` (actuator handles),
-        ``outputs`` ((message, field) pairs) and the options (y, t, method, step)."""
-        return linearize(self, inputs, outputs, **options)
+    def linearize(self, inputs: Sequence[_Actuator] = (),
+                  outputs: Sequence[tuple[Message, str]] = (), *, y: Any = None,
+                  t: float | None = None, method: str = "fd", step: float = STEP) -> LinearPlant:
+        """The linear plant A, B, C, D about the current (or a given) state ``y``
+        at ``t`` (s): see :func:`mbsim.linearization.linearize` for ``inputs``
+        (actuator handles), ``outputs`` ((message, field) pairs), ``method``
+        ("fd" or "analytic") and ``step``."""
+        return linearize(self, inputs, outputs, y=y, t=t, method=method, step=step)
 
     @property
     def generalized_forces_out_msg(self) -> Message:
