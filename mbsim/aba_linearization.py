@@ -125,6 +125,11 @@ def _unsupported(scene: Scene) -> str:
         return "a joint lock or a joint stop in contact"
     if scene._mass_inputs.active:
         return "time-varying mass properties"
+    eqs = scene.vehicle.equalities
+    for i, kind in enumerate(eqs.type):
+        handle = scene._equalities.get(i)
+        if kind in ("weld", "connect") and (handle.is_active() if handle else eqs.active[i]):
+            return f"the active {kind} equality {eqs.names[i] or i!r} (pin's ABA has none)"
     jt = scene.vehicle.joints
     if jt.armature.any():
         armed = [jt.names[k] for k, kind in enumerate(jt.type)

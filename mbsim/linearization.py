@@ -50,8 +50,9 @@ Two methods:
     mapped through ``M^-1``. Without dynamics-task models and with no frame
     load at the operating point, the loads' Jacobian is exact (joint damping
     and springs) and no difference is taken. The rows of model-owned states,
-    joint locks and stops in contact, time-varying mass properties and free
-    joints with armature are not covered: they raise, naming ``method="fd"``.
+    joint locks and stops in contact, active weld and connect equalities,
+    time-varying mass properties and free joints with armature are not
+    covered: they raise, naming ``method="fd"``.
 
 C and D are central differences of the outputs for both methods.
 """

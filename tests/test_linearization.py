@@ -418,3 +418,14 @@ def test_mbsim_validate_linearization_passes_on_the_reaction_wheel_vehicle(capsy
     model = Path(__file__).resolve().parents[1] / "mbsim" / "vehicles" / "reaction_wheels.xml"
     assert main(["validate", str(model), "--linearization", "--samples", "3"]) == 0
     assert "PASSED" in capsys.readouterr().out
+
+
+def test_analytic_refuses_an_active_connect_equality():
+    xml = PENDULUM.replace("</worldbody>", '</worldbody><equality><connect name="pin" '
+                           'body1="bob" anchor="0 0 -0.8"/></equality>')
+    scene = Scene.from_xml_string(xml, backend="mujoco")
+    initialized(scene)
+    with pytest.raises(UnsupportedFeatureError, match="connect equality 'pin'"):
+        scene.linearize(method="analytic")
+    scene.get_equality("pin").set_active(False)
+    assert scene.linearize(method="analytic").A.shape == (2, 2)
