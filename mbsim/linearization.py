@@ -67,6 +67,8 @@ import numpy as np
 import scipy.linalg
 
 from mbsim.actuators import SingleActuator, _Actuator
+from mbsim.compiled.jit import jit
+from mbsim.compiled.scene_kernels import manifold_step
 from mbsim.errors import ConfigurationError
 from mbsim.messages import Message, wiring_version
 from mbsim.recorder import in_trial_stage
@@ -354,9 +356,13 @@ class _Probe:
         out_plus, out_minus = np.empty((n + m, p)), np.empty((n + m, p))
         self.touched = True
         derivative, t, outputs = scene.derivative, self.t, self.outputs
+        man = scene.manifold
+        states = np.empty((2, n, scene.n_y))  # y0 ⊕ +h_j e_j, y0 ⊕ -h_j e_j
+        _perturbed_states(self.y0, steps, man.eu_y, man.eu_t, man.rot_q, man.rot_v, states)
         for j in range(n):
-            for h, rows, out_rows in ((steps[j], plus, out_plus), (-steps[j], minus, out_minus)):
-                rows[j] = derivative(t, self.state(j, h))
+            for y, rows, out_rows in ((states[0, j], plus, out_plus),
+                                      (states[1, j], minus, out_minus)):
+                rows[j] = derivative(t, y)
                 if p:
                     out_rows[j] = outputs.read()
         for j in range(m):
@@ -371,6 +377,19 @@ class _Probe:
         AB = ((plus - minus) * scale[:, None]).T
         CD = ((out_plus - out_minus) * scale[:, None]).T
         return AB[:, :n], AB[:, n:], CD[:, :n], CD[:, n:]
+
+
+@jit
+def _perturbed_states(y0: np.ndarray, steps: np.ndarray, eu_y: np.ndarray, eu_t: np.ndarray,
+                      rot_q: np.ndarray, rot_v: np.ndarray, out: np.ndarray) -> None:
+    """``out[0, j] = y0 ⊕ steps[j] e_j``, ``out[1, j] = y0 ⊕ -steps[j] e_j`` (out (2, n, n_y))
+    by the manifold's step, in one call."""
+    unit = np.zeros(steps.size)
+    for j in range(steps.size):
+        unit[j] = 1.0
+        manifold_step(y0, unit, steps[j], out[0, j], eu_y, eu_t, rot_q, rot_v)
+        manifold_step(y0, unit, -steps[j], out[1, j], eu_y, eu_t, rot_q, rot_v)
+        unit[j] = 0.0
 
 
 def _saturated(inputs: _Port, u0: np.ndarray) -> list[str]:
