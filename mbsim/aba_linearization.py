@@ -213,7 +213,8 @@ def _load_jacobians(scene: Scene, probe: Any) -> tuple[np.ndarray, np.ndarray, n
     dtau_dx = np.zeros((nv, 2 * nv))
     if exact:
         tau0 = loads.tau.copy()
-        dtau_dx[:, nv:] = -np.diag(loads.damping)
+        dofs = np.arange(nv)
+        dtau_dx[dofs, nv + dofs] = -loads.damping
         dtau_dx[loads.stiff_v, loads.stiff_v] -= loads.stiff_k
     else:
         tp, tm, steps = np.zeros(nv), np.zeros(nv), probe.steps
@@ -270,8 +271,10 @@ def analytic_jacobians(scene: Scene, probe: Any) -> tuple[np.ndarray, np.ndarray
     mi, f0 = np.empty((nv, nv)), np.empty(n)
     to_mbsim(d_q, d_v, minv, be.data.ddq, v_pin, tau_pin, be._quat, be._free_quat, be._free_lin,
              A[nv:, :nv], A[nv:, nv:], mi, f0[nv:])
-    np.fill_diagonal(A[:nv, nv:], 1.0)
-    A[nv:] += mi @ dtau_dx
+    dofs = np.arange(nv)
+    A[dofs, nv + dofs] = 1.0
+    if dtau_dx.any():  # (none: no damping, springs or effects)
+        A[nv:] += mi @ dtau_dx
     np.matmul(mi, dtau_du, out=B[nv:])
     f0[:nv] = probe.y0[nq : nq + nv]
     return A, B, f0
