@@ -29,6 +29,11 @@ no frame load acts at the operating point; otherwise it is the central
 difference of the assembled ``tau`` (no analytic form of an effect's load
 exists in mbsim). ``d tau / du`` of a joint actuator is its gear on its dof;
 of a frame load, the central difference of ``J^T w``.
+
+The exact case with joint actuators as the only inputs runs as two compiled
+calls around pin's (:class:`FastAnalytic`); everything else composes the same
+kernels from Python (:func:`analytic_jacobians`). Both use a Pinocchio model of
+their own (:func:`_pin_model`), so the scene's backend keeps its state.
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ import numpy as np
 import pinocchio as pin
 
 from mbsim.actuators import SingleActuator
+from mbsim.backends import _pinocchio_kernels as _pk
 from mbsim.backends._pinocchio_kernels import _rotate
 from mbsim.backends.pinocchio_backend import PinocchioBackend
 from mbsim.compiled import scene_kernels as _k
@@ -48,7 +54,7 @@ from mbsim.errors import UnsupportedFeatureError
 if TYPE_CHECKING:
     from mbsim.scene import Scene
 
-__all__ = ["analytic_jacobians"]
+__all__ = ["analytic_jacobians", "FastAnalytic"]
 
 
 @jit
@@ -117,19 +123,16 @@ def to_mbsim(d_q: np.ndarray, d_v: np.ndarray, minv: np.ndarray, ddq: np.ndarray
 
 def _unsupported(scene: Scene) -> str:
     """Why the analytic method does not cover this scene ('' when it does)."""
+    return _static_unsupported(scene) or _dynamic_unsupported(scene)
+
+
+def _static_unsupported(scene: Scene) -> str:
+    """What of the scene's wiring and vehicle the analytic method does not cover."""
     if scene._states:
         owned = ", ".join(s.label for s in scene._states[:4])
         return f"model-owned continuous states ({owned})"
-    cons = scene._constraints
-    if len(cons._lock_v) or cons._contact.any():
-        return "a joint lock or a joint stop in contact"
-    if scene._mass_inputs.active:
-        return "time-varying mass properties"
-    eqs = scene.vehicle.equalities
-    for i, kind in enumerate(eqs.type):
-        handle = scene._equalities.get(i)
-        if kind in ("weld", "connect") and (handle.is_active() if handle else eqs.active[i]):
-            return f"the active {kind} equality {eqs.names[i] or i!r} (pin's ABA has none)"
+    if len(scene._constraints._lock_v):
+        return "a joint lock"
     jt = scene.vehicle.joints
     if jt.armature.any():
         armed = [jt.names[k] for k, kind in enumerate(jt.type)
@@ -139,22 +142,42 @@ def _unsupported(scene: Scene) -> str:
     return ""
 
 
+def _dynamic_unsupported(scene: Scene) -> str:
+    """What of the scene's present state the analytic method does not cover."""
+    if scene._constraints._contact.any():
+        return "a joint stop in contact"
+    if scene._mass_inputs.active:
+        return "time-varying mass properties"
+    eqs = scene.vehicle.equalities
+    for i, kind in enumerate(eqs.type):
+        handle = scene._equalities.get(i)
+        if kind in ("weld", "connect") and (handle.is_active() if handle else eqs.active[i]):
+            return f"the active {kind} equality {eqs.names[i] or i!r} (pin's ABA has none)"
+    return ""
+
+
+def _pin_model(scene: Scene) -> PinocchioBackend:
+    """The scene's own Pinocchio model for the derivatives: a backend of its
+    own (the scene's backend keeps its state), with the scene's current mass
+    properties."""
+    be, cached = scene.backend, getattr(scene, "_linearization_pin", None)
+    if cached is None:
+        cached = PinocchioBackend(scene.vehicle)
+        scene._linearization_pin = cached  # type: ignore[attr-defined]
+    changed = ((cached.body_mass != be.body_mass)
+               | (cached.body_com_B != be.body_com_B).any(axis=1)
+               | (cached.body_inertia_C_B != be.body_inertia_C_B).any(axis=(1, 2)))
+    if changed.any():
+        for b in np.flatnonzero(changed):
+            cached.set_body_mass_properties(int(b), *be.body_mass_properties(int(b)))
+    return cached
+
+
 class _PinState:
     """Mbsim's own Pinocchio model of a scene, at a state in mbsim's convention."""
 
     def __init__(self, scene: Scene) -> None:
-        be = scene.backend
-        if not isinstance(be, PinocchioBackend):
-            cached = getattr(scene, "_linearization_pin", None)
-            if cached is None:
-                cached = PinocchioBackend(scene.vehicle)
-                scene._linearization_pin = cached  # type: ignore[attr-defined]
-            for b in np.flatnonzero((cached.body_mass != be.body_mass)
-                                    | np.any(cached.body_com_B != be.body_com_B, axis=1)
-                                    | np.any(cached.body_inertia_C_B != be.body_inertia_C_B,
-                                             axis=(1, 2))):
-                cached.set_body_mass_properties(int(b), *be.body_mass_properties(int(b)))
-            be = cached
+        be = _pin_model(scene)
         self.be = be
         jl = scene._layout
         self._shift = (jl.free_pos, jl.free_vel) if jl.galilean else None
@@ -278,3 +301,121 @@ def analytic_jacobians(scene: Scene, probe: Any) -> tuple[np.ndarray, np.ndarray
     np.matmul(mi, dtau_du, out=B[nv:])
     f0[:nv] = probe.y0[nq : nq + nv]
     return A, B, f0
+
+
+# -- the exact case in two compiled calls around pin's ---------------------------------
+
+@jit
+def _fast_pre(q: np.ndarray, v: np.ndarray, galilean: bool, free_pos: np.ndarray,
+              free_vel: np.ndarray, qs: np.ndarray, vs: np.ndarray, origin: np.ndarray,
+              origin_v: np.ndarray, q_pin: np.ndarray, v_pin: np.ndarray, scalar_q: np.ndarray,
+              scalar_q0: np.ndarray, quat_idx: np.ndarray, quat: np.ndarray,
+              free_quat: np.ndarray, free_lin: np.ndarray, omega_x_v: np.ndarray,
+              tau_pin: np.ndarray, *loads: Any) -> bool:
+    """Pin's state of (q, v) seen from the co-moving origin (``qs``, ``vs``,
+    ``origin``, ``origin_v`` the shift's buffers, then ``set_state``'s arguments
+    after q, v), the loads (``assemble_loads``' arguments, q and v those given)
+    into ``tau_pin`` in pin's convention. False when a frame wrench acts (the
+    loads are then not exact). The arrays one by one: numba types a tuple of
+    them in Python, at ~100x an array's cost."""
+    if galilean:
+        _k.shift_to_origin(q, v, free_pos, free_vel, qs, vs, origin, origin_v)
+        _pk.set_state(qs, vs, q_pin, v_pin, scalar_q, scalar_q0, quat_idx, quat, free_quat,
+                      free_lin, omega_x_v)
+    else:
+        _pk.set_state(q, v, q_pin, v_pin, scalar_q, scalar_q0, quat_idx, quat, free_quat,
+                      free_lin, omega_x_v)
+    _k.assemble_loads(*loads)
+    wrench = loads[-1]
+    for i in range(wrench.shape[0]):
+        for k in range(6):
+            if wrench[i, k] != 0.0:
+                return False
+    forces_to_pin(loads[-2], quat, free_quat, free_lin, tau_pin)
+    return True
+
+
+@jit
+def _fast_post(d_q: np.ndarray, d_v: np.ndarray, minv: np.ndarray, ddq: np.ndarray,
+               v_pin: np.ndarray, tau_pin: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
+               free_lin: np.ndarray, damping: np.ndarray, stiff_v: np.ndarray,
+               stiff_k: np.ndarray, v: np.ndarray, u0: np.ndarray, dof: np.ndarray,
+               gear: np.ndarray, lo: np.ndarray, hi: np.ndarray, A: np.ndarray, B: np.ndarray,
+               f0: np.ndarray) -> None:
+    """A, B, f0 (without the chart's term) from pin's derivatives, the loads'
+    exact Jacobian (damping, springs; joint actuator ``j`` on ``dof[j]`` with
+    ``gear[j]`` while ``lo[j] < u0[j] < hi[j]``)."""
+    nv = v.size
+    mi = np.empty((nv, nv))
+    to_mbsim(d_q, d_v, minv, ddq, v_pin, tau_pin, quat, free_quat, free_lin, A[nv:, :nv],
+             A[nv:, nv:], mi, f0[nv:])
+    for i in range(nv):
+        A[i, nv + i] = 1.0
+        f0[i] = v[i]
+    for c in range(nv):  # d tau / d v = -diag(damping)
+        if damping[c] != 0.0:
+            for r in range(nv):
+                A[nv + r, nv + c] -= mi[r, c] * damping[c]
+    for s in range(stiff_v.size):  # d tau / d q = -k on the spring's dof
+        c = stiff_v[s]
+        for r in range(nv):
+            A[nv + r, c] -= mi[r, c] * stiff_k[s]
+    for j in range(u0.size):
+        if lo[j] < u0[j] < hi[j]:
+            for r in range(nv):
+                B[nv + r, j] = mi[r, dof[j]] * gear[j]
+
+
+class FastAnalytic:
+    """The analytic plant of a scene whose loads are exact, in two compiled calls
+    around ``pin.computeABADerivatives``: no dynamics-task models, every input a
+    joint actuator, no frame wrench at the operating point (else ``__call__``
+    returns None and the general path runs). Valid for one wiring of the scene
+    (the :class:`mbsim.linearization.Linearizer` builds it again when that changes)."""
+
+    def __init__(self, scene: Scene, inputs: Any) -> None:
+        self.scene = scene
+        acts = [act for act, _ in inputs.blocks]
+        self._dof = np.array([a.dof for a in acts], dtype=np.int64)
+        self._gear = np.array([float(a.gear) for a in acts])
+        self._lo = np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts])
+        self._hi = np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts])
+        jl, nq, nv = scene._layout, scene.nq, scene.nv
+        self._free = (bool(jl.galilean), np.ascontiguousarray(jl.free_pos, dtype=np.int64),
+                      np.ascontiguousarray(jl.free_vel, dtype=np.int64))
+        self._shifted = (np.zeros(nq), np.zeros(nv), np.zeros(3), np.zeros(3))
+        self._tau_pin = np.zeros(nv)
+        self._quat_idx = np.ascontiguousarray(_pin_model(scene)._quat_idx, dtype=np.int64)
+
+    @staticmethod
+    def applies(scene: Scene, inputs: Any) -> bool:
+        """Whether this scene's wiring and ``inputs`` (a port) can take the fast path."""
+        return (not scene._dynamics_models and not _static_unsupported(scene)
+                and all(isinstance(a, SingleActuator) and a.frame is None and s == 1
+                        for a, s in inputs.blocks))
+
+    def __call__(self, y0: np.ndarray, u0: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """``(A, B, f0)`` at ``y0`` (n_y,) and the inputs ``u0`` (m,) the scene
+        reads, A without the chart's term; None when the loads are not exact."""
+        scene = self.scene
+        if _dynamic_unsupported(scene):
+            return None  # (the general path raises, saying why)
+        be = _pin_model(scene)
+        nq, nv = scene.nq, scene.nv
+        q, v = y0[:nq], y0[nq : nq + nv]
+        if scene._load_slots.needs_pull:
+            scene._load_slots.pull()
+        loads = _loads(scene)._replace(q=q, v=v)
+        if not _fast_pre(q, v, *self._free, *self._shifted, be._q_pin, be._v_pin, be._scalar_q,
+                         be._scalar_q0, self._quat_idx, be._quat, be._free_quat, be._free_lin,
+                         be._omega_x_v, self._tau_pin, *loads):
+            return None
+        d_q, d_v, minv = pin.computeABADerivatives(be.model, be.data, be._q_pin, be._v_pin,
+                                                   self._tau_pin)
+        n = scene.n_t
+        A, B, f0 = np.zeros((n, n)), np.zeros((n, len(u0))), np.empty(n)
+        _fast_post(d_q, d_v, minv, be.data.ddq, be._v_pin, self._tau_pin, be._quat,
+                   be._free_quat, be._free_lin, loads.damping, loads.stiff_v, loads.stiff_k, v,
+                   u0, self._dof, self._gear, self._lo, self._hi, A, B, f0)
+        return A, B, f0

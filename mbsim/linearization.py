@@ -428,6 +428,13 @@ class Linearizer:
         if self._version != wiring_version():
             inputs = _inputs(self.scene, self._actuators)
             self._probe_ = _Probe(self.scene, inputs, _outputs(self.scene, self._outputs))
+            self._fast: Any = None
+            if self.method == "analytic" and not self._outputs:
+                # Imported here: pinocchio loads only when it is asked for.
+                from mbsim.aba_linearization import FastAnalytic
+
+                if FastAnalytic.applies(self.scene, inputs):
+                    self._fast = FastAnalytic(self.scene, inputs)
             self._version = wiring_version()
         return self._probe_
 
@@ -437,6 +444,12 @@ class Linearizer:
         y0, t0 = _check_operating_point(scene, y, t)
         probe = self._probe()
         probe.at(y0, t0, self.step)
+        fast = self._fast(y0, probe.u0) if self._fast is not None else None
+        if fast is not None:  # the scene untouched: its own backend's state stays
+            A, B, f0 = fast
+            rotation_chart(A, f0, scene.manifold.rot_v)
+            return self._plant(A, B, np.zeros((0, scene.n_t)), np.zeros((0, len(probe.u0))),
+                               t0, y0, f0, np.zeros(0))
         saved_y, saved_ydot = scene.y.copy(), scene.ydot.copy()
         with in_trial_stage():
             try:
@@ -460,6 +473,11 @@ class Linearizer:
                     probe.inputs.write(probe.u0)
                     scene.derivative(scene.time, saved_y)
                 scene.y[:], scene.ydot[:] = saved_y, saved_ydot
+        return self._plant(A, B, C, D, t0, y0, f0, out0)
+
+    def _plant(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, t0: float,
+               y0: np.ndarray, f0: np.ndarray, out0: np.ndarray) -> LinearPlant:
+        probe, scene = self._probe_, self.scene
         return LinearPlant(A, B, C, D, tuple(scene.tangent_names()), tuple(probe.inputs.names),
                            tuple(probe.outputs.names), t0, y0, probe.u0, f0, out0,
                            self.method, scene.backend_name,

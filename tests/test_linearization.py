@@ -297,7 +297,7 @@ def chain_scene(xml, backend, wrench):
 
 
 def rel(a, b):
-    return np.abs(a - b).max() / max(1.0, np.abs(b).max())
+    return np.abs(a - b).max() / max(1.0, np.abs(b).max()) if b.size else 0.0
 
 
 @pytest.mark.parametrize("jtype", ["hinge", "slide", "ball", "free"])
@@ -331,6 +331,34 @@ def test_analytic_matches_finite_differences_per_joint_type(jtype, loaded):
         # only the load differences (with a frame load) are the backend's.
         assert rel(plants["pinocchio"]["analytic"].A, plants["mujoco"]["analytic"].A) < (
             1e-7 if loaded else 1e-12)
+
+
+@pytest.mark.parametrize("jtype", ["hinge", "slide", "ball", "free"])
+def test_the_compiled_analytic_path_matches_finite_differences(jtype):
+    """Joint motors only, no dynamics task: the analytic plant takes its two
+    compiled calls around pin's (mbsim.aba_linearization.FastAnalytic), with
+    damping, springs and the motors' B exact; it must equal the general path's
+    and fd's, and leave the scene's state and messages alone."""
+    from mbsim.linearization import Linearizer
+
+    rng = np.random.default_rng({"hinge": 5, "slide": 6, "ball": 7, "free": 8}[jtype])
+    xml = chain_xml(jtype, rng)
+    for backend in BACKENDS:
+        scene, acts = chain_scene(xml, backend, np.zeros(6))
+        motors = acts[1:]
+        y = scene.y.copy()
+        scene.manifold.step(scene.y, rng.normal(size=scene.n_t), 1.0, y)
+        fast = Linearizer(scene, motors, method="analytic")
+        before = scene.y.copy(), scene.backend.frame_r_N.copy()
+        an = fast.linearize(y)
+        assert fast._fast is not None
+        np.testing.assert_array_equal(scene.y, before[0])
+        np.testing.assert_array_equal(scene.backend.frame_r_N, before[1])
+        fd = scene.linearize(motors, y=y, method="fd")
+        general = scene.linearize(acts, y=y, method="analytic")  # a frame load: the Python path
+        assert rel(an.A, fd.A) < 1e-7 and rel(an.B, fd.B) < 1e-7
+        assert rel(an.A, general.A) < 1e-12 and rel(an.f0, fd.f0) < 1e-12
+        assert an.B.shape == general.B[:, 6:].shape and rel(an.B, general.B[:, 6:]) < 1e-12
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
