@@ -4,14 +4,17 @@ backends) beside the bare library calls, in one run.
     python benchmarks/linearization.py [--repeats 5] [--calls 50]
 
 Per paper vehicle: a scene of the file with a motor on every hinge (the file's
-own motors as well), no dynamics task, at a random state (seeded), inputs
-zero; and the reaction-wheel scenario's scene (gravity on four bodies in the
-dynamics task, the three wheel motors). An fd call takes 2 (n + m) + 2 scene
+own motors as well: the arm's thrusters are site motors, frame loads, which the
+analytic method differences), no dynamics task, at a random state (seeded),
+inputs zero; the arm with its hinge motors only (the analytic method's compiled
+path: joint motors, no dynamics task); and the reaction-wheel scenario's scene
+(gravity on four bodies in the dynamics task, the three wheel motors). An fd
+call takes 2 (n + m) + 2 scene
 evaluations (n tangent states, m inputs; f0, and the scene's state restored):
 its cost per evaluation is shown beside one bare ``scene.derivative``. Each
 method runs as a prepared :class:`mbsim.linearization.Linearizer` (inputs resolved once). Columns:
 microseconds per call (median of ``repeats`` batches of ``calls``), scene
-evaluations per fd call, and the ratios to the bare calls:
+evaluations per fd call, and the ratios (of medians) to the bare calls:
 ``pinocchio.computeABADerivatives`` on mbsim's
 Pinocchio model of the same vehicle at the same state, and
 ``mujoco.mjd_transitionFD`` (centred, eps 1e-6) on the MuJoCo backend's model,
@@ -39,6 +42,11 @@ MODELS = ("reaction_wheels", "branching_panels", "arm_thrusters")
 
 
 def per_call_us(fn: Callable[[], Any], repeats: int, calls: int) -> float:
+    """Median over ``repeats`` batches of the microseconds per call."""
+    return statistics.median(batches_us(fn, repeats, calls))
+
+
+def batches_us(fn: Callable[[], Any], repeats: int, calls: int) -> list[float]:
     fn()  # warm (compiles, caches)
     batches = []
     for _ in range(repeats):
@@ -46,11 +54,13 @@ def per_call_us(fn: Callable[[], Any], repeats: int, calls: int) -> float:
         for _ in range(calls):
             fn()
         batches.append(1e6 * (time.perf_counter() - start) / calls)
-    return statistics.median(batches)
+    return batches
 
 
-def vehicle_scene(path: Path, backend: str, seed: int) -> tuple[Any, list]:
-    """The file's scene, a motor on every hinge and slide, at a random state."""
+def vehicle_scene(path: Path, backend: str, seed: int, file_motors: bool = True
+                  ) -> tuple[Any, list]:
+    """The file's scene, a motor on every hinge and slide (and the file's own
+    motors, or these declared unused), at a random state."""
     from mbsim import Scene, Simulation
     from mbsim.messages import SingleActuatorMsg
     from mbsim.validate import random_state
@@ -58,6 +68,10 @@ def vehicle_scene(path: Path, backend: str, seed: int) -> tuple[Any, list]:
     scene = Scene.from_file(path, backend=backend)
     v = scene.vehicle
     acts = list(scene.actuators)
+    if not file_motors:
+        for act in acts:
+            act.declare_unused()
+        acts = []
     for k, jtype in enumerate(v.joints.type):
         if jtype in ("hinge", "slide"):
             body = scene.get_body(v.bodies.names[v.joints.body[k]])
@@ -125,10 +139,12 @@ def main(argv: list[str] | None = None) -> int:
 
     cases = [(name, lambda be, n=name: vehicle_scene(REPO / "mbsim" / "vehicles" / f"{n}.xml",
                                                       be, seed=1)) for name in MODELS]
+    cases.append(("arm_thrusters, joint motors only", lambda be: vehicle_scene(
+        REPO / "mbsim" / "vehicles" / "arm_thrusters.xml", be, seed=1, file_motors=False)))
     cases.append(("reaction_wheels + gravity (rw scenario)", rw_scenario_scene))
-    header = (f"| {'case':<40} | nv | nu | backend   | fd us (evals) | us/eval (scene "
-              "derivative) | analytic us | bare ABA derivs us | mjd_transitionFD us (nu) | "
-              "fd / mjd | analytic / ABA |")
+    header = (f"| {'case':<40} | nv | nu | backend   | fd us median / min (evals) | "
+              "us/eval (scene derivative) | analytic us median / min | bare ABA derivs us | "
+              "mjd_transitionFD us (nu) | fd / mjd | analytic / ABA |")
     print(header)
     print("|" + "|".join("-" * (len(c)) for c in header.split("|")[1:-1]) + "|")
     for name, make in cases:
@@ -136,18 +152,19 @@ def main(argv: list[str] | None = None) -> int:
             scene, acts = make(backend)
             n_eval = 2 * (scene.n_t + sum(
                 inp.source.buffer.size - 1 for a in acts for inp in a.input_messages())) + 2
-            fd = per_call_us(Linearizer(scene, acts, method="fd").linearize, args.repeats,
-                             args.calls)
-            an = per_call_us(Linearizer(scene, acts, method="analytic").linearize, args.repeats,
-                             args.calls)
+            fd_runs = batches_us(Linearizer(scene, acts, method="fd").linearize, args.repeats,
+                                 args.calls)
+            an_runs = batches_us(Linearizer(scene, acts, method="analytic").linearize,
+                                 args.repeats, args.calls)
+            fd, an = statistics.median(fd_runs), statistics.median(an_runs)
             aba = per_call_us(bare_aba_derivatives(scene), args.repeats, args.calls)
             der = per_call_us(partial(scene.derivative, scene.time, scene.y.copy()),
                               args.repeats, 20 * args.calls)
             mjd_call, nu = bare_transition_fd(scene)
             mjd = per_call_us(mjd_call, args.repeats, args.calls)
             print(f"| {name:<40} | {scene.nv:>2} | {len(acts):>2} | {backend:<9} | "
-                  f"{fd:>7.0f} ({n_eval:>3}) | {fd / n_eval:>8.1f} ({der:>8.1f}) | "
-                  f"{an:>11.1f} | {aba:>18.1f} | "
+                  f"{fd:>5.0f} / {min(fd_runs):>5.0f} ({n_eval:>3}) | {fd / n_eval:>8.1f} "
+                  f"({der:>8.1f}) | {an:>7.1f} / {min(an_runs):>7.1f} | {aba:>18.1f} | "
                   f"{mjd:>19.0f} ({nu:>2}) | {fd / mjd:>8.2f} | {an / aba:>14.2f} |", flush=True)
     return 0
 
