@@ -22,29 +22,34 @@ __all__ = ["Captured", "capture"]
 
 
 class Captured:
-    """The recorder a :func:`capture` block attached (None until a simulation started)."""
+    """The recorders a :func:`capture` block attached, one per simulation initialized
+    in it; the video shows the first that ran (a scenario that designs on one
+    simulation, or compares runs, initializes several: rw_lqr_attitude)."""
 
     def __init__(self, options: dict[str, Any]) -> None:
         self.options = options
-        self.recorder: VideoRecorder | None = None
+        self.recorders: list[VideoRecorder] = []
 
     def _attach(self, sim: simulation.Simulation) -> None:
         from mbsim.scene import Scene
 
-        if self.recorder is not None:
-            raise ConfigurationError("video: the scenario initialized a second simulation; a "
-                                     "video records one (record each with VideoRecorder)")
         scenes = [obj for obj in sim.dynamic_objects if isinstance(obj, Scene)]
         if len(scenes) != 1:
             raise ConfigurationError(f"video: the simulation has {len(scenes)} scenes; a video "
                                      "records one (record each with VideoRecorder)")
-        self.recorder = VideoRecorder(sim, scenes[0], **self.options)
+        self.recorders.append(VideoRecorder(sim, scenes[0], **self.options))
+
+    @property
+    def recorder(self) -> VideoRecorder:
+        """The recorder of the first simulation that ran; ConfigurationError if none did."""
+        for recorder in self.recorders:
+            if recorder.samples() > 1:
+                return recorder
+        raise ConfigurationError("video: the scenario ran no simulation, so there is nothing "
+                                 "to show")
 
     def recording(self) -> Recording:
-        """What the recorder recorded; ConfigurationError if no simulation was initialized."""
-        if self.recorder is None:
-            raise ConfigurationError("video: the scenario initialized no simulation, so there "
-                                     "is nothing to show")
+        """What :attr:`recorder` recorded."""
         return self.recorder.recording()
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -117,6 +118,10 @@ def write_video(captured: Captured, args: argparse.Namespace, series: Mapping[st
                 units: Mapping[str, str], name: str, out: Path) -> list[Path]:
     """Save the captured recording (``OUT/NAME_video.parquet``) and render it; the paths."""
     recording = captured.recording()
+    ran = sum(r.samples() > 1 for r in captured.recorders)
+    if ran > 1:
+        print(f"mbsim: the video shows the first of the {ran} simulations {name} ran",
+              file=sys.stderr)
     for text in args.video_text:
         if text not in series or text == "t":
             saved = ", ".join(k for k in series if k != "t")
@@ -124,7 +129,6 @@ def write_video(captured: Captured, args: argparse.Namespace, series: Mapping[st
                                      f"{text!r}; it saves {saved}")
         values, unit = display_value(text, series[text], units.get(text, ""))
         recording.add_text(text, values, unit, t=np.asarray(series["t"], dtype=float))
-    assert captured.recorder is not None
     composed = captured.recorder.scene.vehicle.composed_mjcf
     if composed:  # several files in one scene: the composed vehicle, for mbsim render
         vehicle = out / f"{name}_vehicle.xml"

@@ -151,11 +151,18 @@ class VideoRecorder:
             out.append((load, self._add(inp.source), field, mapping))
         return out
 
+    def _times(self) -> np.ndarray:
+        kind, _, first = self._joints[0]
+        return (first if kind in ("hinge", "slide", "free") else first[1]).times
+
+    def samples(self) -> int:
+        """The number of states recorded so far."""
+        return len(self._times())
+
     def recording(self) -> Recording:
         """What was recorded so far (copies)."""
         scene = self.scene
-        kind, _, first = self._joints[0]
-        t = (first if kind in ("hinge", "slide", "free") else first[1]).times
+        t = self._times()
         n = len(t)
         q = np.zeros((n, scene.nq))
         quat_starts = []
