@@ -77,6 +77,11 @@ class SlowPathWarning(UserWarning):
     """
 
 
+class ContactStiffnessWarning(UserWarning):
+    """Contact began with a stiffness-limited step that the integrator may exceed
+    (fixed step), or that now bounds its step (adaptive); the message gives it."""
+
+
 class CheckpointError(ConfigurationError):
     """A checkpoint cannot be read, or does not fit the simulation it is loaded into."""
 

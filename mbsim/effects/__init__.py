@@ -1,10 +1,11 @@
-"""Effect models for the scene's dynamics task: gravity, drag, SRP, thrusters, motors.
+"""Effect models for the scene's dynamics task: gravity, drag, SRP, thrusters, motors, contact.
 
 Every effect reads frame-state messages and writes force, torque or actuator
 messages; none touches a backend, so each runs unchanged on every backend.
 """
 
 from mbsim.effects.atmosphere import AtmosphereModel, ExponentialAtmosphere
+from mbsim.effects.contact import CompliantContact, ContactParameters, ContactPoints
 from mbsim.effects.drag import CannonballDrag
 from mbsim.effects.ephemeris import JD_J2000, moon_position, sun_position, third_body_acceleration
 from mbsim.effects.fuel_tank import FuelTank
@@ -32,6 +33,7 @@ __all__ = [
     "NBodyGravity", "GravityModel", "PointMassGravityModel", "ZonalHarmonicsGravityModel",
     "AtmosphereModel", "ExponentialAtmosphere", "CannonballDrag", "SolarRadiationPressure",
     "Thruster", "ThrusterOnTimeCmdMsg", "MassFlowMsg", "JointMotor", "FuelTank",
+    "CompliantContact", "ContactParameters", "ContactPoints",
     "sun_position", "moon_position", "third_body_acceleration", "JD_J2000",
     "MU_EARTH", "R_EARTH", "J2_EARTH", "J3_EARTH", "J4_EARTH", "OMEGA_EARTH", "MU_SUN",
     "MU_MOON", "AU", "G0", "SOLAR_PRESSURE_1AU",

@@ -1,0 +1,335 @@
+r"""Contact between a vehicle's geoms: a compliant law, the same on every backend.
+
+:class:`CompliantContact` finds the overlapping geoms of the vehicle file
+(:mod:`mbsim.effects.contact_geometry`: MuJoCo's collision functions on a
+private model, posed from frame messages) and applies the law of
+:mod:`mbsim.effects.contact_law` at every contact point: a clamped
+Kelvin-Voigt normal force and regularised Coulomb friction. It reads only
+messages (each colliding body's origin FrameStateMsg and MassPropertiesMsg)
+and writes only messages (a force and a torque per body, to a scene
+force-torque actuator at the body's origin), so both backends give the same
+answer. Contact between vehicles is contact between their bodies in one
+vehicle file (a docking probe and a drogue, a lander and the surface).
+
+At a contact point p between geom 1 (on body A, or static) and geom 2 (body
+B), with MuJoCo's normal n from geom 1 to geom 2 and depth delta:
+
+* the velocity of B's material point at p relative to A's,
+  ``v_rel = v_B + omega_B x (p - r_B) - (v_A + omega_A x (p - r_A))`` (N axes),
+  gives the penetration rate ``delta_dot = -v_rel . n`` (exact for a point on a
+  plane; to first order in the depth for curved surfaces) and the slip
+  ``v_t = v_rel - (v_rel . n) n``;
+* the law's force F (:mod:`mbsim.effects.contact_law`: Hunt-Crossley normal
+  force, regularised Coulomb friction) acts on B at p, and -F on A at p: momentum and angular
+  momentum are conserved to round-off;
+* each body's total is published as a force and a torque about its origin, in
+  body axes: ``force_out_msgs[i]`` (ForceAtSiteMsg) and ``torque_out_msgs[i]``
+  (TorqueAtSiteMsg) of the body ``body_names[i]``.
+
+The law acts at every point MuJoCo reports: a box flat on a plane touches at
+its four corners, each a spring of stiffness k.
+
+Stiffness (:mod:`mbsim.effects.contact_law`, "Stiffness-limited step"): at
+each evaluation with contacts the model computes ``2 / |lambda|_max`` of every
+contact, with the effective mass of the two bodies at the point along the
+normal as free bodies, ``1/m_eff = sum 1/m + (r x n) . I_C^-1 (r x n)`` (r from
+the body's CoM to p); joints only add effective mass, so the step is a lower
+bound for articulated bodies. :attr:`CompliantContact.stiffness_limited_step`
+is the smallest seen; when contact first begins in a run the model warns
+(:class:`~mbsim.errors.ContactStiffnessWarning`) if the scene's fixed-step
+integrator may step beyond it, or that it limits an adaptive one.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from mbsim.attitude import mrp_to_quat
+from mbsim.compiled.planner import PythonOnly
+from mbsim.effects.contact_geometry import CollisionWorld, Contacts
+from mbsim.effects.contact_law import ContactParameters, contact_forces, stable_step
+from mbsim.effects.gravity_models import _cross_rows, _rotate_N_to_B
+from mbsim.errors import ConfigurationError, ContactStiffnessWarning, unknown_name
+from mbsim.messages import (
+    ForceAtSiteMsg,
+    FrameStateMsg,
+    InMsg,
+    MassPropertiesMsg,
+    MessageGroup,
+    TorqueAtSiteMsg,
+    wiring_version,
+)
+from mbsim.model import Model
+
+if TYPE_CHECKING:
+    from mbsim.actuators import ForceTorqueActuator
+    from mbsim.scene import Scene
+
+__all__ = ["CompliantContact", "ContactPoints", "ContactParameters"]
+
+
+@dataclass(frozen=True)
+class ContactPoints:
+    """The contacts of the last evaluation (n points), with the law's forces.
+
+    Attributes:
+        geom1, geom2: (n,) names of the two geoms (``#id`` when unnamed).
+        pos_N: (n, 3) m, contact points in N.
+        normal_N: (n, 3) unit normals in N, from geom1 to geom2.
+        depth: (n,) m, penetration depths.
+        normal_force: (n,) N, F_n >= 0.
+        force_N: (n, 3) N, the force on geom2 in N (geom1 takes -force_N).
+        stable_step: (n,) s, 2 / |lambda|_max of each contact.
+    """
+
+    geom1: tuple[str, ...]
+    geom2: tuple[str, ...]
+    pos_N: np.ndarray
+    normal_N: np.ndarray
+    depth: np.ndarray
+    normal_force: np.ndarray
+    force_N: np.ndarray
+    stable_step: np.ndarray
+
+
+class CompliantContact(Model):
+    """Compliant contact between the geoms of a scene's vehicle (module docstring).
+
+    Run it in the scene's dynamics task: ``scene.add_model_to_dynamics_task(contact)``.
+    Constructing it adds one force-torque actuator per colliding moving body
+    (named ``{name}_{body}``), at the body's origin.
+
+    Args:
+        scene: The scene whose vehicle's geoms collide.
+        name: Model name.
+        stiffness: Default k (N/m^p), > 0.
+        exponent: Default p (-), >= 1.
+        damping: Default Hunt-Crossley damping factor d (s/m), >= 0.
+        friction: Default mu (-), >= 0.
+        slip_velocity: Default v_eps (m/s), > 0.
+
+    Per pair of geoms: :meth:`set_pair_parameters`. Choosing the values:
+    :mod:`mbsim.effects.contact_law`.
+    """
+
+    def __init__(self, scene: Scene, name: str = "contact", *,
+                 stiffness: float = ContactParameters.stiffness,
+                 exponent: float = ContactParameters.exponent,
+                 damping: float = ContactParameters.damping,
+                 friction: float = ContactParameters.friction,
+                 slip_velocity: float = ContactParameters.slip_velocity) -> None:
+        super().__init__(name)
+        self.scene = scene
+        self.default_parameters = ContactParameters.checked(
+            f"{self.name} (defaults)", stiffness, exponent, damping, friction, slip_velocity)
+        self._world = CollisionWorld(scene.vehicle)
+        if len(self._world.bodies) == 0:
+            raise ConfigurationError(
+                f"{self.name}: {scene.vehicle.source} has no moving body with a colliding geom "
+                "(a geom with contype or conaffinity set, on a body that is not welded to "
+                "the world)")
+        m = scene.vehicle.mj_model
+        self._geom_names = tuple(CollisionWorld._geom_name(m, g) for g in range(m.ngeom))
+        names = scene.vehicle.bodies.names
+        self.body_names = [names[b] for b in self._world.bodies]
+        self.state_in_msgs: list[InMsg] = []
+        self.mass_in_msgs: list[InMsg] = []
+        self.force_out_msgs: list[ForceAtSiteMsg] = []
+        self.torque_out_msgs: list[TorqueAtSiteMsg] = []
+        self.actuators: list[ForceTorqueActuator] = []
+        for i, body_name in enumerate(self.body_names):
+            body = scene.get_body(body_name)
+            state_in = InMsg(FrameStateMsg, self, f"state_in_msgs[{i}]")
+            state_in.subscribe_to(body.get_origin().state_out_msg)
+            mass_in = InMsg(MassPropertiesMsg, self, f"mass_in_msgs[{i}]")
+            mass_in.subscribe_to(body.mass_properties_out_msg)
+            force = ForceAtSiteMsg(f"{self.name}.force_out_msgs[{i}] ({body_name})")
+            torque = TorqueAtSiteMsg(f"{self.name}.torque_out_msgs[{i}] ({body_name})")
+            act = scene.add_force_torque_actuator(f"{self.name}_{body_name}", body.get_origin())
+            act.force_in_msg.subscribe_to(force)
+            act.torque_in_msg.subscribe_to(torque)
+            self.state_in_msgs.append(state_in)
+            self.mass_in_msgs.append(mass_in)
+            self.force_out_msgs.append(force)
+            self.torque_out_msgs.append(torque)
+            self.actuators.append(act)
+        # Parameters per (geom1, geom2) pair of the vehicle: an index into _params.
+        self._params = [self.default_parameters]
+        self._pair_index = np.zeros((m.ngeom, m.ngeom), dtype=np.int32)
+        self._table = self._param_table()
+        self._version = -1
+        self._min_step = math.inf
+        self._warned = False
+        self._points: ContactPoints | None = None
+
+    # -- configuration -------------------------------------------------------------
+    def set_pair_parameters(self, geom1: str, geom2: str, *, stiffness: float | None = None,
+                            exponent: float | None = None, damping: float | None = None, friction: float | None = None,
+                            slip_velocity: float | None = None) -> ContactParameters:
+        """The law's parameters for the geoms named ``geom1`` and ``geom2`` (either
+        order); a parameter not given keeps the model's default. Units: as the
+        constructor's. Returns the pair's parameters."""
+        ids = []
+        for geom in (geom1, geom2):
+            if geom not in self._geom_names:
+                raise unknown_name("geom", geom, [n for n in self._geom_names
+                                                  if not n.startswith("#")])
+            ids.append(self._geom_names.index(geom))
+        d = self.default_parameters
+        params = ContactParameters.checked(
+            f"{self.name} pair ({geom1!r}, {geom2!r})",
+            d.stiffness if stiffness is None else stiffness,
+            d.exponent if exponent is None else exponent,
+            d.damping if damping is None else damping,
+            d.friction if friction is None else friction,
+            d.slip_velocity if slip_velocity is None else slip_velocity)
+        self._params.append(params)
+        g1, g2 = ids
+        self._pair_index[g1, g2] = self._pair_index[g2, g1] = len(self._params) - 1
+        self._table = self._param_table()
+        return params
+
+    def _param_table(self) -> np.ndarray:
+        """(n_params, 5): stiffness, exponent, damping, friction, slip_velocity per set."""
+        return np.array([[p.stiffness, p.exponent, p.damping, p.friction, p.slip_velocity]
+                         for p in self._params])
+
+    # -- reports -------------------------------------------------------------------
+    @property
+    def stiffness_limited_step(self) -> float:
+        """The smallest ``2 / |lambda|_max`` (s) of the contacts evaluated since
+        ``reset`` (inf before the first contact): the largest step an explicit
+        integrator takes stably through them (:mod:`mbsim.effects.contact_law`)."""
+        return self._min_step
+
+    @property
+    def points(self) -> ContactPoints:
+        """The contacts of the last evaluation (at a tick: of the accepted state)."""
+        if self._points is None:
+            raise ConfigurationError(f"{self.name} has not been evaluated yet: run or "
+                                     "initialize the simulation first")
+        return self._points
+
+    def compiled_update(self) -> PythonOnly:
+        """Contact runs in Python: MuJoCo's collision detection (``mj_collision``)
+        on the private collision model, then the law in numpy, per evaluation."""
+        return PythonOnly(
+            f"contact detection is MuJoCo's mj_collision on a private model of "
+            f"{len(self.body_names)} bodies, called from Python, and the law runs in numpy "
+            "(no compiled kernel); stiffness-limited step "
+            + (f"{self._min_step:.3g} s" if math.isfinite(self._min_step)
+               else "reported once contact begins (stiffness_limited_step)"))
+
+    # -- evaluation ----------------------------------------------------------------
+    def _rebind(self) -> None:
+        for inp in self.state_in_msgs:
+            inp.require_written()
+        self._state = MessageGroup("*", self.state_in_msgs)
+        self._mass = MessageGroup("mass", self.mass_in_msgs)
+        self._com = MessageGroup("c_B", self.mass_in_msgs)
+        self._inertia = MessageGroup("I_B", self.mass_in_msgs)
+        self._force = MessageGroup("force_S", self.force_out_msgs)
+        self._torque = MessageGroup("torque_S", self.torque_out_msgs)
+        self._version = wiring_version()
+
+    def reset(self, t: float) -> None:
+        # The frame states may not be published yet: only zero the outputs.
+        for msgs, field in ((self.force_out_msgs, "force_S"), (self.torque_out_msgs, "torque_S")):
+            for msg in msgs:
+                getattr(msg.payload, field)[...] = 0.0
+                msg.stamp(t)
+        self._version = -1
+        self._min_step = math.inf
+        self._warned = False
+        self._points = None
+
+    def update(self, t: float) -> None:
+        if self._version != wiring_version():
+            self._rebind()
+        state = self._state.gather()
+        r, v, sigma, omega_B = state[:, 0:3], state[:, 3:6], state[:, 6:9], state[:, 9:12]
+        found = self._world.collide(r, mrp_to_quat(sigma))
+        nb = len(self.body_names)
+        f_N, tau_N = np.zeros((nb, 3)), np.zeros((nb, 3))
+        if len(found.depth):
+            omega_N = _rotate_N_to_B(-sigma, omega_B)  # [NB] omega_B: -sigma is sigma_NB
+            v_rel = (self._point_velocity(found.slot2, found.pos_N, r, v, omega_N)
+                     - self._point_velocity(found.slot1, found.pos_N, r, v, omega_N))
+            params = self._table[self._pair_index[found.geom1, found.geom2]]
+            f_n, force, k_l, c_l = contact_forces(found.depth, v_rel, found.normal_N, params)
+            for slot, sign in ((found.slot2, 1.0), (found.slot1, -1.0)):
+                on = slot >= 0
+                s, F = slot[on], sign * force[on]
+                np.add.at(f_N, s, F)
+                np.add.at(tau_N, s, _cross_rows(found.pos_N[on] - r[s], F))
+            steps = stable_step(k_l, c_l, self._effective_mass(found, r, sigma))
+            self._record(found, f_n, force, steps)
+        else:
+            self._points = ContactPoints((), (), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0),
+                                         np.zeros(0), np.zeros((0, 3)), np.zeros(0))
+        self._force.scatter(_rotate_N_to_B(sigma, f_N), t)
+        self._torque.scatter(_rotate_N_to_B(sigma, tau_N), t)
+
+    @staticmethod
+    def _point_velocity(slot: np.ndarray, p_N: np.ndarray, r: np.ndarray, v: np.ndarray,
+                        omega_N: np.ndarray) -> np.ndarray:
+        """(n, 3) m/s: inertial velocity of the material points at p_N of the bodies
+        ``slot`` (zero for a static geom, slot -1)."""
+        out = np.zeros_like(p_N)
+        on = slot >= 0
+        s = slot[on]
+        out[on] = v[s] + _cross_rows(omega_N[s], p_N[on] - r[s])
+        return out
+
+    def _effective_mass(self, found: Contacts, r: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+        """(n,) kg: the two bodies' effective mass at each contact along its normal,
+        as free bodies (module docstring)."""
+        mass, c_B, I_B = self._mass.gather(), self._com.gather(), self._inertia.gather()
+        inv = np.zeros(len(found.depth))
+        for slot in (found.slot1, found.slot2):
+            on = slot >= 0
+            s = slot[on]
+            arm_B = _rotate_N_to_B(sigma[s], found.pos_N[on] - r[s]) - c_B[s]
+            u = _cross_rows(arm_B, _rotate_N_to_B(sigma[s], found.normal_N[on]))
+            inv[on] += 1.0 / mass[s] + np.einsum("ij,ij->i", u, np.linalg.solve(I_B[s],
+                                                                                u[..., None])[..., 0])
+        return 1.0 / inv
+
+    def _record(self, found: Contacts, f_n: np.ndarray, force: np.ndarray,
+                steps: np.ndarray) -> None:
+        names = self._geom_names
+        self._points = ContactPoints(
+            tuple(names[g] for g in found.geom1), tuple(names[g] for g in found.geom2),
+            found.pos_N.copy(), found.normal_N.copy(), found.depth.copy(), f_n, force, steps)
+        h = float(steps.min())
+        if h < self._min_step:
+            self._min_step = h
+        if not self._warned:
+            self._warned = True
+            self._warn_step(h)
+
+    def _warn_step(self, h: float) -> None:
+        """Warn, at the first contact of a run, of the step it needs."""
+        integrator = self.scene.integrator
+        kind = type(integrator).__name__
+        if integrator.adaptive:
+            warnings.warn(
+                f"{self.name}: contact began; while it lasts the stiffness-limited step "
+                f"2/|lambda| = {h:.3g} s bounds {kind}'s adaptive step (choosing the "
+                "parameters: mbsim.effects.contact_law)", ContactStiffnessWarning, stacklevel=2)
+        elif integrator.max_step is None or integrator.max_step > h:
+            given = ("no max_step (one step per task interval)" if integrator.max_step is None
+                     else f"max_step = {integrator.max_step:.3g} s")
+            warnings.warn(
+                f"{self.name}: contact began with a stiffness-limited step 2/|lambda| = "
+                f"{h:.3g} s, and {kind} has {given}: give it max_step well below {h:.3g} s "
+                "(10-20 steps per contact duration), or soften the contact (mbsim.effects."
+                "contact_law)", ContactStiffnessWarning, stacklevel=2)
+
+    def __repr__(self) -> str:
+        return f"<CompliantContact {self.name!r} bodies={self.body_names}>"

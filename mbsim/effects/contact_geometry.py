@@ -1,0 +1,185 @@
+"""Collision detection for :class:`~mbsim.effects.contact.CompliantContact`: the
+vehicle's geoms in a private, collision-only MuJoCo model.
+
+The vehicle's tree is flattened: every moving body that owns a colliding geom
+becomes a free body of the private model, whose pose is set from the body
+origin's frame message (r_BN_N, sigma_BN), and the geoms of static bodies
+(the world body and bodies welded to it: a plane, a large sphere for an
+asteroid's surface) are placed in the private world at their poses in the
+reference configuration. ``mj_collision`` then finds the contacts. Because the
+flattening loses the tree, MuJoCo's default filtering of the vehicle file is
+reproduced explicitly as ``<exclude>`` pairs: two bodies never collide when
+they are welded together (no joint between them), or when one is the other's
+parent, neither being welded to the world (unless the file disables
+``filterparent``); the file's own ``<exclude>`` and ``<pair>`` elements are
+kept, and each geom keeps its ``contype``/``conaffinity`` bitmasks. The
+private model has no margins: a contact is reported only where geoms overlap.
+
+MuJoCo's soft-contact attributes (``solref``, ``solimp``, ``friction``,
+``condim``, ``margin``, ``gap``, ``priority``) belong to MuJoCo's constraint
+solver, which mbsim does not run: the contact law takes its parameters from
+:class:`~mbsim.effects.contact.CompliantContact` instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from mbsim.errors import UnsupportedFeatureError
+from mbsim.vehicle import VehicleDescription
+
+__all__ = ["CollisionWorld", "Contacts"]
+
+_G = mujoco.mjtGeom
+_PRIMITIVES = (_G.mjGEOM_PLANE, _G.mjGEOM_SPHERE, _G.mjGEOM_CAPSULE, _G.mjGEOM_ELLIPSOID,
+               _G.mjGEOM_CYLINDER, _G.mjGEOM_BOX)
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """The overlapping geom pairs at one evaluation, n contact points.
+
+    Attributes:
+        geom1, geom2: (n,) the vehicle's geom ids (first, second geom).
+        slot1, slot2: (n,) the geoms' moving bodies, indices into
+            :attr:`CollisionWorld.bodies`; -1 for a static geom.
+        pos_N: (n, 3) m, contact points in N (midway between the surfaces).
+        normal_N: (n, 3) unit normals in N, from geom1 to geom2.
+        depth: (n,) m, penetration depths, > 0.
+    """
+
+    geom1: np.ndarray
+    geom2: np.ndarray
+    slot1: np.ndarray
+    slot2: np.ndarray
+    pos_N: np.ndarray
+    normal_N: np.ndarray
+    depth: np.ndarray
+
+
+def _colliding(m: mujoco.MjModel) -> np.ndarray:
+    """(ngeom,) bool: geoms that can collide with something (a bitmask set, or a <pair>)."""
+    can = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
+    can[m.pair_geom1] = True
+    can[m.pair_geom2] = True
+    return can
+
+
+def _parent_filtered(m: mujoco.MjModel, b1: int, b2: int) -> bool:
+    """Whether MuJoCo's default body filter excludes the bodies b1, b2 (ids)."""
+    w1, w2 = int(m.body_weldid[b1]), int(m.body_weldid[b2])
+    if w1 == w2:
+        return True
+    if m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT:
+        return False
+    p1 = int(m.body_weldid[m.body_parentid[w1]])
+    p2 = int(m.body_weldid[m.body_parentid[w2]])
+    return w1 != 0 and w2 != 0 and (w1 == p2 or w2 == p1)
+
+
+class CollisionWorld:
+    """The private collision model of a vehicle.
+
+    Args:
+        vehicle: The compiled vehicle (``scene.vehicle``).
+
+    Attributes:
+        bodies: The vehicle's ids of the moving bodies with colliding geoms, in
+            the order of their poses in :meth:`collide`.
+    """
+
+    def __init__(self, vehicle: VehicleDescription) -> None:
+        m = vehicle.mj_model
+        self.source = vehicle.source
+        colliding = np.flatnonzero(_colliding(m))
+        for g in colliding:
+            if int(m.geom_type[g]) not in (*_PRIMITIVES, _G.mjGEOM_MESH):
+                raise UnsupportedFeatureError(
+                    f"{vehicle.source}: geom {self._geom_name(m, g)!r} is a "
+                    f"{_G(int(m.geom_type[g])).name[7:].lower()}; contact supports planes, "
+                    "spheres, capsules, ellipsoids, cylinders, boxes and meshes (set "
+                    "contype=\"0\" conaffinity=\"0\" on it to leave it out of contact)")
+        static = m.body_weldid[m.geom_bodyid[colliding]] == 0
+        self.bodies = np.array(sorted({int(m.geom_bodyid[g]) for g in colliding[~static]}),
+                               dtype=np.int64)
+        slot_of = {int(b): i for i, b in enumerate(self.bodies)}
+        spec = mujoco.MjSpec()
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_GRAVITY)
+        pose = mujoco.MjData(m)
+        mujoco.mj_kinematics(m, pose)  # static geoms at their reference poses
+        bodies = {int(b): spec.worldbody.add_body(name=f"b{b}") for b in self.bodies}
+        for body in bodies.values():
+            body.add_freejoint()
+        geoms, slots = [], []
+        for g in colliding:
+            b = int(m.geom_bodyid[g])
+            if b in bodies:
+                parent, pos, quat = bodies[b], m.geom_pos[g], m.geom_quat[g]
+            else:
+                quat = np.empty(4)
+                mujoco.mju_mat2Quat(quat, pose.geom_xmat[g])
+                parent, pos = spec.worldbody, pose.geom_xpos[g]
+            self._add_geom(spec, m, int(g), parent, pos, quat)
+            geoms.append(int(g))
+            slots.append(slot_of.get(b, -1))
+        self._geom = np.array(geoms, dtype=np.int64)  # private geom -> vehicle geom
+        self._slot = np.array(slots, dtype=np.int64)  # private geom -> moving body slot
+        self._filter(spec, m, colliding)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+
+    @staticmethod
+    def _geom_name(m: mujoco.MjModel, g: int) -> str:
+        return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g)) or f"#{g}"
+
+    @staticmethod
+    def _add_geom(spec: mujoco.MjSpec, m: mujoco.MjModel, g: int, parent: mujoco.MjsBody,
+                  pos: np.ndarray, quat: np.ndarray) -> None:
+        kind = int(m.geom_type[g])
+        extra = {}
+        if kind == _G.mjGEOM_MESH:
+            i = int(m.geom_dataid[g])
+            v0, nv = int(m.mesh_vertadr[i]), int(m.mesh_vertnum[i])
+            f0, nf = int(m.mesh_faceadr[i]), int(m.mesh_facenum[i])
+            spec.add_mesh(name=f"mesh{g}", uservert=m.mesh_vert[v0:v0 + nv].ravel().tolist(),
+                          userface=m.mesh_face[f0:f0 + nf].ravel().tolist())
+            extra["meshname"] = f"mesh{g}"
+        parent.add_geom(name=f"g{g}", type=_G(kind), size=m.geom_size[g].copy(), pos=pos.copy(),
+                        quat=quat.copy(), contype=int(m.geom_contype[g]),
+                        conaffinity=int(m.geom_conaffinity[g]), margin=0.0, gap=0.0, **extra)
+
+    def _filter(self, spec: mujoco.MjSpec, m: mujoco.MjModel, colliding: np.ndarray) -> None:
+        """MuJoCo's filtering of the vehicle, as exclusions and pairs of the private model."""
+        moving = [int(b) for b in self.bodies]
+        excluded = {(f"b{b1}", f"b{b2}") for i, b1 in enumerate(moving) for b2 in moving[i + 1:]
+                    if _parent_filtered(m, b1, b2)}
+        name = {b: f"b{b}" for b in moving}
+        name.update((int(b), "world") for b in np.flatnonzero(m.body_weldid == 0))
+        for sig in m.exclude_signature:
+            b1, b2 = int(sig) >> 16, int(sig) & 0xFFFF
+            if b1 in name and b2 in name and name[b1] != name[b2]:
+                excluded.add((name[b1], name[b2]))
+        for n1, n2 in sorted(excluded):
+            spec.add_exclude(bodyname1=n1, bodyname2=n2)
+        for g1, g2 in zip(m.pair_geom1, m.pair_geom2):
+            spec.add_pair(geomname1=f"g{g1}", geomname2=f"g{g2}", margin=0.0, gap=0.0)
+
+    def collide(self, r_BN_N: np.ndarray, quat_BN: np.ndarray) -> Contacts:
+        """The contacts with the moving bodies at the poses r_BN_N (nb, 3), m, and
+        quat_BN (nb, 4), MuJoCo's (w, x, y, z) of B relative to N."""
+        d = self.data
+        qpos = d.qpos.reshape(-1, 7)
+        qpos[:, :3] = r_BN_N
+        qpos[:, 3:] = quat_BN
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_collision(self.model, d)
+        c = d.contact
+        hit = np.flatnonzero(c.dist[: d.ncon] < 0.0)
+        pair = c.geom[hit]
+        return Contacts(
+            geom1=self._geom[pair[:, 0]], geom2=self._geom[pair[:, 1]],
+            slot1=self._slot[pair[:, 0]], slot2=self._slot[pair[:, 1]],
+            pos_N=c.pos[hit], normal_N=c.frame[hit, :3], depth=-c.dist[hit])
