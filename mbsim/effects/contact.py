@@ -51,7 +51,7 @@ import numpy as np
 
 from mbsim.attitude import mrp_to_quat
 from mbsim.compiled.planner import PythonOnly
-from mbsim.effects.contact_geometry import CollisionWorld, Contacts
+from mbsim.effects.contact_geometry import CollisionWorld, Contacts, geom_name
 from mbsim.effects.contact_law import ContactParameters, contact_forces, stable_step
 from mbsim.effects.gravity_models import _cross_rows, _rotate_N_to_B
 from mbsim.errors import ConfigurationError, ContactStiffnessWarning, unknown_name
@@ -134,7 +134,7 @@ class CompliantContact(Model):
                 "(a geom with contype or conaffinity set, on a body that is not welded to "
                 "the world)")
         m = scene.vehicle.mj_model
-        self._geom_names = tuple(CollisionWorld._geom_name(m, g) for g in range(m.ngeom))
+        self._geom_names = tuple(geom_name(m, g) for g in range(m.ngeom))
         names = scene.vehicle.bodies.names
         self.body_names = [names[b] for b in self._world.bodies]
         self.state_in_msgs: list[InMsg] = []
@@ -169,8 +169,9 @@ class CompliantContact(Model):
 
     # -- configuration -------------------------------------------------------------
     def set_pair_parameters(self, geom1: str, geom2: str, *, stiffness: float | None = None,
-                            exponent: float | None = None, damping: float | None = None, friction: float | None = None,
-                            slip_velocity: float | None = None) -> ContactParameters:
+                            exponent: float | None = None, damping: float | None = None,
+                            friction: float | None = None, slip_velocity: float | None = None
+                            ) -> ContactParameters:
         """The law's parameters for the geoms named ``geom1`` and ``geom2`` (either
         order); a parameter not given keeps the model's default. Units: as the
         constructor's. Returns the pair's parameters."""
@@ -221,9 +222,8 @@ class CompliantContact(Model):
         return PythonOnly(
             f"contact detection is MuJoCo's mj_collision on a private model of "
             f"{len(self.body_names)} bodies, called from Python, and the law runs in numpy "
-            "(no compiled kernel); stiffness-limited step "
-            + (f"{self._min_step:.3g} s" if math.isfinite(self._min_step)
-               else "reported once contact begins (stiffness_limited_step)"))
+            "(no compiled kernel); its stiffness-limited step is warned of when contact "
+            "begins (stiffness_limited_step)")
 
     # -- evaluation ----------------------------------------------------------------
     def _rebind(self) -> None:
@@ -296,8 +296,8 @@ class CompliantContact(Model):
             s = slot[on]
             arm_B = _rotate_N_to_B(sigma[s], found.pos_N[on] - r[s]) - c_B[s]
             u = _cross_rows(arm_B, _rotate_N_to_B(sigma[s], found.normal_N[on]))
-            inv[on] += 1.0 / mass[s] + np.einsum("ij,ij->i", u, np.linalg.solve(I_B[s],
-                                                                                u[..., None])[..., 0])
+            I_inv_u = np.linalg.solve(I_B[s], u[..., None])[..., 0]
+            inv[on] += 1.0 / mass[s] + np.einsum("ij,ij->i", u, I_inv_u)
         return 1.0 / inv
 
     def _record(self, found: Contacts, f_n: np.ndarray, force: np.ndarray,

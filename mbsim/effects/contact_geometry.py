@@ -31,7 +31,7 @@ import numpy as np
 from mbsim.errors import UnsupportedFeatureError
 from mbsim.vehicle import VehicleDescription
 
-__all__ = ["CollisionWorld", "Contacts"]
+__all__ = ["CollisionWorld", "Contacts", "geom_name"]
 
 _G = mujoco.mjtGeom
 _PRIMITIVES = (_G.mjGEOM_PLANE, _G.mjGEOM_SPHERE, _G.mjGEOM_CAPSULE, _G.mjGEOM_ELLIPSOID,
@@ -58,6 +58,11 @@ class Contacts:
     pos_N: np.ndarray
     normal_N: np.ndarray
     depth: np.ndarray
+
+
+def geom_name(m: mujoco.MjModel, g: int) -> str:
+    """The name of geom ``g`` (id), or ``#id`` when it has none."""
+    return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"#{g}"
 
 
 def _colliding(m: mujoco.MjModel) -> np.ndarray:
@@ -98,7 +103,7 @@ class CollisionWorld:
         for g in colliding:
             if int(m.geom_type[g]) not in (*_PRIMITIVES, _G.mjGEOM_MESH):
                 raise UnsupportedFeatureError(
-                    f"{vehicle.source}: geom {self._geom_name(m, g)!r} is a "
+                    f"{vehicle.source}: geom {geom_name(m, int(g))!r} is a "
                     f"{_G(int(m.geom_type[g])).name[7:].lower()}; contact supports planes, "
                     "spheres, capsules, ellipsoids, cylinders, boxes and meshes (set "
                     "contype=\"0\" conaffinity=\"0\" on it to leave it out of contact)")
@@ -130,10 +135,6 @@ class CollisionWorld:
         self._filter(spec, m, colliding)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
-
-    @staticmethod
-    def _geom_name(m: mujoco.MjModel, g: int) -> str:
-        return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g)) or f"#{g}"
 
     @staticmethod
     def _add_geom(spec: mujoco.MjSpec, m: mujoco.MjModel, g: int, parent: mujoco.MjsBody,
