@@ -22,7 +22,9 @@ KERNEL_FILES = (_PACKAGE / "compiled" / "scene_kernels.py",
                 _PACKAGE / "compiled" / "layouts.py",
                 _PACKAGE / "compiled" / "interpreter.py",
                 _PACKAGE / "backends" / "_mujoco_kernels.py",
-                _PACKAGE / "backends" / "_pinocchio_kernels.py")
+                _PACKAGE / "backends" / "_pinocchio_kernels.py",
+                _PACKAGE / "effects" / "contact_law.py",
+                _PACKAGE / "effects" / "contact_kernels.py")
 
 
 def _drop_stale_caches() -> None:

@@ -49,11 +49,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mbsim.attitude import mrp_to_quat
 from mbsim.compiled.planner import PythonOnly
-from mbsim.effects.contact_geometry import CollisionWorld, Contacts, geom_name
-from mbsim.effects.contact_law import ContactParameters, contact_forces, stable_step
-from mbsim.effects.gravity_models import _cross_rows, _rotate_N_to_B
+from mbsim.effects.contact_geometry import CollisionWorld, geom_name
+from mbsim.effects.contact_kernels import contact_wrenches
+from mbsim.effects.contact_law import ContactParameters
 from mbsim.errors import ConfigurationError, ContactStiffnessWarning, unknown_name
 from mbsim.messages import (
     ForceAtSiteMsg,
@@ -165,7 +164,11 @@ class CompliantContact(Model):
         self._version = -1
         self._min_step = math.inf
         self._warned = False
-        self._points: ContactPoints | None = None
+        nb = len(self.body_names)
+        self._force_B, self._torque_B = np.zeros((nb, 3)), np.zeros((nb, 3))
+        self._hits = np.zeros((0, 2), dtype=np.int64)  # grown to MuJoCo's contact count
+        self._hit_real = np.zeros((0, 12))
+        self._n_hit = -1  # contacts in overlap at the last evaluation; -1: none yet
 
     # -- configuration -------------------------------------------------------------
     def set_pair_parameters(self, geom1: str, geom2: str, *, stiffness: float | None = None,
@@ -211,10 +214,15 @@ class CompliantContact(Model):
     @property
     def points(self) -> ContactPoints:
         """The contacts of the last evaluation (at a tick: of the accepted state)."""
-        if self._points is None:
+        if self._n_hit < 0:
             raise ConfigurationError(f"{self.name} has not been evaluated yet: run or "
                                      "initialize the simulation first")
-        return self._points
+        n, names = self._n_hit, self._geom_names
+        hits, real = self._hits[:n], self._hit_real[:n].copy()
+        return ContactPoints(tuple(names[g] for g in hits[:, 0]),
+                             tuple(names[g] for g in hits[:, 1]),
+                             real[:, 0:3], real[:, 3:6], real[:, 6], real[:, 7], real[:, 8:11],
+                             real[:, 11])
 
     def compiled_update(self) -> PythonOnly:
         """Contact runs in Python: MuJoCo's collision detection (``mj_collision``)
@@ -230,9 +238,7 @@ class CompliantContact(Model):
         for inp in self.state_in_msgs:
             inp.require_written()
         self._state = MessageGroup("*", self.state_in_msgs)
-        self._mass = MessageGroup("mass", self.mass_in_msgs)
-        self._com = MessageGroup("c_B", self.mass_in_msgs)
-        self._inertia = MessageGroup("I_B", self.mass_in_msgs)
+        self._mass = MessageGroup("*", self.mass_in_msgs)  # mass, c_B, I_B: (nb, 13)
         self._force = MessageGroup("force_S", self.force_out_msgs)
         self._torque = MessageGroup("torque_S", self.torque_out_msgs)
         self._version = wiring_version()
@@ -246,72 +252,29 @@ class CompliantContact(Model):
         self._version = -1
         self._min_step = math.inf
         self._warned = False
-        self._points = None
+        self._n_hit = -1
 
     def update(self, t: float) -> None:
         if self._version != wiring_version():
             self._rebind()
         state = self._state.gather()
-        r, v, sigma, omega_B = state[:, 0:3], state[:, 3:6], state[:, 6:9], state[:, 9:12]
-        found = self._world.collide(r, mrp_to_quat(sigma))
-        nb = len(self.body_names)
-        f_N, tau_N = np.zeros((nb, 3)), np.zeros((nb, 3))
-        if len(found.depth):
-            omega_N = _rotate_N_to_B(-sigma, omega_B)  # [NB] omega_B: -sigma is sigma_NB
-            v_rel = (self._point_velocity(found.slot2, found.pos_N, r, v, omega_N)
-                     - self._point_velocity(found.slot1, found.pos_N, r, v, omega_N))
-            params = self._table[self._pair_index[found.geom1, found.geom2]]
-            f_n, force, k_l, c_l = contact_forces(found.depth, v_rel, found.normal_N, params)
-            for slot, sign in ((found.slot2, 1.0), (found.slot1, -1.0)):
-                on = slot >= 0
-                s, F = slot[on], sign * force[on]
-                np.add.at(f_N, s, F)
-                np.add.at(tau_N, s, _cross_rows(found.pos_N[on] - r[s], F))
-            steps = stable_step(k_l, c_l, self._effective_mass(found, r, sigma))
-            self._record(found, f_n, force, steps)
-        else:
-            self._points = ContactPoints((), (), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0),
-                                         np.zeros(0), np.zeros((0, 3)), np.zeros(0))
-        self._force.scatter(_rotate_N_to_B(sigma, f_N), t)
-        self._torque.scatter(_rotate_N_to_B(sigma, tau_N), t)
-
-    @staticmethod
-    def _point_velocity(slot: np.ndarray, p_N: np.ndarray, r: np.ndarray, v: np.ndarray,
-                        omega_N: np.ndarray) -> np.ndarray:
-        """(n, 3) m/s: inertial velocity of the material points at p_N of the bodies
-        ``slot`` (zero for a static geom, slot -1)."""
-        out = np.zeros_like(p_N)
-        on = slot >= 0
-        s = slot[on]
-        out[on] = v[s] + _cross_rows(omega_N[s], p_N[on] - r[s])
-        return out
-
-    def _effective_mass(self, found: Contacts, r: np.ndarray, sigma: np.ndarray) -> np.ndarray:
-        """(n,) kg: the two bodies' effective mass at each contact along its normal,
-        as free bodies (module docstring)."""
-        mass, c_B, I_B = self._mass.gather(), self._com.gather(), self._inertia.gather()
-        inv = np.zeros(len(found.depth))
-        for slot in (found.slot1, found.slot2):
-            on = slot >= 0
-            s = slot[on]
-            arm_B = _rotate_N_to_B(sigma[s], found.pos_N[on] - r[s]) - c_B[s]
-            u = _cross_rows(arm_B, _rotate_N_to_B(sigma[s], found.normal_N[on]))
-            I_inv_u = np.linalg.solve(I_B[s], u[..., None])[..., 0]
-            inv[on] += 1.0 / mass[s] + np.einsum("ij,ij->i", u, I_inv_u)
-        return 1.0 / inv
-
-    def _record(self, found: Contacts, f_n: np.ndarray, force: np.ndarray,
-                steps: np.ndarray) -> None:
-        names = self._geom_names
-        self._points = ContactPoints(
-            tuple(names[g] for g in found.geom1), tuple(names[g] for g in found.geom2),
-            found.pos_N.copy(), found.normal_N.copy(), found.depth.copy(), f_n, force, steps)
-        h = float(steps.min())
-        if h < self._min_step:
-            self._min_step = h
-        if not self._warned:
-            self._warned = True
-            self._warn_step(h)
+        R_NB, c = self._world.collide(state)
+        if len(self._hits) < c.dist.shape[0]:
+            self._hits = np.zeros((2 * c.dist.shape[0], 2), dtype=np.int64)
+            self._hit_real = np.zeros((2 * c.dist.shape[0], 12))
+        world, mass = self._world, self._mass.gather()
+        self._n_hit = n = contact_wrenches(
+            state, R_NB, mass[:, 0], mass[:, 1:4], mass[:, 4:13].reshape(-1, 3, 3),
+            c.geom, c.pos, c.frame, c.dist, world.geom_of, world.slot_of, self._pair_index,
+            self._table, self._hits, self._hit_real, self._force_B, self._torque_B)
+        if n:
+            h = float(self._hit_real[:n, 11].min())
+            self._min_step = min(self._min_step, h)
+            if not self._warned:
+                self._warned = True
+                self._warn_step(h)
+        self._force.scatter(self._force_B, t)
+        self._torque.scatter(self._torque_B, t)
 
     def _warn_step(self, h: float) -> None:
         """Warn, at the first contact of a run, of the step it needs."""

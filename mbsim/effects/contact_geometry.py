@@ -23,41 +23,20 @@ solver, which mbsim does not run: the contact law takes its parameters from
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 
+from mbsim.effects.contact_kernels import pose_bodies
 from mbsim.errors import UnsupportedFeatureError
 from mbsim.vehicle import VehicleDescription
 
-__all__ = ["CollisionWorld", "Contacts", "geom_name"]
+__all__ = ["CollisionWorld", "geom_name"]
 
 _G = mujoco.mjtGeom
 _PRIMITIVES = (_G.mjGEOM_PLANE, _G.mjGEOM_SPHERE, _G.mjGEOM_CAPSULE, _G.mjGEOM_ELLIPSOID,
                _G.mjGEOM_CYLINDER, _G.mjGEOM_BOX)
-
-
-@dataclass(frozen=True)
-class Contacts:
-    """The overlapping geom pairs at one evaluation, n contact points.
-
-    Attributes:
-        geom1, geom2: (n,) the vehicle's geom ids (first, second geom).
-        slot1, slot2: (n,) the geoms' moving bodies, indices into
-            :attr:`CollisionWorld.bodies`; -1 for a static geom.
-        pos_N: (n, 3) m, contact points in N (midway between the surfaces).
-        normal_N: (n, 3) unit normals in N, from geom1 to geom2.
-        depth: (n,) m, penetration depths, > 0.
-    """
-
-    geom1: np.ndarray
-    geom2: np.ndarray
-    slot1: np.ndarray
-    slot2: np.ndarray
-    pos_N: np.ndarray
-    normal_N: np.ndarray
-    depth: np.ndarray
 
 
 def geom_name(m: mujoco.MjModel, g: int) -> str:
@@ -93,7 +72,9 @@ class CollisionWorld:
 
     Attributes:
         bodies: The vehicle's ids of the moving bodies with colliding geoms, in
-            the order of their poses in :meth:`collide`.
+            the order of their poses in :meth:`collide` (their slots).
+        geom_of: (n,) the vehicle's geom id of each geom of the private model.
+        slot_of: (n,) the slot of each geom's body (-1: a static geom).
     """
 
     def __init__(self, vehicle: VehicleDescription) -> None:
@@ -130,8 +111,8 @@ class CollisionWorld:
             self._add_geom(spec, m, int(g), parent, pos, quat)
             geoms.append(int(g))
             slots.append(slot_of.get(b, -1))
-        self._geom = np.array(geoms, dtype=np.int64)  # private geom -> vehicle geom
-        self._slot = np.array(slots, dtype=np.int64)  # private geom -> moving body slot
+        self.geom_of = np.array(geoms, dtype=np.int64)
+        self.slot_of = np.array(slots, dtype=np.int64)
         self._filter(spec, m, colliding)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
@@ -168,19 +149,17 @@ class CollisionWorld:
         for g1, g2 in zip(m.pair_geom1, m.pair_geom2):
             spec.add_pair(geomname1=f"g{g1}", geomname2=f"g{g2}", margin=0.0, gap=0.0)
 
-    def collide(self, r_BN_N: np.ndarray, quat_BN: np.ndarray) -> Contacts:
-        """The contacts with the moving bodies at the poses r_BN_N (nb, 3), m, and
-        quat_BN (nb, 4), MuJoCo's (w, x, y, z) of B relative to N."""
+    def collide(self, state: np.ndarray) -> tuple[np.ndarray, Any]:
+        """Pose the moving bodies from their frame states (nb, 12: r_BN_N m,
+        v_BN_N m/s, sigma_BN, omega_BN_B rad/s) and find the contacts.
+
+        Returns:
+            ``(R_NB, contacts)``: the bodies' [NB] (nb, 3, 3), and MuJoCo's
+            contact list (``geom``, ``pos`` m, ``frame``, ``dist`` m; overlap
+            where dist < 0), both views into the private data.
+        """
         d = self.data
-        qpos = d.qpos.reshape(-1, 7)
-        qpos[:, :3] = r_BN_N
-        qpos[:, 3:] = quat_BN
+        pose_bodies(state, d.qpos)
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_collision(self.model, d)
-        c = d.contact
-        hit = np.flatnonzero(c.dist[: d.ncon] < 0.0)
-        pair = c.geom[hit]
-        return Contacts(
-            geom1=self._geom[pair[:, 0]], geom2=self._geom[pair[:, 1]],
-            slot1=self._slot[pair[:, 0]], slot2=self._slot[pair[:, 1]],
-            pos_N=c.pos[hit], normal_N=c.frame[hit, :3], depth=-c.dist[hit])
+        return d.xmat[1:].reshape(-1, 3, 3), d.contact

@@ -67,10 +67,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from mbsim.compiled.jit import jit
 from mbsim.errors import ConfigurationError
 
 __all__ = ["ContactParameters", "restitution", "damping_for_restitution", "stable_step",
-           "contact_forces"]
+           "contact_force"]
 
 
 def _positive(what: str, name: str, value: float) -> float:
@@ -155,39 +156,43 @@ def damping_for_restitution(e: float, speed: float) -> float:
     return float(x / v0)
 
 
-def stable_step(stiffness: np.ndarray, damping: np.ndarray, m_eff: np.ndarray) -> np.ndarray:
-    """``2 / |lambda|_max`` (s) of linear springs ``stiffness`` (N/m) with dampers
-    ``damping`` (N s/m) on masses ``m_eff`` (kg): the largest step an explicit
-    Runge-Kutta method takes stably (module docstring); arrays of one shape."""
-    omega = np.sqrt(stiffness / m_eff)
-    zeta = damping / (2.0 * np.sqrt(stiffness * m_eff))
-    return 2.0 / (omega * np.where(zeta > 1.0, zeta + np.sqrt(np.maximum(zeta * zeta - 1.0, 0.0)),
-                                   1.0))
+@jit
+def stable_step(stiffness: float, damping: float, m_eff: float) -> float:
+    """``2 / |lambda|_max`` (s) of a linear spring ``stiffness`` (N/m) with a damper
+    ``damping`` (N s/m) on a mass ``m_eff`` (kg): the largest step an explicit
+    Runge-Kutta method takes stably (module docstring)."""
+    omega = math.sqrt(stiffness / m_eff)
+    zeta = damping / (2.0 * math.sqrt(stiffness * m_eff))
+    if zeta > 1.0:
+        return 2.0 / (omega * (zeta + math.sqrt(zeta * zeta - 1.0)))
+    return 2.0 / omega
 
 
-def contact_forces(depth: np.ndarray, v_rel: np.ndarray, normal: np.ndarray,
-                   params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The law at n contacts.
+@jit
+def contact_force(depth: float, v_rel: np.ndarray, normal: np.ndarray, params: np.ndarray,
+                  force: np.ndarray) -> tuple[float, float, float]:
+    """The law at one contact.
 
     Args:
-        depth: delta (n,), m, > 0 in penetration.
-        v_rel: (n, 3) m/s, velocity of the second geom's contact point relative
-            to the first's.
-        normal: (n, 3) unit normals from the first geom to the second.
-        params: (n, 5) per contact: stiffness, exponent, damping, friction,
-            slip_velocity (:class:`ContactParameters`' order and units).
+        depth: delta, m, > 0 in penetration.
+        v_rel: (3,) m/s, velocity of the second geom's contact point relative to
+            the first's.
+        normal: (3,) unit normal from the first geom to the second.
+        params: (5,) stiffness, exponent, damping, friction, slip_velocity
+            (:class:`ContactParameters`' order and units).
+        force: (3,) out: the force (N) on the second geom (the first takes
+            -force), in the axes of ``v_rel``.
     Returns:
-        ``(F_n, F, k_l, c_l)``: the normal forces (n,) N; the forces (n, 3) N on
-        the second geom (the first takes -F), in the axes of ``v_rel``; the
-        linearised stiffness (n,) N/m and damping (n,) N s/m of the normal law.
+        ``(F_n, k_l, c_l)``: the normal force (N) and the normal law's
+        linearised stiffness (N/m) and damping (N s/m).
     """
-    k, p, d, mu, v_eps = params.T
-    v_n = np.einsum("ij,ij->i", v_rel, normal)
+    k, p, d, mu, v_eps = params[0], params[1], params[2], params[3], params[4]
+    v_n = v_rel[0] * normal[0] + v_rel[1] * normal[1] + v_rel[2] * normal[2]
     spring = k * depth ** p
     rate = 1.0 - d * v_n  # 1 + d delta_dot, delta_dot = -v_n
-    f_n = np.maximum(0.0, spring * rate)
-    v_t = v_rel - v_n[:, None] * normal
-    slip = np.sqrt(np.einsum("ij,ij->i", v_t, v_t) + v_eps * v_eps)
-    force = f_n[:, None] * normal - (mu * f_n / slip)[:, None] * v_t
-    k_l = np.maximum(p * k * depth ** (p - 1.0) * rate, k * np.finfo(float).eps)
-    return f_n, force, k_l, spring * d
+    f_n = max(0.0, spring * rate)
+    v_t = v_rel - v_n * normal
+    slip = math.sqrt(v_t[0] * v_t[0] + v_t[1] * v_t[1] + v_t[2] * v_t[2] + v_eps * v_eps)
+    force[:] = f_n * normal - (mu * f_n / slip) * v_t
+    k_l = max(p * k * depth ** (p - 1.0) * rate, k * 2.220446049250313e-16)
+    return f_n, k_l, spring * d
