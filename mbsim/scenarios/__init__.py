@@ -9,4 +9,4 @@ series of one run (``x`` sets its length; ``parameters`` go to ``build``);
 """
 
 #: The scenarios' module names, as ``mbsim run`` takes them.
-SCENARIOS = ("branching_panels", "rw_attitude_control", "arm_thrusters")
+SCENARIOS = ("branching_panels", "rw_attitude_control", "arm_thrusters", "asteroid_landing")
