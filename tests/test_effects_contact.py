@@ -153,13 +153,15 @@ def test_block_sliding_on_a_plane_decelerates_at_mu_g(backend: str) -> None:
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_box_resting_on_a_plane_carries_its_weight(backend: str) -> None:
     k = 1.0e4
-    scene, contact = _scene(BOX, backend, 5e-4, stiffness=k, damping=40.0, friction=0.5)
+    scene, contact = _scene(BOX, backend, 5e-4, stiffness=k, damping=40.0, friction=0.5,
+                            slip_velocity=1e-2)
     _weight(scene, "box")
     sim = _sim(scene, 0.1)
     with _quiet():
         sim.run(until=0.5)
     points = contact.points
     assert len(points.depth) == 4  # its corners
+    assert contact.stiffness_limited_step > 5e-4  # the step resolves the contact
     assert points.normal_force.sum() == pytest.approx(1.0 * G, rel=1e-6)
     np.testing.assert_allclose(points.depth, G / (4 * k), rtol=1e-6)
 
@@ -293,3 +295,30 @@ def test_stiffness_limited_step_is_reported_and_warned_of() -> None:
             sim.initialize()
     assert contact.stiffness_limited_step == pytest.approx(2.0 / math.sqrt(k / m), rel=1e-12)
     assert "[python] contact: contact detection is MuJoCo's mj_collision" in sim.describe()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_sliding_sphere_rolls_at_five_sevenths_of_its_speed(backend: str) -> None:
+    """Friction at the contact point spins a sliding sphere up until it rolls;
+    angular momentum about the contact point is conserved whatever the friction
+    law, so it rolls at v0 / (1 + I / (m a^2)) (5/7 v0 for a = R), with a = R -
+    delta / 2 the arm to MuJoCo's contact point, midway in the overlap of depth
+    delta = m g / k. The torque about the origin the contact applies is what
+    turns it."""
+    k, m, R, v0 = 1.0e4, 2.0, 0.1, 1.0
+    scene, contact = _scene(BALL, backend, 2e-4, stiffness=k, damping=40.0, friction=0.5,
+                            slip_velocity=1e-2)
+    _weight(scene, "ball")
+    ball = scene.get_body("ball")
+    depth = m * G / k
+    ball.set_position([0.0, 0.0, R - depth])
+    ball.set_velocity([v0, 0.0, 0.0])
+    sim = _sim(scene, 0.1)
+    with _quiet():
+        sim.run(until=0.5)  # rolling from 0.5 v0 * 2 / 7 / (mu g) = 0.06 s on
+    assert contact.stiffness_limited_step > 4 * 2e-4  # friction's limit, 1.2 ms, resolved
+    state = ball.get_origin().state_out_msg.payload
+    a = R - depth / 2.0
+    v = v0 / (1.0 + 0.4 * R**2 / a**2)
+    assert state.v_BN_N[0] == pytest.approx(v, rel=1e-6)
+    assert state.omega_BN_B[1] * a == pytest.approx(v, rel=1e-6)  # rolling: no slip

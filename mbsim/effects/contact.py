@@ -30,12 +30,13 @@ The law acts at every point MuJoCo reports: a box flat on a plane touches at
 its four corners, each a spring of stiffness k.
 
 Stiffness (:mod:`mbsim.effects.contact_law`, "Stiffness-limited step"): at
-each evaluation with contacts the model computes ``2 / |lambda|_max`` of every
-contact, with the effective mass of the two bodies at the point along the
-normal as free bodies, ``1/m_eff = sum 1/m + (r x n) . I_C^-1 (r x n)`` (r from
-the body's CoM to p); joints only add effective mass, so the step is a lower
-bound for articulated bodies. :attr:`CompliantContact.stiffness_limited_step`
-is the smallest seen; when contact first begins in a run the model warns
+each evaluation with contacts the model computes each contact's step limit,
+of its normal law and of its friction, with the effective masses of the two
+bodies at the point along the normal and the tangents as free bodies,
+``1/m_eff = sum 1/m + (r x e) . I_C^-1 (r x e)`` (r from the body's CoM to p, e
+the direction); joints only add effective mass, so the limit is a lower bound
+for articulated bodies. :attr:`CompliantContact.stiffness_limited_step` is the
+smallest seen; when contact first begins in a run the model warns
 (:class:`~mbsim.errors.ContactStiffnessWarning`) if the scene's fixed-step
 integrator may step beyond it, or that it limits an adaptive one.
 """
@@ -83,7 +84,8 @@ class ContactPoints:
         depth: (n,) m, penetration depths.
         normal_force: (n,) N, F_n >= 0.
         force_N: (n, 3) N, the force on geom2 in N (geom1 takes -force_N).
-        stable_step: (n,) s, 2 / |lambda|_max of each contact.
+        stable_step: (n,) s, each contact's stiffness-limited step (of its
+            normal law and its friction, :mod:`mbsim.effects.contact_law`).
     """
 
     geom1: tuple[str, ...]

@@ -11,7 +11,7 @@ import numpy as np
 
 from mbsim.compiled.jit import jit
 from mbsim.compiled.scene_kernels import _mrp_to_quat
-from mbsim.effects.contact_law import contact_force, stable_step
+from mbsim.effects.contact_law import contact_force, friction_step, stable_step
 
 __all__ = ["pose_bodies", "contact_wrenches"]
 
@@ -29,6 +29,22 @@ def pose_bodies(state: np.ndarray, qpos: np.ndarray) -> None:
 
 
 @jit
+def _times(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R v for a 3 x 3 matrix and a 3-vector (explicit: no BLAS call on strided views)."""
+    return np.array([R[0, 0] * v[0] + R[0, 1] * v[1] + R[0, 2] * v[2],
+                     R[1, 0] * v[0] + R[1, 1] * v[1] + R[1, 2] * v[2],
+                     R[2, 0] * v[0] + R[2, 1] * v[1] + R[2, 2] * v[2]])
+
+
+@jit
+def _transpose_times(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R^T v for a 3 x 3 matrix and a 3-vector."""
+    return np.array([R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2],
+                     R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2],
+                     R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]])
+
+
+@jit
 def _point_velocity(b: int, p: np.ndarray, state: np.ndarray, R_NB: np.ndarray,
                     out: np.ndarray) -> None:
     """Inertial velocity (m/s) of body b's material point at p (m, in N); zero
@@ -36,7 +52,7 @@ def _point_velocity(b: int, p: np.ndarray, state: np.ndarray, R_NB: np.ndarray,
     if b < 0:
         out[:] = 0.0
         return
-    omega_N = R_NB[b] @ state[b, 9:12]
+    omega_N = _times(R_NB[b], state[b, 9:12])
     arm = p - state[b, 0:3]
     out[:] = state[b, 3:6] + np.cross(omega_N, arm)
 
@@ -44,13 +60,14 @@ def _point_velocity(b: int, p: np.ndarray, state: np.ndarray, R_NB: np.ndarray,
 @jit
 def _inverse_mass(b: int, p: np.ndarray, n: np.ndarray, state: np.ndarray, R_NB: np.ndarray,
                   mass: np.ndarray, c_B: np.ndarray, I_inv: np.ndarray) -> float:
-    """1 / m_eff (1/kg) of free body b at p (m, N) along n: 1/m + u . I_C^-1 u,
-    u = r x n in body axes, r from the CoM to p; 0 for a static geom (b = -1)."""
+    """1 / m_eff (1/kg) of free body b at p (m, N) along the unit vector n:
+    1/m + u . I_C^-1 u, u = r x n in body axes, r from the CoM to p; 0 for a
+    static geom (b = -1)."""
     if b < 0:
         return 0.0
-    arm_B = R_NB[b].T @ (p - state[b, 0:3]) - c_B[b]
-    u = np.cross(arm_B, R_NB[b].T @ n)
-    return 1.0 / mass[b] + u @ (I_inv[b] @ u)
+    arm_B = _transpose_times(R_NB[b], p - state[b, 0:3]) - c_B[b]
+    u = np.cross(arm_B, _transpose_times(R_NB[b], n))
+    return 1.0 / mass[b] + np.dot(u, _times(I_inv[b], u))
 
 
 @jit
@@ -75,7 +92,8 @@ def contact_wrenches(state: np.ndarray, R_NB: np.ndarray, mass: np.ndarray, c_B:
         params: (n_sets, 5) the law's parameter sets.
         hits: (ncon, 2) int out: the vehicle geoms of each contact in overlap.
         hit_real: (ncon, 12) out per contact in overlap: pos_N (3), normal_N
-            (3), depth, F_n, force_N on geom 2 (3), stable step (s).
+            (3), depth, F_n, force_N on geom 2 (3), the stiffness-limited
+            step (s) of the normal law and the friction (contact_law).
         force_B, torque_B: (nb, 3) out: each body's total force (N) and torque
             about its origin (N m), in body axes.
     Returns:
@@ -99,9 +117,14 @@ def contact_wrenches(state: np.ndarray, R_NB: np.ndarray, mass: np.ndarray, c_B:
         _point_velocity(s2, p, state, R_NB, v2)
         depth = -dist[i]
         row = params[pair_index[geom_of[g1], geom_of[g2]]]
-        f_n, k_l, c_l = contact_force(depth, v2 - v1, n, row, f)
-        inv_m = (_inverse_mass(s1, p, n, state, R_NB, mass, c_B, I_inv)
+        f_n, k_l, c_l, slope = contact_force(depth, v2 - v1, n, row, f)
+        inv_n = (_inverse_mass(s1, p, n, state, R_NB, mass, c_B, I_inv)
                  + _inverse_mass(s2, p, n, state, R_NB, mass, c_B, I_inv))
+        inv_t = 0.0  # the lighter of MuJoCo's two tangent directions
+        for j in (3, 6):
+            t_dir = frame[i, j:j + 3]
+            inv_t = max(inv_t, _inverse_mass(s1, p, t_dir, state, R_NB, mass, c_B, I_inv)
+                        + _inverse_mass(s2, p, t_dir, state, R_NB, mass, c_B, I_inv))
         for s, sign in ((s2, 1.0), (s1, -1.0)):
             if s >= 0:
                 force_N[s] += sign * f
@@ -109,9 +132,9 @@ def contact_wrenches(state: np.ndarray, R_NB: np.ndarray, mass: np.ndarray, c_B:
         hits[n_hit, 0], hits[n_hit, 1] = geom_of[g1], geom_of[g2]
         out = hit_real[n_hit]
         out[0:3], out[3:6], out[6], out[7], out[8:11] = p, n, depth, f_n, f
-        out[11] = stable_step(k_l, c_l, 1.0 / inv_m)
+        out[11] = min(stable_step(k_l, c_l, 1.0 / inv_n), friction_step(slope, 1.0 / inv_t))
         n_hit += 1
     for b in range(nb):
-        force_B[b] = R_NB[b].T @ force_N[b]
-        torque_B[b] = R_NB[b].T @ torque_N[b]
+        force_B[b] = _transpose_times(R_NB[b], force_N[b])
+        torque_B[b] = _transpose_times(R_NB[b], torque_N[b])
     return n_hit

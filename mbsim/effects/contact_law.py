@@ -38,14 +38,21 @@ clamp never acts in such a collision.)
 
 **Stiffness-limited step.** Linearised about the current state the contact is a
 spring :math:`k_l = p k \delta^{p-1}(1 + d\dot\delta)` with a damper
-:math:`c_l = k d \delta^p`, of eigenvalues
+:math:`c_l = k d \delta^p` along the normal, of eigenvalues
 :math:`\lambda = -\omega_l(\zeta \pm \sqrt{\zeta^2 - 1})`,
-:math:`\omega_l = \sqrt{k_l/m}`, :math:`\zeta = c_l/(2\sqrt{k_l m})`;
-explicit Runge-Kutta methods are stable for :math:`h|\lambda| \lesssim 2` (Euler
-on the real axis 2, RK4 about 2.8), so :func:`stable_step` is
-:math:`2/|\lambda|_{max}`, i.e. :math:`2/\omega_l` for an underdamped contact. To
-resolve a contact, take 10-20 steps per contact duration, about
-:math:`\pi/\omega_l` at the deepest point.
+:math:`\omega_l = \sqrt{k_l/m_n}`, :math:`\zeta = c_l/(2\sqrt{k_l m_n})`, and a
+viscous decay of the slip at the rate :math:`\lambda_t = g / m_t`, with the
+friction's slope :math:`g = \mu F_n / \sqrt{|\mathbf v_t|^2 + v_\epsilon^2}`
+(:math:`\mu F_n / v_\epsilon` when sticking); :math:`m_n`, :math:`m_t` are the
+effective masses along the normal and the tangents. Explicit Runge-Kutta
+methods are stable for :math:`h|\lambda| \lesssim 2` (Euler on the real axis 2,
+RK4 about 2.8), so the step limit is the smaller of :func:`stable_step`,
+:math:`2/|\lambda|_{max}` (:math:`2/\omega_l` for an underdamped contact), and
+:func:`friction_step`, :math:`2/\lambda_t`. Beyond it a fixed-step
+integrator does not blow up in the friction (the force is bounded by
+:math:`\mu F_n`) but chatters: the slip flips sign within steps instead of
+decaying, and a rolling body never quite rolls. To resolve a contact, take
+10-20 steps per contact duration, about :math:`\pi/\omega_l` at the deepest point.
 
 **Choosing parameters.** Pick the largest penetration you accept under the
 steady load W (N) the contact carries, :math:`\delta_s = (W/k)^{1/p}` (a lander
@@ -71,7 +78,7 @@ from mbsim.compiled.jit import jit
 from mbsim.errors import ConfigurationError
 
 __all__ = ["ContactParameters", "restitution", "damping_for_restitution", "stable_step",
-           "contact_force"]
+           "friction_step", "contact_force"]
 
 
 def _positive(what: str, name: str, value: float) -> float:
@@ -169,8 +176,19 @@ def stable_step(stiffness: float, damping: float, m_eff: float) -> float:
 
 
 @jit
+def friction_step(slope: float, m_eff: float) -> float:
+    """``2 / lambda`` (s) of the regularised friction's viscous decay of slip,
+    ``lambda = slope / m_eff``, with ``slope = mu F_n / sqrt(|v_t|^2 + v_eps^2)``
+    (N s/m) and the effective mass ``m_eff`` (kg) along the slip; inf without
+    friction (module docstring)."""
+    if slope <= 0.0:
+        return math.inf
+    return 2.0 * m_eff / slope
+
+
+@jit
 def contact_force(depth: float, v_rel: np.ndarray, normal: np.ndarray, params: np.ndarray,
-                  force: np.ndarray) -> tuple[float, float, float]:
+                  force: np.ndarray) -> tuple[float, float, float, float]:
     """The law at one contact.
 
     Args:
@@ -183,8 +201,9 @@ def contact_force(depth: float, v_rel: np.ndarray, normal: np.ndarray, params: n
         force: (3,) out: the force (N) on the second geom (the first takes
             -force), in the axes of ``v_rel``.
     Returns:
-        ``(F_n, k_l, c_l)``: the normal force (N) and the normal law's
-        linearised stiffness (N/m) and damping (N s/m).
+        ``(F_n, k_l, c_l, g)``: the normal force (N), the normal law's
+        linearised stiffness (N/m) and damping (N s/m), and the friction's
+        slope ``mu F_n / sqrt(|v_t|^2 + v_eps^2)`` (N s/m).
     """
     k, p, d, mu, v_eps = params[0], params[1], params[2], params[3], params[4]
     v_n = v_rel[0] * normal[0] + v_rel[1] * normal[1] + v_rel[2] * normal[2]
@@ -193,6 +212,7 @@ def contact_force(depth: float, v_rel: np.ndarray, normal: np.ndarray, params: n
     f_n = max(0.0, spring * rate)
     v_t = v_rel - v_n * normal
     slip = math.sqrt(v_t[0] * v_t[0] + v_t[1] * v_t[1] + v_t[2] * v_t[2] + v_eps * v_eps)
-    force[:] = f_n * normal - (mu * f_n / slip) * v_t
+    slope = mu * f_n / slip
+    force[:] = f_n * normal - slope * v_t
     k_l = max(p * k * depth ** (p - 1.0) * rate, k * 2.220446049250313e-16)
-    return f_n, k_l, spring * d
+    return f_n, k_l, spring * d, slope
