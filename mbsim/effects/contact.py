@@ -167,7 +167,7 @@ class CompliantContact(Model):
         self._min_step = math.inf
         self._warned = False
         nb = len(self.body_names)
-        self._force_B, self._torque_B = np.zeros((nb, 3)), np.zeros((nb, 3))
+        self._wrench_B = np.zeros((nb, 6))  # force N, torque N m about the origin, body axes
         self._hits = np.zeros((0, 2), dtype=np.int64)  # grown to MuJoCo's contact count
         self._hit_real = np.zeros((0, 12))
         self._n_hit = -1  # contacts in overlap at the last evaluation; -1: none yet
@@ -261,22 +261,21 @@ class CompliantContact(Model):
             self._rebind()
         state = self._state.gather()
         R_NB, c = self._world.collide(state)
-        if len(self._hits) < c.dist.shape[0]:
-            self._hits = np.zeros((2 * c.dist.shape[0], 2), dtype=np.int64)
-            self._hit_real = np.zeros((2 * c.dist.shape[0], 12))
-        world, mass = self._world, self._mass.gather()
-        self._n_hit = n = contact_wrenches(
-            state, R_NB, mass[:, 0], mass[:, 1:4], mass[:, 4:13].reshape(-1, 3, 3),
-            c.geom, c.pos, c.frame, c.dist, world.geom_of, world.slot_of, self._pair_index,
-            self._table, self._hits, self._hit_real, self._force_B, self._torque_B)
-        if n:
-            h = float(self._hit_real[:n, 11].min())
-            self._min_step = min(self._min_step, h)
-            if not self._warned:
-                self._warned = True
-                self._warn_step(h)
-        self._force.scatter(self._force_B, t)
-        self._torque.scatter(self._torque_B, t)
+        dist = c.dist
+        if len(self._hits) < len(dist):
+            self._hits = np.zeros((2 * len(dist), 2), dtype=np.int64)
+            self._hit_real = np.zeros((2 * len(dist), 12))
+        world, wrench = self._world, self._wrench_B
+        self._n_hit, h = contact_wrenches(
+            state, R_NB, self._mass.gather(), c.geom, c.pos, c.frame, dist, world.geom_of,
+            world.slot_of, self._pair_index, self._table, self._hits, self._hit_real, wrench)
+        if h < self._min_step:
+            self._min_step = h
+        if self._n_hit and not self._warned:
+            self._warned = True
+            self._warn_step(h)
+        self._force.scatter(wrench[:, 0:3], t)
+        self._torque.scatter(wrench[:, 3:6], t)
 
     def _warn_step(self, h: float) -> None:
         """Warn, at the first contact of a run, of the step it needs."""

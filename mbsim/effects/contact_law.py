@@ -187,32 +187,32 @@ def friction_step(slope: float, m_eff: float) -> float:
 
 
 @jit
-def contact_force(depth: float, v_rel: np.ndarray, normal: np.ndarray, params: np.ndarray,
-                  force: np.ndarray) -> tuple[float, float, float, float]:
+def contact_force(depth: float, v_rel: tuple[float, float, float],
+                  normal: tuple[float, float, float], params: np.ndarray
+                  ) -> tuple[float, float, float, float, tuple[float, float, float]]:
     """The law at one contact.
 
     Args:
         depth: delta, m, > 0 in penetration.
-        v_rel: (3,) m/s, velocity of the second geom's contact point relative to
-            the first's.
-        normal: (3,) unit normal from the first geom to the second.
+        v_rel: m/s, velocity of the second geom's contact point relative to the
+            first's.
+        normal: unit normal from the first geom to the second.
         params: (5,) stiffness, exponent, damping, friction, slip_velocity
             (:class:`ContactParameters`' order and units).
-        force: (3,) out: the force (N) on the second geom (the first takes
-            -force), in the axes of ``v_rel``.
     Returns:
-        ``(F_n, k_l, c_l, g)``: the normal force (N), the normal law's
-        linearised stiffness (N/m) and damping (N s/m), and the friction's
-        slope ``mu F_n / sqrt(|v_t|^2 + v_eps^2)`` (N s/m).
+        ``(F_n, k_l, c_l, g, F)``: the normal force (N), the normal law's
+        linearised stiffness (N/m) and damping (N s/m), the friction's slope
+        ``mu F_n / sqrt(|v_t|^2 + v_eps^2)`` (N s/m), and the force (N) on the
+        second geom (the first takes -F), in the axes of ``v_rel``.
     """
     k, p, d, mu, v_eps = params[0], params[1], params[2], params[3], params[4]
-    v_n = v_rel[0] * normal[0] + v_rel[1] * normal[1] + v_rel[2] * normal[2]
+    (vx, vy, vz), (nx, ny, nz) = v_rel, normal
+    v_n = vx * nx + vy * ny + vz * nz
     spring = k * depth ** p
     rate = 1.0 - d * v_n  # 1 + d delta_dot, delta_dot = -v_n
     f_n = max(0.0, spring * rate)
-    v_t = v_rel - v_n * normal
-    slip = math.sqrt(v_t[0] * v_t[0] + v_t[1] * v_t[1] + v_t[2] * v_t[2] + v_eps * v_eps)
-    slope = mu * f_n / slip
-    force[:] = f_n * normal - slope * v_t
+    tx, ty, tz = vx - v_n * nx, vy - v_n * ny, vz - v_n * nz
+    slope = mu * f_n / math.sqrt(tx * tx + ty * ty + tz * tz + v_eps * v_eps)
     k_l = max(p * k * depth ** (p - 1.0) * rate, k * 2.220446049250313e-16)
-    return f_n, k_l, spring * d, slope
+    force = (f_n * nx - slope * tx, f_n * ny - slope * ty, f_n * nz - slope * tz)
+    return f_n, k_l, spring * d, slope, force
