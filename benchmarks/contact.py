@@ -35,15 +35,20 @@ BOX = """<mujoco><worldbody><geom name="floor" type="plane" size="0 0 1"/>
  mass="1"/></body></worldbody></mujoco>"""
 
 
-def _us(fn: Callable[[], object], repeat: int) -> float:
-    """Median over 5 batches of ``repeat`` calls, us per call."""
+def _us(repeat: int, fn: Callable[..., object], *args: object) -> float:
+    """Median over 5 batches of ``repeat`` calls ``fn(*args)``, us per call."""
     times = []
     for _ in range(5):
         start = time.perf_counter()
         for _ in range(repeat):
-            fn()
+            fn(*args)
         times.append((time.perf_counter() - start) / repeat * 1e6)
     return sorted(times)[2]
+
+
+def _bare(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_collision(m, d)
 
 
 def _scene(case: str, backend: str, with_contact: bool) -> tuple[Scene, CompliantContact | None]:
@@ -74,14 +79,11 @@ def measure(case: str, repeat: int) -> dict[str, float]:
         if backend == "mujoco":
             world = contact._world
             m, d = world.model, world.data
-            row["bare"] = _us(lambda: (mujoco.mj_kinematics(m, d), mujoco.mj_collision(m, d)),
-                              repeat)
-            row["contact"] = _us(lambda: contact.update(0.0), repeat)
-        y = scene.y.copy()
-        row[f"scene+contact {backend}"] = _us(lambda: scene.derivative(0.0, y), repeat)
+            row["bare"] = _us(repeat, _bare, m, d)
+            row["contact"] = _us(repeat, contact.update, 0.0)
+        row[f"scene+contact {backend}"] = _us(repeat, scene.derivative, 0.0, scene.y.copy())
         alone, _ = _scene(case, backend, False)
-        y0 = alone.y.copy()
-        row[f"scene {backend}"] = _us(lambda: alone.derivative(0.0, y0), repeat)
+        row[f"scene {backend}"] = _us(repeat, alone.derivative, 0.0, alone.y.copy())
     return row
 
 

@@ -20,6 +20,7 @@ from mbsim.errors import (
     ContactStiffnessWarning,
     SlowPathWarning,
     UnknownNameError,
+    UnsupportedFeatureError,
 )
 from mbsim.messages import InertialForceAtSiteMsg
 
@@ -322,3 +323,34 @@ def test_a_sliding_sphere_rolls_at_five_sevenths_of_its_speed(backend: str) -> N
     v = v0 / (1.0 + 0.4 * R**2 / a**2)
     assert state.v_BN_N[0] == pytest.approx(v, rel=1e-6)
     assert state.omega_BN_B[1] * a == pytest.approx(v, rel=1e-6)  # rolling: no slip
+
+
+MESH = """<mujoco><asset><mesh name="cube" vertex="-.1 -.1 -.1  .1 -.1 -.1  -.1 .1 -.1
+  .1 .1 -.1  -.1 -.1 .1  .1 -.1 .1  -.1 .1 .1  .1 .1 .1"/>
+  <hfield name="bumps" nrow="3" ncol="3" size="1 1 0.1 0.1"/></asset>
+<worldbody><geom name="floor" type="plane" size="0 0 1"/>
+<body name="m" pos="0 0 0.099" euler="0.1 0.2 0"><freejoint/><geom name="mesh" type="mesh"
+  mesh="cube" mass="1"/></body>
+<body name="b" pos="1 0 0.099" euler="0.1 0.2 0"><freejoint/><geom name="box" type="box"
+  size=".1 .1 .1" mass="1"/></body></worldbody></mujoco>"""
+
+
+def test_a_mesh_touches_as_the_primitive_it_draws_and_a_height_field_is_refused() -> None:
+    """A cube mesh and a box of the same size and pose on a plane: the same four
+    corner contacts (to MuJoCo's float32 mesh vertices)."""
+    scene = Scene.from_xml_string(MESH)
+    contact = CompliantContact(scene)
+    scene.add_model_to_dynamics_task(contact)
+    with _quiet():
+        _sim(scene, 0.1).initialize()
+    p = contact.points
+    mesh = np.array([g == "mesh" for g in p.geom2])
+    assert mesh.sum() == 4 and (~mesh).sum() == 4
+    np.testing.assert_allclose(np.sort(p.normal_force[mesh]), np.sort(p.normal_force[~mesh]),
+                               rtol=1e-5)
+    bumpy = Scene.from_xml_string(MESH.replace(
+        '<geom name="floor" type="plane" size="0 0 1"/>',
+        '<body name="ground"><freejoint/><geom name="bumps" type="hfield" hfield="bumps"/>'
+        '</body>'))
+    with pytest.raises(UnsupportedFeatureError, match="'bumps' is a hfield"):
+        CompliantContact(bumpy)
