@@ -279,6 +279,12 @@ def test_filtering_is_mujocos(filterparent: bool) -> None:
         expected |= {frozenset(p) for p in [("arm", "base1"), ("arm", "base2"),
                                             ("arm", "hand"), ("arm", "finger")]}
     assert found == expected
+    for g1, g2, reason in [("base1", "base2", "on one body"), ("hand", "finger", "welded together"),
+                           ("post", "floor", "both are static"), ("ghost", "floor", "contype"),
+                           ("hand", "rock", "<exclude>")]:
+        with pytest.raises(ConfigurationError, match=f"{g1!r} and {g2!r} never touch.*{reason}"):
+            contact.set_pair_parameters(g1, g2, stiffness=1.0)
+    contact.set_pair_parameters("hand", "base1", stiffness=1.0)  # they may touch
 
 
 # -- stiffness reporting -----------------------------------------------------------------

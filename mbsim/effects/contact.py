@@ -179,13 +179,19 @@ class CompliantContact(Model):
                             ) -> ContactParameters:
         """The law's parameters for the geoms named ``geom1`` and ``geom2`` (either
         order); a parameter not given keeps the model's default. Units: as the
-        constructor's. Returns the pair's parameters."""
+        constructor's. Returns the pair's parameters. Refused for geoms that never
+        touch (filtered out as MuJoCo would, or both static)."""
         ids = []
         for geom in (geom1, geom2):
             if geom not in self._geom_names:
                 raise unknown_name("geom", geom, [n for n in self._geom_names
                                                   if not n.startswith("#")])
             ids.append(self._geom_names.index(geom))
+        g1, g2 = ids
+        reason = self._world.why_not_colliding(g1, g2)
+        if reason is not None:
+            raise ConfigurationError(f"{self.name}: geoms {geom1!r} and {geom2!r} never touch "
+                                     f"({reason}); their parameters would have no effect")
         d = self.default_parameters
         params = ContactParameters.checked(
             f"{self.name} pair ({geom1!r}, {geom2!r})",
@@ -195,7 +201,6 @@ class CompliantContact(Model):
             d.friction if friction is None else friction,
             d.slip_velocity if slip_velocity is None else slip_velocity)
         self._params.append(params)
-        g1, g2 = ids
         self._pair_index[g1, g2] = self._pair_index[g2, g1] = len(self._params) - 1
         self._table = self._param_table()
         return params

@@ -149,6 +149,27 @@ class CollisionWorld:
         for g1, g2 in zip(m.pair_geom1, m.pair_geom2):
             spec.add_pair(geomname1=f"g{g1}", geomname2=f"g{g2}", margin=0.0, gap=0.0)
 
+    def why_not_colliding(self, g1: int, g2: int) -> str | None:
+        """Why the vehicle's geoms g1 and g2 (ids) can never touch, or None if they can."""
+        private = {int(g): i for i, g in enumerate(self.geom_of)}
+        if g1 not in private or g2 not in private:
+            return ("one has contype = conaffinity = 0 and is in no <pair>" if g1 != g2
+                    else "a geom does not collide with itself")
+        i, j = private[g1], private[g2]
+        m = self.model
+        if any({int(a), int(b)} == {i, j} for a, b in zip(m.pair_geom1, m.pair_geom2)):
+            return None
+        bi, bj = int(m.geom_bodyid[i]), int(m.geom_bodyid[j])
+        if bi == bj:
+            return "both are static" if bi == 0 else "they are on one body"
+        if ((bi << 16) + bj) in m.exclude_signature or ((bj << 16) + bi) in m.exclude_signature:
+            return ("their bodies are welded together, parent and child, or excluded by an "
+                    "<exclude> of the file")
+        if not (m.geom_contype[i] & m.geom_conaffinity[j]
+                or m.geom_contype[j] & m.geom_conaffinity[i]):
+            return "their contype/conaffinity bitmasks do not match, and no <pair> names them"
+        return None
+
     def collide(self, state: np.ndarray) -> tuple[np.ndarray, Any]:
         """Pose the moving bodies from their frame states (nb, 12: r_BN_N m,
         v_BN_N m/s, sigma_BN, omega_BN_B rad/s) and find the contacts.
