@@ -82,6 +82,10 @@ class ContactStiffnessWarning(UserWarning):
     (fixed step), or that now bounds its step (adaptive); the message gives it."""
 
 
+class ContactOverlapWarning(UserWarning):
+    """Two geoms start deep in each other: most likely parts not meant to touch."""
+
+
 class CheckpointError(ConfigurationError):
     """A checkpoint cannot be read, or does not fit the simulation it is loaded into."""
 

@@ -6,17 +6,20 @@ import contextlib
 import math
 import warnings
 from collections.abc import Iterator
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+import mbsim.vehicles
 from mbsim import RK4, Scene, Simulation
 from mbsim.effects import CompliantContact
 from mbsim.effects.contact_law import damping_for_restitution, restitution
 from mbsim.errors import (
     ConfigurationError,
+    ContactOverlapWarning,
     ContactStiffnessWarning,
     SlowPathWarning,
     UnknownNameError,
@@ -38,11 +41,12 @@ BOX = """<mujoco><worldbody><geom name="floor" type="plane" size="0 0 1"/>
 
 @contextlib.contextmanager
 def _quiet() -> Iterator[None]:
-    """The warnings every contact run gives (Python path, stiffness note), asserted
-    elsewhere, kept out of the others."""
+    """The warnings every contact run gives (Python path, stiffness note), and the
+    deliberate overlaps of the filtering test, asserted elsewhere, kept out of the others."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SlowPathWarning)
         warnings.simplefilter("ignore", ContactStiffnessWarning)
+        warnings.simplefilter("ignore", ContactOverlapWarning)
         yield
 
 
@@ -360,3 +364,20 @@ def test_a_mesh_touches_as_the_primitive_it_draws_and_a_height_field_is_refused(
         '</body>'))
     with pytest.raises(UnsupportedFeatureError, match="'bumps' is a hfield"):
         CompliantContact(bumpy)
+
+
+def test_geoms_deep_in_each_other_at_the_start_are_warned_of() -> None:
+    """The reaction-wheel vehicle's wheels overlap (siblings: MuJoCo would collide
+    them too); a box resting at its static depth is no news."""
+    scene = Scene.from_file(Path(mbsim.vehicles.__file__).parent / "reaction_wheels.xml")
+    scene.add_model_to_dynamics_task(CompliantContact(scene))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SlowPathWarning)
+        warnings.simplefilter("ignore", ContactStiffnessWarning)
+        with pytest.warns(ContactOverlapWarning, match=r"\(body 'rw1'\).*\(body 'rw2'\) "
+                          r"overlap by 0\.11 m at the start.*<exclude body1=\"rw1\""):
+            _sim(scene, 0.1).initialize()
+        scene, _ = _scene(BOX, "mujoco", 1e-3)
+        scene.get_body("box").set_position([0.0, 0.0, 0.099])
+        warnings.simplefilter("error", ContactOverlapWarning)
+        _sim(scene, 0.1).initialize()

@@ -54,7 +54,12 @@ from mbsim.compiled.planner import PythonOnly
 from mbsim.effects.contact_geometry import CollisionWorld, geom_name
 from mbsim.effects.contact_kernels import contact_wrenches
 from mbsim.effects.contact_law import ContactParameters
-from mbsim.errors import ConfigurationError, ContactStiffnessWarning, unknown_name
+from mbsim.errors import (
+    ConfigurationError,
+    ContactOverlapWarning,
+    ContactStiffnessWarning,
+    unknown_name,
+)
 from mbsim.messages import (
     ForceAtSiteMsg,
     FrameStateMsg,
@@ -166,6 +171,7 @@ class CompliantContact(Model):
         self._version = -1
         self._min_step = math.inf
         self._warned = False
+        self._started = False  # the first evaluation of a run has been checked for overlaps
         nb = len(self.body_names)
         self._wrench_B = np.zeros((nb, 6))  # force N, torque N m about the origin, body axes
         self._hits = np.zeros((0, 2), dtype=np.int64)  # grown to MuJoCo's contact count
@@ -259,6 +265,7 @@ class CompliantContact(Model):
         self._version = -1
         self._min_step = math.inf
         self._warned = False
+        self._started = False
         self._n_hit = -1
 
     def update(self, t: float) -> None:
@@ -276,11 +283,36 @@ class CompliantContact(Model):
             world.slot_of, self._pair_index, self._table, self._hits, self._hit_real, wrench)
         if h < self._min_step:
             self._min_step = h
+        if not self._started:
+            self._started = True
+            self._warn_overlaps()
         if self._n_hit and not self._warned:
             self._warned = True
             self._warn_step(h)
         self._force.scatter(wrench[:, 0:3], t)
         self._torque.scatter(wrench[:, 3:6], t)
+
+    def _warn_overlaps(self) -> None:
+        """Warn, at the first evaluation of a run, of geoms that start deep in each
+        other (by over a tenth of the smaller one's bounding radius): most likely
+        parts of the vehicle that are not meant to touch, which the law would
+        push apart with a large force."""
+        m = self.scene.vehicle.mj_model
+        n = self._n_hit
+        g1, g2 = self._hits[:n, 0], self._hits[:n, 1]
+        size = np.where(m.geom_rbound > 0.0, m.geom_rbound, np.inf)  # a plane's is 0
+        deep = self._hit_real[:n, 6] > 0.1 * np.minimum(size[g1], size[g2])
+        names, bodies = self._geom_names, self.scene.vehicle.bodies.names
+        pairs = {(int(a), int(b)): float(d) for a, b, d in zip(g1[deep], g2[deep],
+                                                               self._hit_real[:n, 6][deep])}
+        for (a, b), depth in pairs.items():
+            ba, bb = bodies[m.geom_bodyid[a]], bodies[m.geom_bodyid[b]]
+            warnings.warn(
+                f"{self.name}: geoms {names[a]!r} (body {ba!r}) and {names[b]!r} (body {bb!r}) "
+                f"overlap by {depth:.3g} m at the start; if they are not meant to touch, give "
+                f"one contype=\"0\" conaffinity=\"0\" or add <exclude body1=\"{ba}\" "
+                f"body2=\"{bb}\"/> to the file's <contact>", ContactOverlapWarning,
+                stacklevel=3)
 
     def _warn_step(self, h: float) -> None:
         """Warn, at the first contact of a run, of the step it needs."""
