@@ -52,7 +52,7 @@ import numpy as np
 
 from mbsim.compiled.planner import PythonOnly
 from mbsim.effects.contact_geometry import CollisionWorld, geom_name
-from mbsim.effects.contact_kernels import contact_wrenches
+from mbsim.effects.contact_kernels import contact_wrenches, pose_bodies
 from mbsim.effects.contact_law import ContactParameters
 from mbsim.errors import (
     ConfigurationError,
@@ -64,6 +64,7 @@ from mbsim.messages import (
     ForceAtSiteMsg,
     FrameStateMsg,
     InMsg,
+    KernelSlots,
     MassPropertiesMsg,
     MessageGroup,
     TorqueAtSiteMsg,
@@ -173,7 +174,8 @@ class CompliantContact(Model):
         self._warned = False
         self._started = False  # the first evaluation of a run has been checked for overlaps
         nb = len(self.body_names)
-        self._wrench_B = np.zeros((nb, 6))  # force N, torque N m about the origin, body axes
+        self._state = np.zeros((nb, 12))  # the frame states, gathered by pose_bodies
+        self._mass = np.zeros((nb, 13))  # mass, c_B, I_B
         self._hits = np.zeros((0, 2), dtype=np.int64)  # grown to MuJoCo's contact count
         self._hit_real = np.zeros((0, 12))
         self._n_hit = -1  # contacts in overlap at the last evaluation; -1: none yet
@@ -250,10 +252,13 @@ class CompliantContact(Model):
     def _rebind(self) -> None:
         for inp in self.state_in_msgs:
             inp.require_written()
-        self._state = MessageGroup("*", self.state_in_msgs)
-        self._mass = MessageGroup("*", self.mass_in_msgs)  # mass, c_B, I_B: (nb, 13)
-        self._force = MessageGroup("force_S", self.force_out_msgs)
-        self._torque = MessageGroup("torque_S", self.torque_out_msgs)
+        self._slots = slots = KernelSlots(
+            {"state": MessageGroup("*", self.state_in_msgs),
+             "mass": MessageGroup("*", self.mass_in_msgs)},
+            {"force": MessageGroup("force_S", self.force_out_msgs),
+             "torque": MessageGroup("torque_S", self.torque_out_msgs)})
+        self._out_slots = (slots.starts["force"], slots.starts["torque"], slots.times["force"],
+                           slots.times["torque"])
         self._version = wiring_version()
 
     def reset(self, t: float) -> None:
@@ -271,16 +276,22 @@ class CompliantContact(Model):
     def update(self, t: float) -> None:
         if self._version != wiring_version():
             self._rebind()
-        state = self._state.gather()
-        R_NB, c = self._world.collide(state)
+        slots, world = self._slots, self._world
+        if slots.needs_pull:
+            slots.pull()
+        pose_bodies(slots.array, slots.starts["state"], slots.starts["mass"], self._state,
+                    self._mass, world.data.qpos)
+        R_NB, c = world.collide()
         dist = c.dist
         if len(self._hits) < len(dist):
             self._hits = np.zeros((2 * len(dist), 2), dtype=np.int64)
             self._hit_real = np.zeros((2 * len(dist), 12))
-        world, wrench = self._world, self._wrench_B
         self._n_hit, h = contact_wrenches(
-            state, R_NB, self._mass.gather(), c.geom, c.pos, c.frame, dist, world.geom_of,
-            world.slot_of, self._pair_index, self._table, self._hits, self._hit_real, wrench)
+            self._state, R_NB, self._mass, c.geom, c.pos, c.frame, dist, world.geom_of,
+            world.slot_of, self._pair_index, self._table, self._hits, self._hit_real,
+            slots.array, *self._out_slots, t)
+        if slots.needs_push:
+            slots.push()
         if h < self._min_step:
             self._min_step = h
         if not self._started:
@@ -289,8 +300,6 @@ class CompliantContact(Model):
         if self._n_hit and not self._warned:
             self._warned = True
             self._warn_step(h)
-        self._force.scatter(wrench[:, 0:3], t)
-        self._torque.scatter(wrench[:, 3:6], t)
 
     def _warn_overlaps(self) -> None:
         """Warn, at the first evaluation of a run, of geoms that start deep in each

@@ -28,7 +28,6 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mbsim.effects.contact_kernels import pose_bodies
 from mbsim.errors import UnsupportedFeatureError
 from mbsim.vehicle import VehicleDescription
 
@@ -170,9 +169,9 @@ class CollisionWorld:
             return "their contype/conaffinity bitmasks do not match, and no <pair> names them"
         return None
 
-    def collide(self, state: np.ndarray) -> tuple[np.ndarray, Any]:
-        """Pose the moving bodies from their frame states (nb, 12: r_BN_N m,
-        v_BN_N m/s, sigma_BN, omega_BN_B rad/s) and find the contacts.
+    def collide(self) -> tuple[np.ndarray, Any]:
+        """Find the contacts at the poses in ``data.qpos`` (set by
+        ``contact_kernels.pose_bodies``).
 
         Returns:
             ``(R_NB, contacts)``: the bodies' [NB] (nb, 3, 3), and MuJoCo's
@@ -180,7 +179,6 @@ class CollisionWorld:
             where dist < 0), both views into the private data.
         """
         d = self.data
-        pose_bodies(state, d.qpos)
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_collision(self.model, d)
         return d.xmat[1:].reshape(-1, 3, 3), d.contact

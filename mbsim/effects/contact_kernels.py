@@ -20,11 +20,22 @@ Vec = tuple[float, float, float]
 
 
 @jit
-def pose_bodies(state: np.ndarray, qpos: np.ndarray) -> None:
-    """The free bodies' ``qpos`` (nb * 7,) of the private model: r_BN_N and
-    MuJoCo's quaternion of B relative to N, from the frame states (nb, 12)
-    (r_BN_N, v_BN_N, sigma_BN, omega_BN_B)."""
+def pose_bodies(arena: np.ndarray, state_starts: np.ndarray, mass_starts: np.ndarray,
+                state: np.ndarray, mass: np.ndarray, qpos: np.ndarray) -> None:
+    """The bodies' frame states and mass properties from their messages, and
+    the free bodies' ``qpos`` (nb * 7,) of the private model from them.
+
+    Args:
+        arena: The array the message slots are addressed in (KernelSlots).
+        state_starts, mass_starts: (nb,) offsets of each body's FrameStateMsg
+            and MassPropertiesMsg fields (all of them, in declaration order).
+        state: (nb, 12) out: r_BN_N m, v_BN_N m/s, sigma_BN, omega_BN_B rad/s.
+        mass: (nb, 13) out: mass kg, c_B (3) m, I_B (9) kg m^2.
+        qpos: (nb * 7,) out: r_BN_N and MuJoCo's quaternion of B relative to N.
+    """
     for b in range(state.shape[0]):
+        state[b] = arena[state_starts[b]:state_starts[b] + 12]
+        mass[b] = arena[mass_starts[b]:mass_starts[b] + 13]
         j = 7 * b
         qpos[j:j + 3] = state[b, 0:3]
         w, x, y, z = _mrp_to_quat(state[b, 6], state[b, 7], state[b, 8])
@@ -93,7 +104,9 @@ def contact_wrenches(state: np.ndarray, R_NB: np.ndarray, mass: np.ndarray,
                      pair_geom: np.ndarray, pos: np.ndarray, frame: np.ndarray,
                      dist: np.ndarray, geom_of: np.ndarray, slot_of: np.ndarray,
                      pair_index: np.ndarray, params: np.ndarray, hits: np.ndarray,
-                     hit_real: np.ndarray, wrench_B: np.ndarray) -> tuple[int, float]:
+                     hit_real: np.ndarray, arena: np.ndarray, force_starts: np.ndarray,
+                     torque_starts: np.ndarray, force_times: np.ndarray,
+                     torque_times: np.ndarray, t: float) -> tuple[int, float]:
     """The law at MuJoCo's contacts, summed per body as wrenches about its origin.
 
     Args:
@@ -112,14 +125,16 @@ def contact_wrenches(state: np.ndarray, R_NB: np.ndarray, mass: np.ndarray,
         hit_real: (>= ncon, 12) out per contact in overlap: pos_N (3), normal_N
             (3), depth, F_n, force_N on geom 2 (3), the stiffness-limited
             step (s) of the normal law and the friction (contact_law).
-        wrench_B: (nb, 6) out: each body's total force (N) and torque about its
-            origin (N m), in body axes.
+        arena, force_starts, torque_starts, force_times, torque_times: out:
+            each body's total force (N) and torque about its origin (N m), in
+            body axes, written to its ForceAtSiteMsg and TorqueAtSiteMsg slots
+            (3 floats at the starts) and stamped with ``t`` (s) at the times.
     Returns:
         The number of contacts in overlap (rows of ``hits``, ``hit_real``) and
         their smallest stiffness-limited step (s; inf without any).
     """
     nb = state.shape[0]
-    wrench_N = np.zeros((nb, 6))
+    wrench_N = np.zeros((nb, 6))  # force N, torque N m about the origin, N axes
     I_inv = np.empty((nb, 3, 3))
     for b in range(nb):
         I_inv[b] = np.linalg.inv(mass[b, 4:13].reshape(3, 3))
@@ -160,6 +175,9 @@ def contact_wrenches(state: np.ndarray, R_NB: np.ndarray, mass: np.ndarray,
     for b in range(nb):
         F = _transpose_times(R_NB[b], (wrench_N[b, 0], wrench_N[b, 1], wrench_N[b, 2]))
         T = _transpose_times(R_NB[b], (wrench_N[b, 3], wrench_N[b, 4], wrench_N[b, 5]))
-        wrench_B[b, 0], wrench_B[b, 1], wrench_B[b, 2] = F
-        wrench_B[b, 3], wrench_B[b, 4], wrench_B[b, 5] = T
+        o, q = force_starts[b], torque_starts[b]
+        arena[o], arena[o + 1], arena[o + 2] = F
+        arena[q], arena[q + 1], arena[q + 2] = T
+        arena[force_times[b]] = t
+        arena[torque_times[b]] = t
     return n_hit, h_min
