@@ -240,13 +240,15 @@ class CompliantContact(Model):
                              real[:, 11])
 
     def compiled_update(self) -> PythonOnly:
-        """Contact runs in Python: MuJoCo's collision detection (``mj_collision``)
-        on the private collision model, then the law in numpy, per evaluation."""
+        """Contact is not fused into compiled programs: between its two compiled
+        kernels (the poses; the law and the wrenches) it calls MuJoCo's collision
+        detection (``mj_kinematics``, ``mj_collision`` on the private model) from
+        Python, at every evaluation."""
         return PythonOnly(
             f"contact detection is MuJoCo's mj_collision on a private model of "
-            f"{len(self.body_names)} bodies, called from Python, and the law runs in numpy "
-            "(no compiled kernel); its stiffness-limited step is warned of when contact "
-            "begins (stiffness_limited_step)")
+            f"{len(self.body_names)} bodies, called from Python between the model's two "
+            "compiled kernels (the poses; the law and the wrenches); its stiffness-limited "
+            "step is warned of when contact begins (stiffness_limited_step)")
 
     # -- evaluation ----------------------------------------------------------------
     def _rebind(self) -> None:
