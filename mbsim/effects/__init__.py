@@ -1,10 +1,12 @@
-"""Effect models for the scene's dynamics task: gravity, drag, SRP, thrusters, motors, wheels.
+"""Effect models for the scene's dynamics task: gravity, drag, SRP, thrusters, motors, wheels,
+contact.
 
 Every effect reads frame-state messages and writes force, torque or actuator
 messages; none touches a backend, so each runs unchanged on every backend.
 """
 
 from mbsim.effects.atmosphere import AtmosphereModel, ExponentialAtmosphere
+from mbsim.effects.contact import CompliantContact, ContactParameters, ContactPoints
 from mbsim.effects.drag import CannonballDrag
 from mbsim.effects.ephemeris import JD_J2000, moon_position, sun_position, third_body_acceleration
 from mbsim.effects.fuel_tank import FuelTank
@@ -35,6 +37,7 @@ __all__ = [
     "AtmosphereModel", "ExponentialAtmosphere", "CannonballDrag", "SolarRadiationPressure",
     "Thruster", "ThrusterOnTimeCmdMsg", "MassFlowMsg", "JointMotor", "ReactionWheel", "FuelTank",
     "OrnsteinUhlenbeckProcess", "ScalarSignalMsg",
+    "CompliantContact", "ContactParameters", "ContactPoints",
     "sun_position", "moon_position", "third_body_acceleration", "JD_J2000",
     "MU_EARTH", "R_EARTH", "J2_EARTH", "J3_EARTH", "J4_EARTH", "OMEGA_EARTH", "MU_SUN",
     "MU_MOON", "AU", "G0", "SOLAR_PRESSURE_1AU",
