@@ -31,6 +31,7 @@ from mbsim.orbits import elements_to_rv
 from mbsim.scenarios import rw_attitude_control as rw
 from mbsim.vehicle import load_vehicle
 
+from bsk_common import attitude_fsw
 from bsk_rw import FSW_PERIOD, U_MAX, K, P
 from bsm_setup import RigidHub, balanced_wheel_hub, hinged_panels
 
@@ -96,8 +97,7 @@ def rw_history(duration: float = 600.0, hub: RigidHub | None = None,
     setup passes the bus alone. ``vehicle``: the MJCF file both sides read.
     """
     from Basilisk.architecture import messaging
-    from Basilisk.fswAlgorithms import attTrackingError, inertial3D, mrpFeedback, rwMotorTorque
-    from Basilisk.simulation import reactionWheelStateEffector, simpleNav
+    from Basilisk.simulation import reactionWheelStateEffector
     from Basilisk.utilities import macros, simIncludeGravBody, simIncludeRW
 
     with_wheels, _, wheels = balanced_wheel_hub(load_vehicle(vehicle), "bus", WHEELS)
@@ -118,31 +118,11 @@ def rw_history(duration: float = 600.0, hub: RigidHub | None = None,
     factory.addToSpacecraft("wheels", effector, sc)
     sim.AddModelToTask("task", effector, 20)  # before the hub: reads the held command
 
-    nav = simpleNav.SimpleNav()
-    nav.ModelTag = "simple_nav"
-    nav.scStateInMsg.subscribeTo(sc.scStateOutMsg)
-    guidance = inertial3D.inertial3D()
-    guidance.ModelTag = "inertial_pointing"
-    guidance.sigma_R0N = [0.0, 0.0, 0.0]
-    error = attTrackingError.attTrackingError()
-    error.ModelTag = "att_tracking_error"
-    error.attNavInMsg.subscribeTo(nav.attOutMsg)
-    error.attRefInMsg.subscribeTo(guidance.attRefOutMsg)
     rw_config_msg = factory.getConfigMessage()
     veh_config_msg = messaging.VehicleConfigMsg().write(
         messaging.VehicleConfigMsgPayload(ISCPntB_B=rw.BUS_INERTIA.ravel().tolist()))
-    control = mrpFeedback.mrpFeedback()
-    control.ModelTag = "mrp_feedback"
-    control.K, control.P, control.Ki, control.integralLimit = K, P, -1.0, 0.0
-    control.guidInMsg.subscribeTo(error.attGuidOutMsg)
-    control.vehConfigInMsg.subscribeTo(veh_config_msg)
-    control.rwParamsInMsg.subscribeTo(rw_config_msg)
-    control.rwSpeedsInMsg.subscribeTo(effector.rwSpeedOutMsg)
-    torque_map = rwMotorTorque.rwMotorTorque()
-    torque_map.ModelTag = "rw_motor_torque"
-    torque_map.controlAxes_B = np.eye(3).ravel().tolist()
-    torque_map.rwParamsInMsg.subscribeTo(rw_config_msg)
-    torque_map.vehControlInMsg.subscribeTo(control.cmdTorqueOutMsg)
+    nav, guidance, error, control, torque_map = attitude_fsw(
+        sc.scStateOutMsg, rw_config_msg, veh_config_msg, effector.rwSpeedOutMsg, K, P)
     effector.rwMotorCmdInMsg.subscribeTo(torque_map.rwMotorTorqueOutMsg)
     for model in (nav, guidance, error, control, torque_map):
         sim.AddModelToTask("task", model, 0)

@@ -18,7 +18,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from bsk_common import run  # noqa: F401  (one sim.ExecuteSimulation to the duration)
+from bsk_common import (
+    attitude_fsw,
+    run,  # noqa: F401  (one sim.ExecuteSimulation to the duration)
+)
 from common import MODELS
 
 MU_EARTH = 3.986004415e14  # m^3/s^2
@@ -55,7 +58,6 @@ def build(name: str, x: float, counter: Any = None) -> dict:
     the dynamics task costs more than the evaluation itself).
     """
     from Basilisk.architecture import messaging
-    from Basilisk.fswAlgorithms import attTrackingError, inertial3D, mrpFeedback, rwMotorTorque
     from Basilisk.simulation import (
         NBodyGravity,
         arrayMotorTorqueToSingleActuators,
@@ -63,7 +65,6 @@ def build(name: str, x: float, counter: Any = None) -> dict:
         pointMassGravityModel,
         saturationSingleActuator,
         scalarJointStatesToRWSpeed,
-        simpleNav,
         svIntegrators,
     )
     from Basilisk.utilities import SimulationBaseClass, macros, orbitalMotion
@@ -93,17 +94,6 @@ def build(name: str, x: float, counter: Any = None) -> dict:
     if counter is not None:
         scene.AddModelToDynamicsTask(counter)
 
-    nav = simpleNav.SimpleNav()
-    nav.ModelTag = "simple_nav"
-    nav.scStateInMsg.subscribeTo(bus.getCenterOfMass().stateOutMsg)
-    guidance = inertial3D.inertial3D()
-    guidance.ModelTag = "inertial_pointing"
-    guidance.sigma_R0N = [0.0, 0.0, 0.0]
-    error = attTrackingError.attTrackingError()
-    error.ModelTag = "att_tracking_error"
-    error.attNavInMsg.subscribeTo(nav.attOutMsg)
-    error.attRefInMsg.subscribeTo(guidance.attRefOutMsg)
-
     js = 50.0 / (6000.0 * macros.RPM)  # HR16 small: 50 N m s at 6000 rpm
     rw_config = messaging.RWArrayConfigMsgPayload()
     rw_config.numRW = 3
@@ -120,18 +110,9 @@ def build(name: str, x: float, counter: Any = None) -> dict:
     speeds.setNumJoints(3)
     for i, joint in enumerate(joints):  # index, never iterate: SWIG iteration yields copies
         speeds.jointStateInMsgs[i].subscribeTo(joint.stateDotOutMsg)
-    control = mrpFeedback.mrpFeedback()
-    control.ModelTag = "mrp_feedback"
-    control.K, control.P, control.Ki, control.integralLimit = K, P, -1.0, 0.0
-    control.guidInMsg.subscribeTo(error.attGuidOutMsg)
-    control.vehConfigInMsg.subscribeTo(veh_config_msg)
-    control.rwParamsInMsg.subscribeTo(rw_config_msg)
-    control.rwSpeedsInMsg.subscribeTo(speeds.rwSpeedOutMsg)
-    torque_map = rwMotorTorque.rwMotorTorque()
-    torque_map.ModelTag = "rw_motor_torque"
-    torque_map.controlAxes_B = [1, 0, 0, 0, 1, 0, 0, 0, 1]
-    torque_map.rwParamsInMsg.subscribeTo(rw_config_msg)
-    torque_map.vehControlInMsg.subscribeTo(control.cmdTorqueOutMsg)
+    nav, guidance, error, control, torque_map = attitude_fsw(
+        bus.getCenterOfMass().stateOutMsg, rw_config_msg, veh_config_msg, speeds.rwSpeedOutMsg,
+        K, P)
     # Basilisk routes wheel torques as one array message; the scene takes one message per actuator.
     split = arrayMotorTorqueToSingleActuators.ArrayMotorTorqueToSingleActuators()
     split.ModelTag = "split_torques"
