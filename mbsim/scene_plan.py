@@ -75,6 +75,8 @@ class ScenePlan:
         self._falls_back = False  # see kernel_args
         #: How Scene.derivative evaluates, and until when (evaluation_plan), or None.
         self.evaluation: tuple | None = None
+        # bundle()'s last answer for split False and True, with what it was built from.
+        self._last_bundle: dict[bool, tuple | None] = {False: None, True: None}
         # The integrator arrays of the last compiled interval; placeholders of the
         # same types before one, so that derivative() alone compiles the same bundle.
         self._rk_arrays: tuple = ((np.zeros((1, 1)), np.zeros(1), np.zeros(1), False),
@@ -82,6 +84,7 @@ class ScenePlan:
 
     def invalidate(self) -> None:
         self.args = self.evaluation = None
+        self._last_bundle = {False: None, True: None}
 
     def kernel_args(self) -> KernelArgs:
         """The argument tuples of the per-evaluation kernels, and the compiled
@@ -236,19 +239,30 @@ class ScenePlan:
         """(compiled scene, its argument bundle) for these integrator arrays (None:
         the last ones, or placeholders), or None when no compiled evaluation
         applies (``split``: see :meth:`compiled_program`)."""
-        compiled = self.compiled_program(split)
-        if compiled is None:
-            return None
-        scene, program = compiled
         if tableau is None:
             tableau, work = self._rk_arrays
         elif self._rk_arrays[0] is not tableau or self._rk_arrays[1] is not work:
             self._rk_arrays = (tableau, work)
             self.evaluation = None
+        # The last answer holds while the plan's arguments, the wiring and the
+        # dynamics task are unchanged (a tick asks twice: publish, then propagate).
+        counts = (wiring_version(), self._scene._dynamics_sequence.changes,
+                  bool(compiled_updates.enabled))
+        last = self._last_bundle[split]
+        if (last is not None and last[0] is self.args and last[1] is tableau
+                and last[2] is work and last[3] == counts):
+            return last[4]
+        compiled = self.compiled_program(split)
+        if compiled is None:
+            return None
+        scene, program = compiled
         sc, args = self._scene, self.args or self.kernel_args()
         mf = sc.manifold
-        return scene, scene.bundle(program, args.v, sc.ydot,
-                                   (mf.eu_y, mf.eu_t, mf.rot_q, mf.rot_v), sc.y, tableau, work)
+        result = scene, scene.bundle(program, args.v, sc.ydot,
+                                     (mf.eu_y, mf.eu_t, mf.rot_q, mf.rot_v), sc.y, tableau,
+                                     work)
+        self._last_bundle[split] = (args, tableau, work, counts, result)
+        return result
 
     def evaluation_plan(self) -> tuple:
         """How :meth:`Scene.derivative` evaluates, and until when: ``(wiring

@@ -47,6 +47,7 @@ from mbsim.compiled.scene_kernels import (
     shift_to_origin,
     solve_constraints,
     tick_ns,
+    write_com_slot,
 )
 
 __all__ = ["forward_kinematics", "forward_dynamics", "derivative_bundle", "scene_dynamics",
@@ -394,11 +395,7 @@ def _publish_part(kin: tuple, com: tuple, t: float) -> None:
     _kinematics_part(kin, t)
     body_mass, xipos, cvel, subtree_com, root, r_C, v_C, origin, origin_v, total, slot = com
     system_com(body_mass, xipos, cvel, subtree_com, root, r_C, v_C)
-    slot[1] = total[0]
-    for k in range(3):
-        slot[2 + k] = r_C[k] + origin[k]
-        slot[5 + k] = v_C[k] + origin_v[k]
-    slot[0] = t
+    write_com_slot(r_C, v_C, origin, origin_v, total, slot, t)
 
 
 @jit

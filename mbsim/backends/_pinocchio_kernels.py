@@ -27,18 +27,23 @@ from mbsim.compiled.borrow import borrowed, borrowed_type
 from mbsim.compiled.interpreter import run_program
 from mbsim.compiled.jit import jit
 from mbsim.compiled.scene_kernels import (
+    RkArrays,
     assemble_loads,
     constraint_rows,
     copy_into,
     finish_scene_derivative,
     publish_kinematics_of,
+    rk_stage_state,
+    rk_step_end,
     shift_to_origin,
     solve_constraints,
+    write_com_slot,
 )
 
 __all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
-           "mass_matrix_to_world", "SceneBundle", "scene_bundle", "before_kinematics",
-           "between", "after_dynamics", "finish"]
+           "mass_matrix_to_world", "system_com", "SceneBundle", "scene_bundle",
+           "before_kinematics", "stage_state", "step_end", "between", "after_dynamics",
+           "finish", "publish"]
 
 
 @jit
@@ -187,6 +192,27 @@ def mass_matrix_to_world(M: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
             M[r, d], M[r, d + 1], M[r, d + 2] = tmp[0], tmp[1], tmp[2]
 
 
+@jit
+def system_com(moving: float, com: np.ndarray, vcom: np.ndarray, static: np.ndarray,
+               r_C: np.ndarray, v_C: np.ndarray) -> None:
+    """System CoM position ``r_C`` (3,) and velocity ``v_C`` (3,) from pin's
+    ``centerOfMass``: the moving mass ``moving`` (kg, ``data.mass[0]``) at
+    ``com`` (3,) with velocity ``vcom`` (3,), and the bodies welded to the
+    world (which pin skips) ``static`` (4,) = [mass, mass times their CoM (3)].
+    No mass at all: the origin and zero velocity, as
+    ``mbsim.messages.CenterOfMassStateMsg`` defines it (pin's CoM of no moving
+    mass is NaN, so it is not read then)."""
+    total = moving + static[0]
+    for k in range(3):
+        if total == 0.0:
+            r_C[k], v_C[k] = 0.0, 0.0
+        elif moving == 0.0:
+            r_C[k], v_C[k] = static[1 + k] / total, 0.0
+        else:
+            r_C[k] = (moving * com[k] + static[1 + k]) / total
+            v_C[k] = moving * vcom[k] / total
+
+
 # -- one scene evaluation in three calls around pin's two ----------------------------
 
 @structref.register
@@ -210,30 +236,38 @@ class SceneBundle(structref.StructRefProxy):
     ``mbsim.compiled.interpreter.run_program``'s arguments with n); ``cons`` = the
     joint constraints (active, the rows and buffers of
     ``mbsim.compiled.scene_kernels.constraint_rows``, an (nv, nv) M^-1 work array, a (rows,
-    nv) one, the force arguments of ``solve_constraints``). The arrays are
-    borrowed (:mod:`mbsim.compiled.borrow`); ``keep_alive`` holds them.
+    nv) one, the force arguments of ``solve_constraints``); ``rk`` the
+    integrator's :class:`~mbsim.compiled.scene_kernels.RkArrays`; ``state`` the
+    scene's state vector (ny,), which ``shift`` views; ``com`` = (pin's
+    ``data.com[0]``, ``data.vcom[0]`` (3,) views, the welded bodies' mass and
+    moment (4,), r_C, v_C (3,) work, origin, origin_v (3,), total mass (1,),
+    the CenterOfMassStateMsg slot (8,)). The arrays are borrowed
+    (:mod:`mbsim.compiled.borrow`); ``keep_alive`` holds them.
     """
 
 
 structref.define_boxing(SceneBundleType, SceneBundle)
 
+_BUNDLE_FIELDS = ("pre", "mid", "post", "program", "cons", "rk", "state", "com")
+
 
 @jit
 def _new_scene_bundle(typ: types.TypeRef, pre: tuple, mid: tuple, post: tuple,
-                      program: tuple, cons: tuple) -> SceneBundle:
+                      program: tuple, cons: tuple, rk: RkArrays, state: np.ndarray,
+                      com: tuple) -> SceneBundle:
     b = structref.new(typ)
     b.pre, b.mid, b.post = borrowed(pre), borrowed(mid), borrowed(post)
-    b.program, b.cons = program, borrowed(cons)
+    b.program, b.cons, b.rk = program, borrowed(cons), rk
+    b.state, b.com = borrowed(state), borrowed(com)
     return b
 
 
-def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple, cons: tuple
-                 ) -> SceneBundle:
-    values = (pre, mid, post, program, cons)
-    # (The program stays owned, as in the MuJoCo bundle: run_program compiles once.)
+def scene_bundle(*values: object) -> SceneBundle:
+    """A :class:`SceneBundle` of the values of its fields, in their order."""
+    # (The program and the RkArrays stay owned, as in the MuJoCo bundle.)
     typ = SceneBundleType(fields=[
-        (name, typeof(v) if name == "program" else borrowed_type(typeof(v)))
-        for name, v in zip(("pre", "mid", "post", "program", "cons"), values)])
+        (name, typeof(v) if name in ("program", "rk") else borrowed_type(typeof(v)))
+        for name, v in zip(_BUNDLE_FIELDS, values, strict=True)])
     bundle = _new_scene_bundle(typ, *values)
     bundle.keep_alive = values  # its arrays are borrowed (mbsim.compiled.borrow)
     return bundle
@@ -249,6 +283,37 @@ def before_kinematics(b: SceneBundle) -> None:
                   oxv)
     else:
         set_state(shift.q, shift.v, q_pin, v_pin, sq, sq0, qi, quat, fq, fl, oxv)
+
+
+@jit
+def stage_state(b: SceneBundle, y: np.ndarray, t: float, h: float, i: int) -> float:
+    """Runge-Kutta stage i of a step of size ``h`` from ``(t, y)``: its state
+    into the scene's (``mbsim.compiled.scene_kernels.rk_stage_state``), then
+    :func:`before_kinematics`; returns the stage's time."""
+    ti = rk_stage_state(b.rk, y, i, t, h, b.state)
+    before_kinematics(b)
+    return ti
+
+
+@jit
+def step_end(b: SceneBundle, y: np.ndarray, h: float) -> None:
+    """The end of the step (``mbsim.compiled.scene_kernels.rk_step_end``) into ``y`` (ny,)."""
+    rk_step_end(b.rk, y, h)
+
+
+@jit
+def publish(b: SceneBundle, moving: float, t: float) -> None:
+    """A tick's outputs but the mass matrix, after ``pin.centerOfMass`` (which
+    leaves the poses and velocities forwardKinematics does, and the moving
+    mass ``moving`` = ``data.mass[0]``, kg): the frames and their messages,
+    then the system CoM into its CenterOfMassStateMsg slot."""
+    has_frames, fr, pub, _, _ = b.mid
+    if has_frames:
+        frames(fr[0], fr[1], fr[2], fr[3], fr[4], fr[5], fr[6], fr[7], fr[8])
+    publish_kinematics_of(pub, t)
+    com, vcom, static, r_C, v_C, origin, origin_v, total, slot = b.com
+    system_com(moving, com, vcom, static, r_C, v_C)
+    write_com_slot(r_C, v_C, origin, origin_v, total, slot, t)
 
 
 #: What :func:`between` does: the frames and their messages (after

@@ -39,6 +39,7 @@ linear acceleration back, ``a_N = R (a_B + omega x v_B)``.
 from __future__ import annotations
 
 import ctypes
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -46,15 +47,17 @@ import pinocchio as pin
 from mbsim.backends import _pinocchio_kernels as _k
 from mbsim.backends.base import MultibodyBackend, quat_to_dcm
 from mbsim.backends.fused import no_jit
-from mbsim.compiled.jit import as_python
 from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
-from mbsim.compiled.scene_kernels import rk_arrays, rk_steps
+from mbsim.compiled.scene_kernels import rk_arrays
 from mbsim.errors import UnsupportedFeatureError
 
 __all__ = ["PinocchioBackend"]
 
-_rk_steps = as_python(rk_steps)
+#: pin.aba's convention. Both take fext in joint axes and give the same joint
+#: accelerations to round-off (~1e-16 relative); pin 4.1's WORLD pass takes
+#: half the time of its LOCAL one (2.3 us against 4.6 on the reaction wheels).
+_ABA = pin.Convention.LOCAL
 
 
 def _vector_view(items: list[np.ndarray], width: int, what: str) -> np.ndarray:
@@ -142,6 +145,7 @@ class PinocchioBackend(MultibodyBackend):
             self._body_p_JB[b] = X.translation
         model.armature = np.array(self.vehicle.mj_model.dof_armature)
         self.model = model
+        self._static = np.zeros(4)
         for j in range(model.njoints):
             self._update_joint_inertia(j)
         self.data = model.createData()
@@ -177,6 +181,9 @@ class PinocchioBackend(MultibodyBackend):
         self._oMi = _vector_view([self.data.oMi[j].rotation for j in range(n)], 12, "data.oMi")
         self._vJ = _vector_view([self.data.v[j].vector for j in range(n)], 6, "data.v")
         self._fext_all = _vector_view([self._fext[j].vector for j in range(n)], 6, "fext")
+        # centerOfMass's outputs for the whole tree, views into pin's data.
+        self._com, self._vcom = self.data.com[0], self.data.vcom[0]
+        self._r_C, self._v_C = np.zeros(3), np.zeros(3)
 
     def _update_joint_inertia(self, j: int) -> None:
         """Sum the inertias of the bodies carried by pin joint j, in its frame."""
@@ -189,9 +196,10 @@ class PinocchioBackend(MultibodyBackend):
                                        self.body_inertia_C_B[b]))
         self.model.inertias[j] = total
         if j == 0:
-            # aba and centerOfMass skip the universe; system_com adds it back.
-            self._static_mass = total.mass
-            self._static_moment = total.mass * total.lever
+            # aba and centerOfMass skip the universe; system_com adds it back:
+            # [mass, mass times CoM (3)].
+            self._static[0] = total.mass
+            self._static[1:] = total.mass * total.lever
 
     def _mass_properties_changed(self, body_id: int) -> None:
         self._update_joint_inertia(int(self._body_joint[body_id]))
@@ -219,7 +227,8 @@ class PinocchioBackend(MultibodyBackend):
         _k.loads(frame_wrench_N, self._frame_joint, self._frame_p_JF, self._oMi, self._fext_all,
                  tau, self._tau_pin, self._quat, self._free_quat, self._free_lin,
                  self._free_arm, self._omega_x_v)
-        ddq = pin.aba(self.model, self.data, self._q_pin, self._v_pin, self._tau_pin, self._fext)
+        ddq = pin.aba(self.model, self.data, self._q_pin, self._v_pin, self._tau_pin, self._fext,
+                      _ABA)
         _k.accelerations(ddq, self._qacc, self._quat, self._free_quat, self._free_lin,
                          self._omega_x_v)
         return self._qacc
@@ -230,7 +239,8 @@ class PinocchioBackend(MultibodyBackend):
         if mass_inputs is not None and mass_inputs.bodies.size:
             return PythonOnly("the pinocchio backend's fused scene does not read "
                               "mass_properties_in_msg (the mujoco backend's does)")
-        return no_jit() or _CompiledScene(self, galilean, shift, publish, loads, constraints)
+        return no_jit() or _CompiledScene(self, galilean, shift, publish, loads, com,
+                                          constraints)
 
     def mass_matrix(self, out: np.ndarray | None = None) -> np.ndarray:
         if out is None:
@@ -302,34 +312,28 @@ class PinocchioBackend(MultibodyBackend):
         return out
 
     def system_com(self) -> tuple[np.ndarray, np.ndarray]:
-        data = self.data
-        pin.centerOfMass(self.model, data, self._q_pin, self._v_pin)
-        moving = data.mass[0]
-        total = moving + self._static_mass
-        if not total:  # an empty vehicle: CenterOfMassStateMsg defines the origin
-            return np.zeros(3), np.zeros(3)
-        if not moving:  # pin's CoM of no mass is NaN
-            return self._static_moment / total, np.zeros(3)
-        r = (moving * data.com[0] + self._static_moment) / total
-        return r, moving * data.vcom[0] / total
+        pin.centerOfMass(self.model, self.data, self._q_pin, self._v_pin)
+        _k.system_com(self.data.mass[0], self._com, self._vcom, self._static, self._r_C,
+                      self._v_C)
+        return self._r_C, self._v_C
 
 
 class _CompiledScene:
-    """:class:`~mbsim.backends.fused.FusedScene` on Pinocchio, evaluations only:
-    three compiled calls around ``pin.forwardKinematics`` and ``pin.aba`` (pin
-    cannot be called from compiled code), with every array in one
+    """:class:`~mbsim.backends.fused.FusedScene` on Pinocchio: compiled calls
+    around ``pin.forwardKinematics`` and ``pin.aba`` (pin cannot be called from
+    compiled code), with every array in one
     :class:`~mbsim.backends._pinocchio_kernels.SceneBundle`."""
 
-    # Runge-Kutta steps loop in Python around the pin calls; a tick's outputs
-    # and the tick loop are left to the scene's Python path.
+    # Runge-Kutta steps loop in Python around the pin calls; the tick loop is
+    # left to the simulation's Python loop.
     propagates_rk = True
-    publishes = False
+    publishes = True
     runs_ticks = False
-    summary = ("three compiled calls per evaluation around pin.forwardKinematics and "
+    summary = ("two compiled calls per evaluation around pin.forwardKinematics and "
                "pin.aba, which only Python can call")
 
     def __init__(self, be: PinocchioBackend, galilean: bool, shift: Shift, publish: Publish,
-                 loads: Loads, constraints: tuple) -> None:
+                 loads: Loads, com: tuple, constraints: tuple) -> None:
         self._be = be
         active, rows, buffers, minv_rows, tail = constraints
         self._cons = (active, rows, buffers, np.zeros((be.nv, be.nv)), minv_rows, tail)
@@ -342,39 +346,58 @@ class _CompiledScene:
                      be._quat, be._free_quat, be._free_lin, be._free_arm, be._omega_x_v)
         self._mid = (bool(be.nframes), frames, publish, loads, load_args)
         self._post_head = (be._qacc, be._quat, be._free_quat, be._free_lin, be._omega_x_v)
+        self._com = (be._com, be._vcom, be._static, np.zeros(3), np.zeros(3), *com)
         # The last bundle, and the arrays it was built from.
         self._cached: tuple[tuple, _k.SceneBundle] | None = None
-        self._call = (be.model, be.data, be._q_pin, be._v_pin)
+        self._call = (be.model, be.data, be._q_pin, be._v_pin, be._tau_pin, be._fext)
 
     def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
                state: np.ndarray, tableau: tuple, work: tuple) -> _k.SceneBundle:
-        key = (program, v, ydot, tableau, work)
+        key = (program, v, ydot, state, tableau, work)
         cached = self._cached
         if cached is None or any(a is not b for a, b in zip(key, cached[0])):
-            bundle = _k.scene_bundle(self._pre, self._mid, self._post_head + (v, ydot),
-                                     program, self._cons)
-            cached = self._cached = (key, bundle)
-            # rk_steps' arguments after (t0, h, n), the stages in the scene's state.
             K, dy, _, out = work
-            self._rk = (rk_arrays(tableau, K, dy, out, manifold), K, state, False)
+            rk = rk_arrays(tableau, K, dy, out, manifold)
+            bundle = _k.scene_bundle(self._pre, self._mid, self._post_head + (v, ydot),
+                                     program, self._cons, rk, state, self._com)
+            cached = self._cached = (key, bundle)
+            # Each stage's row of K, and ydot: the outputs of an evaluation.
+            self._stage_rows = list(K)
             self._ydot = ydot
         return cached[1]
 
+    def publish(self, bundle: _k.SceneBundle, t: float) -> None:
+        """A tick's kinematics and CoM: pin.centerOfMass, which computes the
+        poses and velocities forwardKinematics does (bit for bit), between
+        two compiled calls."""
+        model, data, q, v, _, _ = self._call
+        _k.before_kinematics(bundle)
+        pin.centerOfMass(model, data, q, v)
+        _k.publish(bundle, data.mass[0], t)
+
     def propagate_rk(self, bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float,
                      n: int) -> int:
-        """``n`` Runge-Kutta steps from ``(t0, y)`` in place: ``rk_steps`` (the
-        stage loop of every path) as Python, each stage two compiled calls around
-        ``pin.forwardKinematics`` and one after ``pin.aba``. Returns -1, or the
-        evaluations done when one was non-finite (its state left in the scene's
-        state)."""
-        return _rk_steps(self._evaluate_stage, bundle, y, t0, h, n, *self._rk)
-
-    def _evaluate_stage(self, bundle: _k.SceneBundle, state: np.ndarray, t: float,
-                        k_out: np.ndarray, current: bool) -> float:
-        """A stage's evaluation at the scene's ``state`` into ``k_out`` (see
-        ``rk_steps``): :meth:`derivative`'s calls."""
-        self.before_models(bundle, t, _k.ALL)
-        return self._after_aba(bundle, t, k_out)
+        """``n`` Runge-Kutta steps from ``(t0, y)`` in place, each stage two
+        compiled calls around ``pin.forwardKinematics`` (:func:`_k.stage_state`:
+        the stage arithmetic of every path, ``rk_stage_state``) and one after
+        ``pin.aba``. Returns -1, or the evaluations done when one was
+        non-finite (its state left in the scene's state)."""
+        model, data, q, v, tau, fext = self._call
+        kinematics, rows = bool(self._be.nframes), self._stage_rows
+        stage_state, between, after = _k.stage_state, _k.between, self._after_aba
+        n_eval = 0
+        for step in range(n):
+            t = t0 + step * h
+            for i, k_out in enumerate(rows):
+                ti = stage_state(bundle, y, t, h, i)
+                if kinematics:
+                    pin.forwardKinematics(model, data, q, v)
+                between(bundle, ti, _k.ALL)
+                n_eval += 1
+                if not math.isfinite(after(bundle, ti, k_out)):
+                    return n_eval
+            _k.step_end(bundle, y, h)
+        return -1
 
     def derivative(self, bundle: _k.SceneBundle, t: float) -> float:
         self.before_models(bundle, t, _k.ALL)
@@ -382,7 +405,7 @@ class _CompiledScene:
 
     def before_models(self, bundle: _k.SceneBundle, t: float, what: int = _k.KINEMATICS
                       ) -> None:
-        model, data, q, v = self._call
+        model, data, q, v, _, _ = self._call
         _k.before_kinematics(bundle)
         if self._be.nframes:
             pin.forwardKinematics(model, data, q, v)
@@ -395,10 +418,9 @@ class _CompiledScene:
 
     def _after_aba(self, bundle: _k.SceneBundle, t: float, out: np.ndarray) -> float:
         """``pin.aba`` and the rest of the evaluation, ydot also into ``out``."""
-        model, data, q, v = self._call
-        be = self._be
-        n, checksum = _k.after_dynamics(bundle, pin.aba(model, data, q, v, be._tau_pin,
-                                                        be._fext), t, out)
+        model, data, q, v, tau, fext = self._call
+        n, checksum = _k.after_dynamics(bundle, pin.aba(model, data, q, v, tau, fext, _ABA),
+                                        t, out)
         if not n:
             return checksum
         # M^-1 at the state aba used (pin's O(n) algorithm), for the active rows.

@@ -187,6 +187,19 @@ def publish_kinematics_of(p: Publish, t: float) -> None:
                        p.q, p.v, p.joint_q, p.joint_v, p.arena, p.frame_starts, p.frame_times,
                        p.pos_starts, p.pos_times, p.vel_starts, p.vel_times, t)
 
+@jit_inline
+def write_com_slot(r_C: np.ndarray, v_C: np.ndarray, origin: np.ndarray,
+                   origin_v: np.ndarray, total: np.ndarray, slot: np.ndarray, t: float) -> None:
+    """The system CoM ``r_C``, ``v_C`` (3,), seen from the co-moving ``origin``
+    and ``origin_v`` (3,), with the total mass ``total`` (1,) into a
+    CenterOfMassStateMsg slot (8,) = [time, mass, r_CN_N, v_CN_N], stamped ``t``."""
+    slot[1] = total[0]
+    for k in range(3):
+        slot[2 + k] = r_C[k] + origin[k]
+        slot[5 + k] = v_C[k] + origin_v[k]
+    slot[0] = t
+
+
 @jit
 def _clamped(u: float, lo: float, hi: float) -> float:
     if u < lo:
