@@ -232,7 +232,8 @@ class SceneBundle(structref.StructRefProxy):
     (has_frames, :func:`frames`' arguments, ``publish`` (the arguments of
     ``publish_kinematics`` but t), ``loads`` (of ``assemble_loads``), then
     :func:`loads`' arguments after frame_wrench_N but tau); ``post`` = (qacc,
-    quat, free_quat, free_lin, omega_x_v, v, ydot); ``program`` (as
+    quat, free_quat, free_lin, omega_x_v, v, ydot, then views of pin's ``data.ddq``
+    (nv,) and ``data.Minv`` (nv, nv)); ``program`` (as
     ``mbsim.compiled.interpreter.run_program``'s arguments with n); ``cons`` = the
     joint constraints (active, the rows and buffers of
     ``mbsim.compiled.scene_kernels.constraint_rows``, an (nv, nv) M^-1 work array, a (rows,
@@ -342,13 +343,14 @@ def between(b: SceneBundle, t: float, what: int) -> None:
 
 
 @jit
-def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float, out: np.ndarray) -> tuple:
-    """After ``pin.aba``: qacc in mbsim's layout (:func:`accelerations`), then
-    the active joint-constraint rows: ``(n, checksum)``. With n = 0 the
-    evaluation is finished (:func:`finish`, ydot also into ``out`` (nt,)) and
-    checksum is its non-finite checksum; with n > 0 the rows need pin's M^-1
-    and :func:`finish`."""
-    qacc, quat, fq, fl, oxv, v, ydot = b.post
+def after_dynamics(b: SceneBundle, t: float, out: np.ndarray) -> tuple:
+    """After ``pin.aba`` (its ddq in pin's ``data.ddq``, which ``post`` views):
+    qacc in mbsim's layout (:func:`accelerations`), then the active
+    joint-constraint rows: ``(n, checksum)``. With n = 0 the evaluation is
+    finished (:func:`finish`, ydot also into ``out`` (nt,)) and checksum is its
+    non-finite checksum; with n > 0 the rows need ``pin.computeMinverse`` and
+    :func:`finish`."""
+    qacc, quat, fq, fl, oxv, v, ydot, ddq, _ = b.post
     accelerations(ddq, qacc, quat, fq, fl, oxv)
     active, rows, bufs, _, _, tail = b.cons
     n = 0
@@ -358,16 +360,17 @@ def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float, out: np.ndarray) -
                             bufs.unit)
     if n:
         return n, 0.0
-    return 0, finish(b, bufs.unit, 0, t, out)  # (M^-1 is not read without rows)
+    return 0, finish(b, 0, t, out)  # (M^-1 is not read without rows)
 
 
 @jit
-def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float, out: np.ndarray) -> float:
-    """The constraint forces on the ``n`` rows (``minv_pin``: pin's M^-1 (nv, nv),
-    upper triangle, when n > 0), as ``JointConstraints.apply``; ydot = [v,
-    qacc], also into ``out`` (nt,: a Runge-Kutta stage's row, or ydot itself);
-    returns the non-finite checksum."""
-    qacc, quat, fq, fl, oxv, v, ydot = b.post
+def finish(b: SceneBundle, n: int, t: float, out: np.ndarray) -> float:
+    """The constraint forces on the ``n`` rows (when n > 0, after
+    ``pin.computeMinverse``: pin's M^-1 (nv, nv), upper triangle, in
+    ``data.Minv``, which ``post`` views), as ``JointConstraints.apply``; ydot =
+    [v, qacc], also into ``out`` (nt,: a Runge-Kutta stage's row, or ydot
+    itself); returns the non-finite checksum."""
+    qacc, quat, fq, fl, oxv, v, ydot, _, minv_pin = b.post
     active, rows, bufs, minv, minv_rows, tail = b.cons
     if active:
         if n:

@@ -47,17 +47,13 @@ import pinocchio as pin
 from mbsim.backends import _pinocchio_kernels as _k
 from mbsim.backends.base import MultibodyBackend, quat_to_dcm
 from mbsim.backends.fused import no_jit
+from mbsim.compiled.jit import entry_point
 from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
 from mbsim.compiled.scene_kernels import rk_arrays
 from mbsim.errors import UnsupportedFeatureError
 
 __all__ = ["PinocchioBackend"]
-
-#: pin.aba's convention. Both take fext in joint axes and give the same joint
-#: accelerations to round-off (~1e-16 relative); pin 4.1's WORLD pass takes
-#: half the time of its LOCAL one (2.3 us against 4.6 on the reaction wheels).
-_ABA = pin.Convention.LOCAL
 
 
 def _vector_view(items: list[np.ndarray], width: int, what: str) -> np.ndarray:
@@ -227,8 +223,7 @@ class PinocchioBackend(MultibodyBackend):
         _k.loads(frame_wrench_N, self._frame_joint, self._frame_p_JF, self._oMi, self._fext_all,
                  tau, self._tau_pin, self._quat, self._free_quat, self._free_lin,
                  self._free_arm, self._omega_x_v)
-        ddq = pin.aba(self.model, self.data, self._q_pin, self._v_pin, self._tau_pin, self._fext,
-                      _ABA)
+        ddq = pin.aba(self.model, self.data, self._q_pin, self._v_pin, self._tau_pin, self._fext)
         _k.accelerations(ddq, self._qacc, self._quat, self._free_quat, self._free_lin,
                          self._omega_x_v)
         return self._qacc
@@ -322,7 +317,10 @@ class _CompiledScene:
     """:class:`~mbsim.backends.fused.FusedScene` on Pinocchio: compiled calls
     around ``pin.forwardKinematics`` and ``pin.aba`` (pin cannot be called from
     compiled code), with every array in one
-    :class:`~mbsim.backends._pinocchio_kernels.SceneBundle`."""
+    :class:`~mbsim.backends._pinocchio_kernels.SceneBundle`. The kernels are
+    called through their entry points for the bundle's types
+    (:func:`mbsim.compiled.jit.entry_point`): numba's dispatcher would type the
+    bundle anew at each call, ~0.7 us, more than most kernels take."""
 
     # Runge-Kutta steps loop in Python around the pin calls; the tick loop is
     # left to the simulation's Python loop.
@@ -330,7 +328,7 @@ class _CompiledScene:
     publishes = True
     runs_ticks = False
     summary = ("two compiled calls per evaluation around pin.forwardKinematics and "
-               "pin.aba, which only Python can call")
+               "one after pin.aba, which only Python can call")
 
     def __init__(self, be: PinocchioBackend, galilean: bool, shift: Shift, publish: Publish,
                  loads: Loads, com: tuple, constraints: tuple) -> None:
@@ -346,10 +344,14 @@ class _CompiledScene:
                      be._quat, be._free_quat, be._free_lin, be._free_arm, be._omega_x_v)
         self._mid = (bool(be.nframes), frames, publish, loads, load_args)
         self._post_head = (be._qacc, be._quat, be._free_quat, be._free_lin, be._omega_x_v)
+        # pin's outputs of aba and computeMinverse, read in place (the views are
+        # checked to stay views, see _pin_views).
+        self._pin_out = _pin_views(be.data)
         self._com = (be._com, be._vcom, be._static, np.zeros(3), np.zeros(3), *com)
+        self._kinematics = bool(be.nframes)  # aba computes its own otherwise
+        self._call = (be.model, be.data, be._q_pin, be._v_pin, be._tau_pin, be._fext)
         # The last bundle, and the arrays it was built from.
         self._cached: tuple[tuple, _k.SceneBundle] | None = None
-        self._call = (be.model, be.data, be._q_pin, be._v_pin, be._tau_pin, be._fext)
 
     def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
                state: np.ndarray, tableau: tuple, work: tuple) -> _k.SceneBundle:
@@ -358,12 +360,21 @@ class _CompiledScene:
         if cached is None or any(a is not b for a, b in zip(key, cached[0])):
             K, dy, _, out = work
             rk = rk_arrays(tableau, K, dy, out, manifold)
-            bundle = _k.scene_bundle(self._pre, self._mid, self._post_head + (v, ydot),
-                                     program, self._cons, rk, state, self._com)
-            cached = self._cached = (key, bundle)
+            b = _k.scene_bundle(self._pre, self._mid,
+                                self._post_head + (v, ydot) + self._pin_out, program,
+                                self._cons, rk, state, self._com)
+            cached = self._cached = (key, b)
             # Each stage's row of K, and ydot: the outputs of an evaluation.
             self._stage_rows = list(K)
             self._ydot = ydot
+            t, i = 0.0, 0
+            self._before = entry_point(_k.before_kinematics, b)
+            self._stage = entry_point(_k.stage_state, b, state, t, t, i)
+            self._step_end = entry_point(_k.step_end, b, state, t)
+            self._between = entry_point(_k.between, b, t, i)
+            self._after = entry_point(_k.after_dynamics, b, t, ydot)
+            self._finish = entry_point(_k.finish, b, i, t, ydot)
+            self._publish = entry_point(_k.publish, b, t, t)
         return cached[1]
 
     def publish(self, bundle: _k.SceneBundle, t: float) -> None:
@@ -371,57 +382,75 @@ class _CompiledScene:
         poses and velocities forwardKinematics does (bit for bit), between
         two compiled calls."""
         model, data, q, v, _, _ = self._call
-        _k.before_kinematics(bundle)
+        self._before(bundle)
         pin.centerOfMass(model, data, q, v)
-        _k.publish(bundle, data.mass[0], t)
+        self._publish(bundle, data.mass[0], t)
 
     def propagate_rk(self, bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float,
                      n: int) -> int:
-        """``n`` Runge-Kutta steps from ``(t0, y)`` in place, each stage two
-        compiled calls around ``pin.forwardKinematics`` (:func:`_k.stage_state`:
-        the stage arithmetic of every path, ``rk_stage_state``) and one after
-        ``pin.aba``. Returns -1, or the evaluations done when one was
-        non-finite (its state left in the scene's state)."""
-        model, data, q, v, tau, fext = self._call
-        kinematics, rows = bool(self._be.nframes), self._stage_rows
-        stage_state, between, after = _k.stage_state, _k.between, self._after_aba
+        """``n`` Runge-Kutta steps from ``(t0, y)`` in place, each stage's state
+        one compiled call (``_k.stage_state``: ``rk_stage_state``, the stage
+        arithmetic of every path) and its evaluation :meth:`_evaluate`. Returns
+        -1, or the evaluations done when one was non-finite (its state left in
+        the scene's state)."""
+        if not y.flags.c_contiguous:  # the entry points take y as the integrator's arrays
+            y_c = np.ascontiguousarray(y)
+            done = self.propagate_rk(bundle, y_c, t0, h, n)
+            y[:] = y_c
+            return done
+        stage, evaluate, rows = self._stage, self._evaluate, self._stage_rows
         n_eval = 0
         for step in range(n):
             t = t0 + step * h
             for i, k_out in enumerate(rows):
-                ti = stage_state(bundle, y, t, h, i)
-                if kinematics:
-                    pin.forwardKinematics(model, data, q, v)
-                between(bundle, ti, _k.ALL)
+                ti = stage(bundle, y, t, h, i)
                 n_eval += 1
-                if not math.isfinite(after(bundle, ti, k_out)):
+                if not math.isfinite(evaluate(bundle, ti, k_out, _k.ALL)):
                     return n_eval
-            _k.step_end(bundle, y, h)
+            self._step_end(bundle, y, h)
         return -1
 
     def derivative(self, bundle: _k.SceneBundle, t: float) -> float:
-        self.before_models(bundle, t, _k.ALL)
-        return self._after_aba(bundle, t, self._ydot)
+        self._before(bundle)
+        return self._evaluate(bundle, t, self._ydot, _k.ALL)
 
-    def before_models(self, bundle: _k.SceneBundle, t: float, what: int = _k.KINEMATICS
-                      ) -> None:
+    def before_models(self, bundle: _k.SceneBundle, t: float) -> None:
         model, data, q, v, _, _ = self._call
-        _k.before_kinematics(bundle)
-        if self._be.nframes:
+        self._before(bundle)
+        if self._kinematics:
             pin.forwardKinematics(model, data, q, v)
-        _k.between(bundle, t, what)
+        self._between(bundle, t, _k.KINEMATICS)
 
-    def after_models(self, bundle: _k.SceneBundle, t: float, loads: bool = True) -> float:
-        if loads:
-            _k.between(bundle, t, _k.LOADS)
-        return self._after_aba(bundle, t, self._ydot)
+    def after_models(self, bundle: _k.SceneBundle, t: float) -> float:
+        return self._evaluate(bundle, t, self._ydot, _k.LOADS)
 
-    def _after_aba(self, bundle: _k.SceneBundle, t: float, out: np.ndarray) -> float:
-        """``pin.aba`` and the rest of the evaluation, ydot also into ``out``."""
+    def _evaluate(self, bundle: _k.SceneBundle, t: float, out: np.ndarray, what: int
+                  ) -> float:
+        """The evaluation at the state pin's q, v hold (``_k.before_kinematics``):
+        with ``what`` ALL the kinematics, the dynamics-task program and the
+        loads (``_k.between``), with LOADS the loads only; then pin.aba and the
+        rest; ydot also into ``out``. Returns the non-finite checksum."""
         model, data, q, v, tau, fext = self._call
-        n, checksum = _k.after_dynamics(bundle, pin.aba(model, data, q, v, tau, fext, _ABA),
-                                        t, out)
+        if what == _k.ALL and self._kinematics:
+            pin.forwardKinematics(model, data, q, v)
+        self._between(bundle, t, what)
+        pin.aba(model, data, q, v, tau, fext)  # into data.ddq, which the bundle views
+        n, checksum = self._after(bundle, t, out)
         if not n:
             return checksum
         # M^-1 at the state aba used (pin's O(n) algorithm), for the active rows.
-        return _k.finish(bundle, pin.computeMinverse(model, data, q), n, t, out)
+        pin.computeMinverse(model, data, q)
+        return self._finish(bundle, n, t, out)
+
+
+def _pin_views(data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+    """Views of pin's ``data.ddq`` (nv,) and ``data.Minv`` (nv, nv), which aba and
+    computeMinverse fill; checked to be views (a Pinocchio that copied them
+    would leave the kernels reading stale values)."""
+    ddq, minv = data.ddq, data.Minv
+    if ddq.ctypes.data != data.ddq.ctypes.data or minv.ctypes.data != data.Minv.ctypes.data:
+        raise UnsupportedFeatureError(
+            f"Pinocchio {pin.__version__}: data.ddq and data.Minv are copies, not views, so "
+            "the fused path cannot read them; use backend='mujoco', or the Pinocchio it is "
+            "tested with (4.1)")
+    return ddq, minv

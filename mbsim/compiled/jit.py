@@ -11,9 +11,10 @@ import hashlib
 from collections.abc import Callable
 from pathlib import Path
 
-from numba import njit
+from numba import njit, typeof
 
-__all__ = ["jit", "jit_inline", "as_python", "cache_was_stale", "KERNEL_FILES"]
+__all__ = ["jit", "jit_inline", "as_python", "entry_point", "cache_was_stale",
+           "KERNEL_FILES"]
 
 _PACKAGE = Path(__file__).resolve().parents[1]
 #: The source files of compiled kernels: one hash over all of them guards their caches.
@@ -73,3 +74,19 @@ def as_python(kernel: Callable) -> Callable:
     (a solver only Python can call, a user's system): the same source,
     interpreted, its compiled callees still compiled."""
     return getattr(kernel, "py_func", kernel)
+
+
+def entry_point(kernel: Callable, *args: object) -> Callable:
+    """The machine code of ``kernel`` for the types of ``args``, called without
+    typing its arguments again: for a loop that calls Python (a solver only
+    Python can call) between compiled calls on the same objects. A call
+    through numba's dispatcher types every argument anew, and a structref's
+    type (a bundle of tens of arrays) costs ~0.7 us to hash; the entry point
+    unboxes the values as they are. Callers pass values of exactly the types
+    of ``args`` (compiled on first use, or loaded from the cache)."""
+    sig = tuple(typeof(a) for a in args)
+    compiled = kernel.overloads.get(sig)  # type: ignore[attr-defined]
+    if compiled is None:
+        kernel.compile(sig)  # type: ignore[attr-defined]
+        compiled = kernel.overloads[sig]  # type: ignore[attr-defined]
+    return compiled.entry_point
