@@ -24,7 +24,7 @@ from numba import typeof, types
 from numba.experimental import structref
 
 from mbsim.compiled.borrow import borrowed, borrowed_type
-from mbsim.compiled.interpreter import _floats_at, run_program
+from mbsim.compiled.interpreter import _floats_at, run_due_tasks, run_program
 from mbsim.compiled.jit import jit, jit_inline
 from mbsim.compiled.layouts import (
     MASS_CHANGED_AFTER,
@@ -42,11 +42,11 @@ from mbsim.compiled.scene_kernels import (
     copy_into,
     finish_scene_derivative,
     fixed_substeps,
+    next_tick_ns,
     publish_kinematics_of,
     rk_steps,
     shift_to_origin,
     solve_constraints,
-    tick_ns,
     write_com_slot,
 )
 
@@ -510,9 +510,7 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
     # compile propagate_rk a second time, ~6 s.)
     current = scene_ns < 0
     while True:
-        t_ns = tick_ns(ticks[0], periods[0])
-        for k in range(1, ticks.size):
-            t_ns = min(t_ns, tick_ns(ticks[k], periods[k]))
+        t_ns = next_tick_ns(ticks, periods)
         if t_ns > until_ns:
             return 0, scene_ns, n_eval, n_steps
         t = t_ns / 1000000000
@@ -541,8 +539,4 @@ def run_ticks(b: SceneBundle, y: np.ndarray, max_step: float, M: np.ndarray,
             _full_m(m, d, M.ctypes)
             M_slot[0] = t
             run_program(p[0], p[1], p[2], p[3], p[4], p[5], 0, p[6], t)
-        for k in range(ticks.size):
-            if tick_ns(ticks[k], periods[k]) == t_ns:
-                run_program(tasks[0], tasks[1], tasks[2], tasks[3], tasks[4], tasks[5],
-                            firsts[k], stops[k], t)
-                ticks[k] += 1
+        run_due_tasks(tasks, firsts, stops, ticks, periods, t_ns, t)

@@ -24,14 +24,16 @@ from numba import typeof, types
 from numba.experimental import structref
 
 from mbsim.compiled.borrow import borrowed, borrowed_type
-from mbsim.compiled.interpreter import run_program
-from mbsim.compiled.jit import jit
+from mbsim.compiled.interpreter import run_due_tasks, run_program
+from mbsim.compiled.jit import jit, jit_inline
 from mbsim.compiled.scene_kernels import (
     RkArrays,
     assemble_loads,
     constraint_rows,
     copy_into,
     finish_scene_derivative,
+    fixed_substeps,
+    next_tick_ns,
     publish_kinematics_of,
     rk_stage_state,
     rk_step_end,
@@ -233,7 +235,7 @@ class SceneBundle(structref.StructRefProxy):
     ``publish_kinematics`` but t), ``loads`` (of ``assemble_loads``), then
     :func:`loads`' arguments after frame_wrench_N but tau); ``post`` = (qacc,
     quat, free_quat, free_lin, omega_x_v, v, ydot, then views of pin's ``data.ddq``
-    (nv,) and ``data.Minv`` (nv, nv)); ``program`` (as
+    (nv,), ``data.Minv`` and ``data.M`` (nv, nv)); ``program`` (as
     ``mbsim.compiled.interpreter.run_program``'s arguments with n); ``cons`` = the
     joint constraints (active, the rows and buffers of
     ``mbsim.compiled.scene_kernels.constraint_rows``, an (nv, nv) M^-1 work array, a (rows,
@@ -308,38 +310,94 @@ def publish(b: SceneBundle, moving: float, t: float) -> None:
     leaves the poses and velocities forwardKinematics does, and the moving
     mass ``moving`` = ``data.mass[0]``, kg): the frames and their messages,
     then the system CoM into its CenterOfMassStateMsg slot."""
-    has_frames, fr, pub, _, _ = b.mid
-    if has_frames:
-        frames(fr[0], fr[1], fr[2], fr[3], fr[4], fr[5], fr[6], fr[7], fr[8])
-    publish_kinematics_of(pub, t)
+    _kinematics_out(b.mid, t)
     com, vcom, static, r_C, v_C, origin, origin_v, total, slot = b.com
     system_com(moving, com, vcom, static, r_C, v_C)
     write_com_slot(r_C, v_C, origin, origin_v, total, slot, t)
 
 
-#: What :func:`between` does: the frames and their messages (after
-#: ``pin.forwardKinematics``), the loads (before ``pin.aba``), or both with the
-#: dynamics-task program between them.
-KINEMATICS, LOADS, ALL = 1, 2, 3
+#: What :func:`between` does, flags: the frames and their messages (after
+#: ``pin.forwardKinematics``), the dynamics-task program, the loads (before
+#: ``pin.aba``).
+KINEMATICS, PROGRAM, LOADS = 1, 2, 4
+ALL = KINEMATICS | PROGRAM | LOADS
+
+
+@jit_inline
+def _kinematics_out(mid: tuple, t: float) -> None:
+    """The frames (from pin's oMi and v) and their messages, and the joints'."""
+    has_frames, fr, pub, _, _ = mid
+    if has_frames:
+        frames(fr[0], fr[1], fr[2], fr[3], fr[4], fr[5], fr[6], fr[7], fr[8])
+    publish_kinematics_of(pub, t)
 
 
 @jit
 def between(b: SceneBundle, t: float, what: int) -> None:
-    """Between pin's calls: with KINEMATICS the frames and their messages; with
-    ALL then the dynamics-task program; with LOADS (or ALL) the loads and pin's
-    tau and fext (:func:`loads`)."""
-    has_frames, fr, pub, L, ld = b.mid
-    if what != LOADS:
-        if has_frames:
-            frames(fr[0], fr[1], fr[2], fr[3], fr[4], fr[5], fr[6], fr[7], fr[8])
-        publish_kinematics_of(pub, t)
-    if what == ALL:
+    """Between pin's calls, as the flags ``what`` say: the frames and their
+    messages (KINEMATICS), the dynamics-task program (PROGRAM), the loads and
+    pin's tau and fext (LOADS, :func:`loads`)."""
+    if what & KINEMATICS:
+        _kinematics_out(b.mid, t)
+    if what & PROGRAM:
         p = b.program
         run_program(p[0], p[1], p[2], p[3], p[4], p[5], 0, p[6], t)
-    if what != KINEMATICS:
+    if what & LOADS:
+        _, _, _, L, ld = b.mid
         assemble_loads(*L)
         loads(L.frame_wrench, ld[0], ld[1], ld[2], ld[3], L.tau, ld[4], ld[5], ld[6], ld[7],
               ld[8], ld[9])
+
+
+# -- the tick loop's compiled parts (PinocchioBackend's _CompiledScene.run_ticks) --------
+
+@jit
+def next_interval(b: SceneBundle, y: np.ndarray, ticks: np.ndarray, periods: np.ndarray,
+                  scene_ns: int, max_step: float) -> tuple:
+    """The next tick ``t_ns`` (integer ns) of the tasks (``ticks``, ``periods``
+    (k,), s); when it is after the scene's time ``scene_ns``, the number ``n``
+    of equal fixed steps to it of at most ``max_step`` (s; <= 0: one), their
+    size ``h`` (s), and ``y`` (ny,) = the scene's state; else n = 0.
+    Returns ``(t_ns, n, h)``."""
+    t_ns = next_tick_ns(ticks, periods)
+    if t_ns == scene_ns:
+        return t_ns, 0, 0.0
+    interval = t_ns / 1000000000 - scene_ns / 1000000000
+    n = fixed_substeps(interval, max_step)
+    copy_into(y, b.state)
+    return t_ns, n, interval / n
+
+
+@jit
+def accept(b: SceneBundle, y: np.ndarray) -> None:
+    """The end of an interval: the scene's state = ``y`` (ny,), pin's q, v from it."""
+    copy_into(b.state, y)
+    before_kinematics(b)
+
+
+@jit
+def tick_outputs(b: SceneBundle, M: np.ndarray, M_slot: np.ndarray, moving: float,
+                 t: float) -> None:
+    """A tick's outputs after ``pin.crba`` and ``pin.centerOfMass``: :func:`publish`,
+    the mass matrix ``M`` (nv, nv) from pin's (``data.M``, which ``post`` views)
+    in mbsim's axes with its message slot ``M_slot`` stamped, then the
+    dynamics-task program at the accepted state."""
+    publish(b, moving, t)
+    _, quat, fq, fl, _, _, _, _, _, M_pin = b.post
+    nv = M.shape[0]
+    for i in range(nv):
+        for j in range(nv):
+            M[i, j] = M_pin[i, j]
+    mass_matrix_to_world(M, quat, fq, fl)
+    M_slot[0] = t
+    between(b, t, PROGRAM)
+
+
+@jit
+def run_tasks(tasks: tuple, firsts: np.ndarray, stops: np.ndarray, ticks: np.ndarray,
+              periods: np.ndarray, t_ns: int, t: float) -> None:
+    """``mbsim.compiled.interpreter.run_due_tasks``, called from Python."""
+    run_due_tasks(tasks, firsts, stops, ticks, periods, t_ns, t)
 
 
 @jit
@@ -350,7 +408,7 @@ def after_dynamics(b: SceneBundle, t: float, out: np.ndarray) -> tuple:
     finished (:func:`finish`, ydot also into ``out`` (nt,)) and checksum is its
     non-finite checksum; with n > 0 the rows need ``pin.computeMinverse`` and
     :func:`finish`."""
-    qacc, quat, fq, fl, oxv, v, ydot, ddq, _ = b.post
+    qacc, quat, fq, fl, oxv, v, ydot, ddq, _, _ = b.post
     accelerations(ddq, qacc, quat, fq, fl, oxv)
     active, rows, bufs, _, _, tail = b.cons
     n = 0
@@ -370,7 +428,7 @@ def finish(b: SceneBundle, n: int, t: float, out: np.ndarray) -> float:
     ``data.Minv``, which ``post`` views), as ``JointConstraints.apply``; ydot =
     [v, qacc], also into ``out`` (nt,: a Runge-Kutta stage's row, or ydot
     itself); returns the non-finite checksum."""
-    qacc, quat, fq, fl, oxv, v, ydot, _, minv_pin = b.post
+    qacc, quat, fq, fl, oxv, v, ydot, _, minv_pin, _ = b.post
     active, rows, bufs, minv, minv_rows, tail = b.cons
     if active:
         if n:

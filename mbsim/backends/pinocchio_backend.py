@@ -50,6 +50,7 @@ from mbsim.backends.fused import no_jit
 from mbsim.compiled.jit import entry_point
 from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
+from mbsim.dynamic_object import NS_PER_S
 from mbsim.compiled.scene_kernels import rk_arrays
 from mbsim.errors import UnsupportedFeatureError
 
@@ -322,13 +323,13 @@ class _CompiledScene:
     (:func:`mbsim.compiled.jit.entry_point`): numba's dispatcher would type the
     bundle anew at each call, ~0.7 us, more than most kernels take."""
 
-    # Runge-Kutta steps loop in Python around the pin calls; the tick loop is
-    # left to the simulation's Python loop.
+    # Runge-Kutta steps and the tick loop loop in Python around the pin calls.
     propagates_rk = True
     publishes = True
-    runs_ticks = False
+    runs_ticks = True
     summary = ("two compiled calls per evaluation around pin.forwardKinematics and "
-               "one after pin.aba, which only Python can call")
+               "one after pin.aba, which only Python can call; the tick loop in Python "
+               "around them")
 
     def __init__(self, be: PinocchioBackend, galilean: bool, shift: Shift, publish: Publish,
                  loads: Loads, com: tuple, constraints: tuple) -> None:
@@ -387,15 +388,17 @@ class _CompiledScene:
         self._publish(bundle, data.mass[0], t)
 
     def propagate_rk(self, bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float,
-                     n: int) -> int:
+                     n: int, current: bool = False) -> int:
         """``n`` Runge-Kutta steps from ``(t0, y)`` in place, each stage's state
         one compiled call (``_k.stage_state``: ``rk_stage_state``, the stage
-        arithmetic of every path) and its evaluation :meth:`_evaluate`. Returns
-        -1, or the evaluations done when one was non-finite (its state left in
-        the scene's state)."""
+        arithmetic of every path) and its evaluation :meth:`_evaluate`. With
+        ``current``, pin's data and the published kinematics are those of
+        ``(t0, y)`` already (a tick's outputs), and the first evaluation reuses
+        them. Returns -1, or the evaluations done when one was non-finite (its
+        state left in the scene's state)."""
         if not y.flags.c_contiguous:  # the entry points take y as the integrator's arrays
             y_c = np.ascontiguousarray(y)
-            done = self.propagate_rk(bundle, y_c, t0, h, n)
+            done = self.propagate_rk(bundle, y_c, t0, h, n, current)
             y[:] = y_c
             return done
         stage, evaluate, rows = self._stage, self._evaluate, self._stage_rows
@@ -403,12 +406,58 @@ class _CompiledScene:
         for step in range(n):
             t = t0 + step * h
             for i, k_out in enumerate(rows):
-                ti = stage(bundle, y, t, h, i)
+                if current and not n_eval:  # stage 0's state is (t0, y): the scene's
+                    ti, what = t, _k.PROGRAM | _k.LOADS
+                else:
+                    ti, what = stage(bundle, y, t, h, i), _k.ALL
                 n_eval += 1
-                if not math.isfinite(evaluate(bundle, ti, k_out, _k.ALL)):
+                if not math.isfinite(evaluate(bundle, ti, k_out, what)):
                     return n_eval
             self._step_end(bundle, y, h)
         return -1
+
+    def run_ticks(self, bundle: _k.SceneBundle, y: np.ndarray, max_step: float,
+                  M: np.ndarray, M_slot: np.ndarray, scene_ns: int, until_ns: int,
+                  periods: np.ndarray, ticks: np.ndarray, firsts: np.ndarray,
+                  stops: np.ndarray, tasks: tuple) -> tuple[int, int, int, int]:
+        """``mbsim.simulation.Simulation.run`` for one scene and fully compiled
+        tasks, as ``_mujoco_kernels.run_ticks`` (its arguments and result; no
+        mass inputs here), in Python around the pin calls: per tick one call for
+        the interval, :meth:`propagate_rk`, one to accept its end, pin.crba and
+        pin.centerOfMass, one for the tick's outputs and the dynamics task, one
+        for the tasks due."""
+        model, data, q, v, _, _ = self._call
+        t = 0.0
+        next_interval = entry_point(_k.next_interval, bundle, y, ticks, periods, scene_ns,
+                                    max_step)
+        accept = entry_point(_k.accept, bundle, y)
+        tick_outputs = entry_point(_k.tick_outputs, bundle, M, M_slot, t, t)
+        run_tasks = entry_point(_k.run_tasks, tasks, firsts, stops, ticks, periods, scene_ns,
+                                t)
+        s = len(self._stage_rows)
+        n_eval, n_steps = 0, 0
+        # As in the MuJoCo loop: the kinematics published at a tick are those
+        # of the next interval's first evaluation, not so before the first one.
+        current = scene_ns < 0
+        while True:
+            t_ns, n, h = next_interval(bundle, y, ticks, periods, scene_ns, max_step)
+            if t_ns > until_ns:
+                return 0, scene_ns, n_eval, n_steps
+            t = t_ns / NS_PER_S
+            if n:
+                done = self.propagate_rk(bundle, y, scene_ns / NS_PER_S, h, n, current)
+                if done >= 0:
+                    return done, scene_ns, n_eval + done, n_steps
+                n_eval += n * s
+                n_steps += n
+                scene_ns = t_ns
+                accept(bundle, y)
+                # crba first: centerOfMass leaves the poses the next evaluation reuses.
+                pin.crba(model, data, q)
+                pin.centerOfMass(model, data, q, v)
+                tick_outputs(bundle, M, M_slot, data.mass[0], t)
+                current = True
+            run_tasks(tasks, firsts, stops, ticks, periods, t_ns, t)
 
     def derivative(self, bundle: _k.SceneBundle, t: float) -> float:
         self._before(bundle)
@@ -431,7 +480,7 @@ class _CompiledScene:
         loads (``_k.between``), with LOADS the loads only; then pin.aba and the
         rest; ydot also into ``out``. Returns the non-finite checksum."""
         model, data, q, v, tau, fext = self._call
-        if what == _k.ALL and self._kinematics:
+        if what & _k.KINEMATICS and self._kinematics:
             pin.forwardKinematics(model, data, q, v)
         self._between(bundle, t, what)
         pin.aba(model, data, q, v, tau, fext)  # into data.ddq, which the bundle views
@@ -443,14 +492,15 @@ class _CompiledScene:
         return self._finish(bundle, n, t, out)
 
 
-def _pin_views(data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
-    """Views of pin's ``data.ddq`` (nv,) and ``data.Minv`` (nv, nv), which aba and
-    computeMinverse fill; checked to be views (a Pinocchio that copied them
-    would leave the kernels reading stale values)."""
-    ddq, minv = data.ddq, data.Minv
-    if ddq.ctypes.data != data.ddq.ctypes.data or minv.ctypes.data != data.Minv.ctypes.data:
+def _pin_views(data: pin.Data) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Views of pin's ``data.ddq`` (nv,), ``data.Minv`` and ``data.M`` (nv, nv),
+    which aba, computeMinverse and crba fill; checked to be views (a Pinocchio
+    that copied them would leave the kernels reading stale values)."""
+    views = (data.ddq, data.Minv, data.M)
+    again = (data.ddq, data.Minv, data.M)
+    if any(a.ctypes.data != b.ctypes.data for a, b in zip(views, again)):
         raise UnsupportedFeatureError(
-            f"Pinocchio {pin.__version__}: data.ddq and data.Minv are copies, not views, so "
-            "the fused path cannot read them; use backend='mujoco', or the Pinocchio it is "
-            "tested with (4.1)")
-    return ddq, minv
+            f"Pinocchio {pin.__version__}: data.ddq, data.Minv or data.M is a copy, not a "
+            "view, so the fused path cannot read it; use backend='mujoco', or the Pinocchio "
+            "it is tested with (4.1)")
+    return views

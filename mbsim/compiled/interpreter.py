@@ -71,12 +71,12 @@ from numba import carray, types
 from numba.extending import intrinsic
 
 from mbsim.compiled.jit import jit, jit_inline
-from mbsim.compiled.scene_kernels import add_mrp3, point_mass_forces, zonal_forces
+from mbsim.compiled.scene_kernels import add_mrp3, point_mass_forces, tick_ns, zonal_forces
 
 __all__ = ["OP_NOTHING", "OP_SET_COPY", "OP_POINT_MASS_GRAVITY", "OP_ATTITUDE_ERROR",
            "OP_MRP_FEEDBACK", "OP_RW_MOTOR_TORQUE", "OP_RECORD", "OP_TRAPEZOID", "OP_CUBIC",
            "OP_JOINT_PID", "OP_ZONAL_GRAVITY", "OP_JOINT_MOTION", "run_program",
-           "trapezoid_value", "cubic_value", "profile_value", "profile_values"]
+           "run_due_tasks", "trapezoid_value", "cubic_value", "profile_value", "profile_values"]
 
 OP_NOTHING = 0  # a model whose update does nothing (a dynamic object: it propagates instead)
 OP_SET_COPY = 1
@@ -419,3 +419,16 @@ def run_program(ops: np.ndarray, i_start: np.ndarray, ints: np.ndarray, f_start:
             arena[I[2]] = t
         elif op != OP_NOTHING:
             raise ValueError("mbsim: unknown model kernel opcode (stale compiled code?)")
+
+
+@jit_inline
+def run_due_tasks(tasks: tuple, firsts: np.ndarray, stops: np.ndarray, ticks: np.ndarray,
+                  periods: np.ndarray, t_ns: int, t: float) -> None:
+    """Each task k with a tick at ``t_ns`` (``t`` s), in order: its part
+    ``firsts[k]:stops[k]`` of the tasks' combined program ``tasks`` (the
+    arguments of ``run_program`` before them), then ``ticks[k] += 1``."""
+    for k in range(ticks.size):
+        if tick_ns(ticks[k], periods[k]) == t_ns:
+            run_program(tasks[0], tasks[1], tasks[2], tasks[3], tasks[4], tasks[5],
+                        firsts[k], stops[k], t)
+            ticks[k] += 1

@@ -598,6 +598,16 @@ def tick_ns(k: int, period: float) -> int:
     return round(k * period * 1e9)
 
 
+@jit_inline
+def next_tick_ns(ticks: np.ndarray, periods: np.ndarray) -> int:
+    """Time (integer ns) of the next tick of any task: the smallest
+    :func:`tick_ns` of the tasks' tick counts ``ticks`` and ``periods`` (k,)."""
+    t_ns = tick_ns(ticks[0], periods[0])
+    for k in range(1, ticks.size):
+        t_ns = min(t_ns, tick_ns(ticks[k], periods[k]))
+    return t_ns
+
+
 @jit
 def fixed_substeps(interval: float, max_step: float) -> int:
     """Equal fixed steps of at most ``max_step`` (s; <= 0: no limit, one step)
