@@ -186,8 +186,9 @@ class ScenePlan:
                           "models that run on their own")
         lines = [f"evaluation: {evaluation}"]
         reason = self.tick_loop_reason()
-        lines.append("tick loop: " + ("compiled, when every task is one compiled program"
-                                      if reason is None else f"Python ({reason})"))
+        lines.append("tick loop: " + (f"{self._compiled.tick_loop}, when every task is one "
+                                      "compiled program" if reason is None
+                                      else f"Python ({reason})"))
         return lines
 
     def tick_loop_reason(self) -> str | None:

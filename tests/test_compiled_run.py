@@ -38,9 +38,11 @@ def _run(monkeypatch: pytest.MonkeyPatch, enabled: bool, legs: tuple[float, ...]
     return series, calls[0]
 
 
-def test_compiled_loop_is_the_python_loop_bit_for_bit(monkeypatch):
-    compiled_run, calls = _run(monkeypatch, True, (20.0,))
-    python_run, _ = _run(monkeypatch, False, (20.0,))
+@pytest.mark.parametrize("backend", ["mujoco", "pinocchio"])
+def test_compiled_loop_is_the_python_loop_bit_for_bit(monkeypatch, backend):
+    # (Pinocchio's loop runs in Python around pin's calls, its arithmetic compiled.)
+    compiled_run, calls = _run(monkeypatch, True, (20.0,), backend)
+    python_run, _ = _run(monkeypatch, False, (20.0,), backend)
     assert calls >= 1  # the compiled loop ran
     for key, value in python_run.items():
         np.testing.assert_array_equal(compiled_run[key], value, err_msg=key)
@@ -48,18 +50,20 @@ def test_compiled_loop_is_the_python_loop_bit_for_bit(monkeypatch):
     assert compiled_run["evaluations"] == 4 * 200
 
 
-def test_compiled_legs_equal_one_run(monkeypatch):
-    legs, _ = _run(monkeypatch, True, (7.3, 12.0, 20.0))
-    one, _ = _run(monkeypatch, True, (20.0,))
+@pytest.mark.parametrize("backend", ["mujoco", "pinocchio"])
+def test_compiled_legs_equal_one_run(monkeypatch, backend):
+    legs, _ = _run(monkeypatch, True, (7.3, 12.0, 20.0), backend)
+    one, _ = _run(monkeypatch, True, (20.0,), backend)
     for key, value in one.items():
         np.testing.assert_array_equal(legs[key], value, err_msg=key)
 
 
-def test_non_finite_in_the_compiled_loop_is_named_as_in_python(monkeypatch):
+@pytest.mark.parametrize("backend", ["mujoco", "pinocchio"])
+def test_non_finite_in_the_compiled_loop_is_named_as_in_python(monkeypatch, backend):
     messages = {}
     for enabled in (True, False):
         monkeypatch.setattr(compiled, "enabled", enabled)
-        setup = rw.build("mujoco")
+        setup = rw.build(backend)
         sim = setup["sim"]
         sim.run(10.0)
         # Corrupt a script-written message behind its checks: the controller's
@@ -250,7 +254,7 @@ def test_compiled_loop_with_tasks_of_different_periods(monkeypatch):
 
 @pytest.mark.fused
 @pytest.mark.parametrize("backend, ticks, publish", [("mujoco", True, True),
-                                                     ("pinocchio", False, False)])
+                                                     ("pinocchio", True, True)])
 def test_compiled_scene_capabilities_are_declared_and_used(monkeypatch, backend, ticks,
                                                            publish):
     # The scene picks its compiled paths by the flags, never by probing for methods.

@@ -37,8 +37,8 @@ def test_pinocchio_says_what_it_cannot_compile():
     setup = rw.build("pinocchio")
     assert _run(setup, 1.0) == []  # by design, not a fallback
     report = setup["sim"].describe()
-    assert "three compiled calls per evaluation" in report
-    assert "tick loop: Python (the pinocchio backend's fused path has no tick loop)" in report
+    assert "two compiled calls per evaluation" in report
+    assert "tick loop: in Python around pin's calls" in report
 
 
 def test_a_library_model_in_python_is_warned_of_once_with_its_reason():

@@ -205,8 +205,7 @@ def test_thrust_at_the_switch_off_tick_reads_off(backend: str) -> None:
     _, thr, scene, sim = _free_body_pulse(backend, RK4(max_step=0.1), 0.4, until=0.4)
     lines = "\n".join(scene.describe())
     assert "intervals: split at the switch times of thr" in lines
-    if backend == "mujoco":  # (Pinocchio's fused path has no tick loop at all)
-        assert "tick loop: Python (switch times announced by thr" in lines
+    assert "tick loop: Python (switch times announced by thr" in lines
     thrust = thr.thrust_out_msg
     sim.run(0.6)
     assert (thrust.time, float(thrust.payload.input)) == (0.6, F_MAX)

@@ -105,6 +105,8 @@ class FusedScene(Protocol[BundleT]):
     runs_ticks: bool
     #: How an evaluation runs, in a few words (``Simulation.describe``).
     summary: str
+    #: How ``run_ticks`` runs the tick loop, in a few words (with ``runs_ticks``).
+    tick_loop: str
 
     def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
                state: np.ndarray, tableau: tuple, work: tuple) -> BundleT:

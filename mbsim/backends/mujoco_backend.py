@@ -224,6 +224,7 @@ class _CompiledScene:
     propagates_rk = True
     publishes = True
     runs_ticks = True
+    tick_loop = "compiled"
     summary = ("one compiled call per evaluation, per fixed-step interval and for the "
                "tick loop (MuJoCo's C API called from compiled code)")
 

@@ -327,9 +327,9 @@ class _CompiledScene:
     propagates_rk = True
     publishes = True
     runs_ticks = True
+    tick_loop = "in Python around pin's calls, its arithmetic and the tasks compiled"
     summary = ("two compiled calls per evaluation around pin.forwardKinematics and "
-               "one after pin.aba, which only Python can call; the tick loop in Python "
-               "around them")
+               "one after pin.aba, which only Python can call")
 
     def __init__(self, be: PinocchioBackend, galilean: bool, shift: Shift, publish: Publish,
                  loads: Loads, com: tuple, constraints: tuple) -> None:
