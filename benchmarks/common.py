@@ -177,13 +177,16 @@ def evaluation_cost_us(scene: Any, repeats: int = 5, steps: int = 400) -> dict[s
     the dynamics-task models (user and effect code, not the framework): one run
     of the dynamics task as the evaluation runs it: a compiled program timed in
     a compiled loop when the whole task is one (the evaluation runs it inside
-    its own compiled call), else the task's Python run. Medians of ``repeats``."""
+    its own compiled call), else the task's Python run; on Pinocchio also
+    ``solver_us``, the backend's own calls of an evaluation timed alone
+    (:func:`_solver_calls`, named in ``solver_calls``). Medians of ``repeats``."""
     integ, y, t = scene.integrator, scene.y.copy(), scene.time
     out = y.copy()
     stages = len(integ.B)
     sequence = scene._dynamics_sequence
     program = sequence.program_args()
-    evals, model_us = [], []
+    solver = _solver_calls(scene)
+    evals, model_us, solver_us = [], [], []
     for _ in range(repeats):
         start = time.perf_counter()
         for _ in range(steps):
@@ -196,7 +199,37 @@ def evaluation_cost_us(scene: Any, repeats: int = 5, steps: int = 400) -> dict[s
         else:
             _program_loop()(*program, steps, t)
         model_us.append(1e6 * (time.perf_counter() - start) / steps)
-    return {"evaluation_us": float(np.median(evals)), "models_us": float(np.median(model_us))}
+        if solver is not None:
+            start = time.perf_counter()
+            for _ in range(steps):
+                solver[1]()
+            solver_us.append(1e6 * (time.perf_counter() - start) / steps)
+    result = {"evaluation_us": float(np.median(evals)), "models_us": float(np.median(model_us))}
+    if solver is not None:
+        result["solver_calls"], result["solver_us"] = solver[0], float(np.median(solver_us))
+    return result
+
+
+def _solver_calls(scene: Any) -> tuple[str, Callable[[], None]] | None:
+    """The Pinocchio backend's calls of one fused evaluation at the scene's state
+    (``pin.forwardKinematics`` where the scene has frames, then ``pin.aba`` with
+    its fext; ``pin.computeMinverse`` only while joint-constraint rows are
+    engaged, not timed here), as (their names, a function making them); None
+    on MuJoCo, whose calls run inside the compiled evaluation."""
+    be = scene.backend
+    if be.name != "pinocchio":
+        return None
+    import pinocchio as pin
+
+    model, data, q, v, tau, fext = be.model, be.data, be._q_pin, be._v_pin, be._tau_pin, be._fext
+    if not be.nframes:
+        return "pin.aba", lambda: pin.aba(model, data, q, v, tau, fext)
+
+    def calls() -> None:
+        pin.forwardKinematics(model, data, q, v)
+        pin.aba(model, data, q, v, tau, fext)
+
+    return "pin.forwardKinematics + pin.aba", calls
 
 
 _LOOP: list[Callable] = []

@@ -137,8 +137,31 @@ def scenario_section(name: str, sc: dict, mode: dict) -> list[str]:
                 f"{_f(py['derivative_evaluations'])} evaluations against "
                 f"{_f(b['derivative_evaluations'])}, and an end state {_f(e['dq'])} rad (joints, "
                 f"max) and {_f(e['dtheta'])} rad (hub attitude) from the compiled PIDs' one.", ""]
-    out += _ratios(cfg) + _accuracy(sc)
+    out += _ratios(cfg) + _pinocchio_split(cfg) + _accuracy(sc)
     return out
+
+
+def _pinocchio_split(cfg: dict) -> list[str]:
+    """Where a Pinocchio evaluation's time goes: pin's own calls against the glue
+    around them, beside the bare `pin.aba` RK4 loop."""
+    m, bare = cfg.get("mbsim-pinocchio"), cfg.get("bare-pinocchio")
+    if not _ok(m) or "solver_us" not in m:
+        return []
+    glue = m["evaluation_us"] - m["solver_us"] - m["models_us"]
+    row = [_f(m["evaluation_us"]), f"{_f(m['solver_us'])} ({m['solver_calls']})",
+           _f(m["models_us"]), f"{_f(glue)} ({100 * glue / m['evaluation_us']:.0f} %)",
+           _f(1e6 * m["wall_s"] / m["derivative_evaluations"])]
+    row += ([_f(bare["us_per_evaluation"]), _f(bare["call_us"])] if _ok(bare) else ["–", "–"])
+    head = ["one evaluation alone (us)", "of it in pin's calls, timed alone (us)",
+            "in dynamics-task models (us)", "glue: the rest (us, share)",
+            "us / eval, whole run", "bare `pin.aba` RK4 loop, us / eval",
+            "its `pin.aba` call alone (us)"]
+    return (["Where a Pinocchio evaluation's time goes (same run): pin's calls of one "
+             "evaluation at the short run's end state, timed alone, against the rest of the "
+             "evaluation (the compiled kernels around them, their calls from Python, the stage "
+             "loop); beside it the bare Python RK4 loop around `pin.aba` alone (Pinocchio's own "
+             "MJCF parse, no frames, no forces, numpy stage arithmetic).", ""]
+            + _table(head, [row]))
 
 
 def _ok(res: dict | None) -> bool:

@@ -50,8 +50,8 @@ from mbsim.backends.fused import no_jit
 from mbsim.compiled.jit import entry_point
 from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
-from mbsim.dynamic_object import NS_PER_S
 from mbsim.compiled.scene_kernels import rk_arrays
+from mbsim.dynamic_object import NS_PER_S
 from mbsim.errors import UnsupportedFeatureError
 
 __all__ = ["PinocchioBackend"]
