@@ -365,8 +365,9 @@ METHOD = """## Method
   other library models stay compiled. The plain mbsim rows run the library as shipped:
   library models (gravity, navigation, guidance, MRP feedback, wheel torques, profiles,
   dynamics-task PIDs, recorders) as compiled programs (`mbsim/compiled/planner.py`), and, where
-  everything is compiled (one MuJoCo scene, a fixed-step integrator: the reaction
-  wheels), the whole tick loop in one compiled call.
+  everything is compiled (one scene, a fixed-step integrator: the reaction wheels), the
+  whole tick loop in one compiled call on MuJoCo; on Pinocchio, which only Python can
+  call, the tick loop runs in Python around pin's calls, a few compiled calls a tick.
 - **accuracy**: the end state (qpos/qvel) of the run, and of a short run
   `run(backend, x / 10)` (for a plain duration, the same trajectory at a tenth of the
   time), against the same runs of mbsim's MuJoCo backend with a tight integrator: RK4 at

@@ -6,7 +6,8 @@ A :class:`ScenePlan` decides, for the backend's fused scene
 (:mod:`mbsim.backends.fused`), whether an evaluation is one compiled call, two
 around Python dynamics-task models, or Python; and
 whether a fixed-step interval (``propagate_rk``) or the whole tick loop
-(``run_ticks``) is one compiled call.
+(``run_ticks``) runs in the backend's fused path (one compiled call on MuJoCo;
+compiled calls around pin's on Pinocchio).
 """
 
 from __future__ import annotations

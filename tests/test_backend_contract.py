@@ -187,9 +187,9 @@ CAPABILITIES = {"propagates_rk": (PropagatesRk, "propagate_rk"),
 
 
 @pytest.mark.fused
-@pytest.mark.parametrize("name, offered", [("mujoco", {"propagates_rk", "publishes", "runs_ticks"}),
-                                           ("pinocchio", {"propagates_rk"})])
-def test_fused_scenes_declare_their_capabilities(name, offered):
+@pytest.mark.parametrize("name", ["mujoco", "pinocchio"])
+def test_fused_scenes_declare_their_capabilities(name):
+    offered = {"propagates_rk", "publishes", "runs_ticks"}  # (Pinocchio's in Python)
     be = backends.get_backend_class(name)(load_vehicle(rw.MODEL))
     fused = be.compiled_scene(False, (), (), (), (), (None,) * 5)  # built, never evaluated
     assert isinstance(fused, FusedScene)

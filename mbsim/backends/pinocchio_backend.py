@@ -323,7 +323,7 @@ class _CompiledScene:
     (:func:`mbsim.compiled.jit.entry_point`): numba's dispatcher would type the
     bundle anew at each call, ~0.7 us, more than most kernels take."""
 
-    # Runge-Kutta steps and the tick loop loop in Python around the pin calls.
+    # Runge-Kutta steps and the tick loop run in Python around the pin calls.
     propagates_rk = True
     publishes = True
     runs_ticks = True
@@ -476,9 +476,10 @@ class _CompiledScene:
     def _evaluate(self, bundle: _k.SceneBundle, t: float, out: np.ndarray, what: int
                   ) -> float:
         """The evaluation at the state pin's q, v hold (``_k.before_kinematics``):
-        with ``what`` ALL the kinematics, the dynamics-task program and the
-        loads (``_k.between``), with LOADS the loads only; then pin.aba and the
-        rest; ydot also into ``out``. Returns the non-finite checksum."""
+        ``what`` says which parts of ``_k.between`` run (ALL: from the
+        kinematics on; PROGRAM | LOADS: pin's data and the published
+        kinematics are current; LOADS: after the Python models), then pin.aba
+        and the rest; ydot also into ``out``. Returns the non-finite checksum."""
         model, data, q, v, tau, fext = self._call
         if what & _k.KINEMATICS and self._kinematics:
             pin.forwardKinematics(model, data, q, v)
@@ -495,10 +496,11 @@ class _CompiledScene:
 def _pin_views(data: pin.Data) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Views of pin's ``data.ddq`` (nv,), ``data.Minv`` and ``data.M`` (nv, nv),
     which aba, computeMinverse and crba fill; checked to be views (a Pinocchio
-    that copied them would leave the kernels reading stale values)."""
+    that copied them would leave the kernels reading stale values; empty ones,
+    of a tree without joints, are never read)."""
     views = (data.ddq, data.Minv, data.M)
     again = (data.ddq, data.Minv, data.M)
-    if any(a.ctypes.data != b.ctypes.data for a, b in zip(views, again)):
+    if any(a.size and a.ctypes.data != b.ctypes.data for a, b in zip(views, again)):
         raise UnsupportedFeatureError(
             f"Pinocchio {pin.__version__}: data.ddq, data.Minv or data.M is a copy, not a "
             "view, so the fused path cannot read it; use backend='mujoco', or the Pinocchio "
