@@ -222,14 +222,15 @@ def test_random_vehicles_compiled_equals_python(monkeypatch, tmp_path, seed):
 
 
 @pytest.mark.fused
-def test_compiled_loop_with_tasks_of_different_periods(monkeypatch):
+@pytest.mark.parametrize("backend", ["mujoco", "pinocchio"])
+def test_compiled_loop_with_tasks_of_different_periods(monkeypatch, backend):
     """Two tasks whose ticks interleave irregularly (0.1 s and 0.25 s; the scene
     propagates to every tick of either): the compiled loop keeps the Python
     loop's order and intervals."""
     runs = {}
     for enabled in (True, False):
         monkeypatch.setattr(compiled, "enabled", enabled)
-        setup = rw.build("mujoco")
+        setup = rw.build(backend)
         sim, scene = setup["sim"], setup["scene"]
         sim.add_task("slow", 0.25, priority=5)
         err = next(m for m in sim.models if m.name == "att_tracking_error")
