@@ -24,21 +24,28 @@ from numba import typeof, types
 from numba.experimental import structref
 
 from mbsim.compiled.borrow import borrowed, borrowed_type
-from mbsim.compiled.interpreter import run_program
-from mbsim.compiled.jit import jit
+from mbsim.compiled.interpreter import run_due_tasks, run_program
+from mbsim.compiled.jit import jit, jit_inline
 from mbsim.compiled.scene_kernels import (
+    RkArrays,
     assemble_loads,
     constraint_rows,
     copy_into,
     finish_scene_derivative,
+    fixed_substeps,
+    next_tick_ns,
     publish_kinematics_of,
+    rk_stage_state,
+    rk_step_end,
     shift_to_origin,
     solve_constraints,
+    write_com_slot,
 )
 
 __all__ = ["set_state", "frames", "loads", "accelerations", "free_rows_to_world",
-           "mass_matrix_to_world", "SceneBundle", "scene_bundle", "before_kinematics",
-           "between", "after_dynamics", "finish"]
+           "mass_matrix_to_world", "system_com", "SceneBundle", "scene_bundle",
+           "before_kinematics", "stage_state", "step_end", "between", "after_dynamics",
+           "finish", "publish"]
 
 
 @jit
@@ -187,6 +194,27 @@ def mass_matrix_to_world(M: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
             M[r, d], M[r, d + 1], M[r, d + 2] = tmp[0], tmp[1], tmp[2]
 
 
+@jit
+def system_com(moving: float, com: np.ndarray, vcom: np.ndarray, static: np.ndarray,
+               r_C: np.ndarray, v_C: np.ndarray) -> None:
+    """System CoM position ``r_C`` (3,) and velocity ``v_C`` (3,) from pin's
+    ``centerOfMass``: the moving mass ``moving`` (kg, ``data.mass[0]``) at
+    ``com`` (3,) with velocity ``vcom`` (3,), and the bodies welded to the
+    world (which pin skips) ``static`` (4,) = [mass, mass times their CoM (3)].
+    No mass at all: the origin and zero velocity, as
+    ``mbsim.messages.CenterOfMassStateMsg`` defines it (pin's CoM of no moving
+    mass is NaN, so it is not read then)."""
+    total = moving + static[0]
+    for k in range(3):
+        if total == 0.0:
+            r_C[k], v_C[k] = 0.0, 0.0
+        elif moving == 0.0:
+            r_C[k], v_C[k] = static[1 + k] / total, 0.0
+        else:
+            r_C[k] = (moving * com[k] + static[1 + k]) / total
+            v_C[k] = moving * vcom[k] / total
+
+
 # -- one scene evaluation in three calls around pin's two ----------------------------
 
 @structref.register
@@ -206,34 +234,43 @@ class SceneBundle(structref.StructRefProxy):
     (has_frames, :func:`frames`' arguments, ``publish`` (the arguments of
     ``publish_kinematics`` but t), ``loads`` (of ``assemble_loads``), then
     :func:`loads`' arguments after frame_wrench_N but tau); ``post`` = (qacc,
-    quat, free_quat, free_lin, omega_x_v, v, ydot); ``program`` (as
+    quat, free_quat, free_lin, omega_x_v, v, ydot, then views of pin's ``data.ddq``
+    (nv,), ``data.Minv`` and ``data.M`` (nv, nv)); ``program`` (as
     ``mbsim.compiled.interpreter.run_program``'s arguments with n); ``cons`` = the
     joint constraints (active, the rows and buffers of
     ``mbsim.compiled.scene_kernels.constraint_rows``, an (nv, nv) M^-1 work array, a (rows,
-    nv) one, the force arguments of ``solve_constraints``). The arrays are
-    borrowed (:mod:`mbsim.compiled.borrow`); ``keep_alive`` holds them.
+    nv) one, the force arguments of ``solve_constraints``); ``rk`` the
+    integrator's :class:`~mbsim.compiled.scene_kernels.RkArrays`; ``state`` the
+    scene's state vector (ny,), which ``shift`` views; ``com`` = (pin's
+    ``data.com[0]``, ``data.vcom[0]`` (3,) views, the welded bodies' mass and
+    moment (4,), r_C, v_C (3,) work, origin, origin_v (3,), total mass (1,),
+    the CenterOfMassStateMsg slot (8,)). The arrays are borrowed
+    (:mod:`mbsim.compiled.borrow`); ``keep_alive`` holds them.
     """
 
 
 structref.define_boxing(SceneBundleType, SceneBundle)
 
+_BUNDLE_FIELDS = ("pre", "mid", "post", "program", "cons", "rk", "state", "com")
+
 
 @jit
 def _new_scene_bundle(typ: types.TypeRef, pre: tuple, mid: tuple, post: tuple,
-                      program: tuple, cons: tuple) -> SceneBundle:
+                      program: tuple, cons: tuple, rk: RkArrays, state: np.ndarray,
+                      com: tuple) -> SceneBundle:
     b = structref.new(typ)
     b.pre, b.mid, b.post = borrowed(pre), borrowed(mid), borrowed(post)
-    b.program, b.cons = program, borrowed(cons)
+    b.program, b.cons, b.rk = program, borrowed(cons), rk
+    b.state, b.com = borrowed(state), borrowed(com)
     return b
 
 
-def scene_bundle(pre: tuple, mid: tuple, post: tuple, program: tuple, cons: tuple
-                 ) -> SceneBundle:
-    values = (pre, mid, post, program, cons)
-    # (The program stays owned, as in the MuJoCo bundle: run_program compiles once.)
+def scene_bundle(*values: object) -> SceneBundle:
+    """A :class:`SceneBundle` of the values of its fields, in their order."""
+    # (The program and the RkArrays stay owned, as in the MuJoCo bundle.)
     typ = SceneBundleType(fields=[
-        (name, typeof(v) if name == "program" else borrowed_type(typeof(v)))
-        for name, v in zip(("pre", "mid", "post", "program", "cons"), values)])
+        (name, typeof(v) if name in ("program", "rk") else borrowed_type(typeof(v)))
+        for name, v in zip(_BUNDLE_FIELDS, values, strict=True)])
     bundle = _new_scene_bundle(typ, *values)
     bundle.keep_alive = values  # its arrays are borrowed (mbsim.compiled.borrow)
     return bundle
@@ -251,39 +288,127 @@ def before_kinematics(b: SceneBundle) -> None:
         set_state(shift.q, shift.v, q_pin, v_pin, sq, sq0, qi, quat, fq, fl, oxv)
 
 
-#: What :func:`between` does: the frames and their messages (after
-#: ``pin.forwardKinematics``), the loads (before ``pin.aba``), or both with the
-#: dynamics-task program between them.
-KINEMATICS, LOADS, ALL = 1, 2, 3
+@jit
+def stage_state(b: SceneBundle, y: np.ndarray, t: float, h: float, i: int) -> float:
+    """Runge-Kutta stage i of a step of size ``h`` from ``(t, y)``: its state
+    into the scene's (``mbsim.compiled.scene_kernels.rk_stage_state``), then
+    :func:`before_kinematics`; returns the stage's time."""
+    ti = rk_stage_state(b.rk, y, i, t, h, b.state)
+    before_kinematics(b)
+    return ti
+
+
+@jit
+def step_end(b: SceneBundle, y: np.ndarray, h: float) -> None:
+    """The end of the step (``mbsim.compiled.scene_kernels.rk_step_end``) into ``y`` (ny,)."""
+    rk_step_end(b.rk, y, h)
+
+
+@jit
+def publish(b: SceneBundle, moving: float, t: float) -> None:
+    """A tick's outputs but the mass matrix, after ``pin.centerOfMass`` (which
+    leaves the poses and velocities forwardKinematics does, and the moving
+    mass ``moving`` = ``data.mass[0]``, kg): the frames and their messages,
+    then the system CoM into its CenterOfMassStateMsg slot."""
+    _kinematics_out(b.mid, t)
+    com, vcom, static, r_C, v_C, origin, origin_v, total, slot = b.com
+    system_com(moving, com, vcom, static, r_C, v_C)
+    write_com_slot(r_C, v_C, origin, origin_v, total, slot, t)
+
+
+#: What :func:`between` does, flags: the frames and their messages (after
+#: ``pin.forwardKinematics``), the dynamics-task program, the loads (before
+#: ``pin.aba``).
+KINEMATICS, PROGRAM, LOADS = 1, 2, 4
+ALL = KINEMATICS | PROGRAM | LOADS
+
+
+@jit_inline
+def _kinematics_out(mid: tuple, t: float) -> None:
+    """The frames (from pin's oMi and v) and their messages, and the joints'."""
+    has_frames, fr, pub, _, _ = mid
+    if has_frames:
+        frames(fr[0], fr[1], fr[2], fr[3], fr[4], fr[5], fr[6], fr[7], fr[8])
+    publish_kinematics_of(pub, t)
 
 
 @jit
 def between(b: SceneBundle, t: float, what: int) -> None:
-    """Between pin's calls: with KINEMATICS the frames and their messages; with
-    ALL then the dynamics-task program; with LOADS (or ALL) the loads and pin's
-    tau and fext (:func:`loads`)."""
-    has_frames, fr, pub, L, ld = b.mid
-    if what != LOADS:
-        if has_frames:
-            frames(fr[0], fr[1], fr[2], fr[3], fr[4], fr[5], fr[6], fr[7], fr[8])
-        publish_kinematics_of(pub, t)
-    if what == ALL:
+    """Between pin's calls, as the flags ``what`` say: the frames and their
+    messages (KINEMATICS), the dynamics-task program (PROGRAM), the loads and
+    pin's tau and fext (LOADS, :func:`loads`)."""
+    if what & KINEMATICS:
+        _kinematics_out(b.mid, t)
+    if what & PROGRAM:
         p = b.program
         run_program(p[0], p[1], p[2], p[3], p[4], p[5], 0, p[6], t)
-    if what != KINEMATICS:
+    if what & LOADS:
+        _, _, _, L, ld = b.mid
         assemble_loads(*L)
         loads(L.frame_wrench, ld[0], ld[1], ld[2], ld[3], L.tau, ld[4], ld[5], ld[6], ld[7],
               ld[8], ld[9])
 
 
+# -- the tick loop's compiled parts (PinocchioBackend's _CompiledScene.run_ticks) --------
+
 @jit
-def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float, out: np.ndarray) -> tuple:
-    """After ``pin.aba``: qacc in mbsim's layout (:func:`accelerations`), then
-    the active joint-constraint rows: ``(n, checksum)``. With n = 0 the
-    evaluation is finished (:func:`finish`, ydot also into ``out`` (nt,)) and
-    checksum is its non-finite checksum; with n > 0 the rows need pin's M^-1
-    and :func:`finish`."""
-    qacc, quat, fq, fl, oxv, v, ydot = b.post
+def next_interval(b: SceneBundle, y: np.ndarray, ticks: np.ndarray, periods: np.ndarray,
+                  scene_ns: int, max_step: float) -> tuple:
+    """The next tick ``t_ns`` (integer ns) of the tasks (``ticks``, ``periods``
+    (k,), s); when it is after the scene's time ``scene_ns``, the number ``n``
+    of equal fixed steps to it of at most ``max_step`` (s; <= 0: one), their
+    size ``h`` (s), and ``y`` (ny,) = the scene's state; else n = 0.
+    Returns ``(t_ns, n, h)``."""
+    t_ns = next_tick_ns(ticks, periods)
+    if t_ns == scene_ns:
+        return t_ns, 0, 0.0
+    interval = t_ns / 1000000000 - scene_ns / 1000000000
+    n = fixed_substeps(interval, max_step)
+    copy_into(y, b.state)
+    return t_ns, n, interval / n
+
+
+@jit
+def accept(b: SceneBundle, y: np.ndarray) -> None:
+    """The end of an interval: the scene's state = ``y`` (ny,), pin's q, v from it."""
+    copy_into(b.state, y)
+    before_kinematics(b)
+
+
+@jit
+def tick_outputs(b: SceneBundle, M: np.ndarray, M_slot: np.ndarray, moving: float,
+                 t: float) -> None:
+    """A tick's outputs after ``pin.crba`` and ``pin.centerOfMass``: :func:`publish`,
+    the mass matrix ``M`` (nv, nv) from pin's (``data.M``, which ``post`` views)
+    in mbsim's axes with its message slot ``M_slot`` stamped, then the
+    dynamics-task program at the accepted state."""
+    publish(b, moving, t)
+    _, quat, fq, fl, _, _, _, _, _, M_pin = b.post
+    nv = M.shape[0]
+    for i in range(nv):
+        for j in range(nv):
+            M[i, j] = M_pin[i, j]
+    mass_matrix_to_world(M, quat, fq, fl)
+    M_slot[0] = t
+    between(b, t, PROGRAM)
+
+
+@jit
+def run_tasks(tasks: tuple, firsts: np.ndarray, stops: np.ndarray, ticks: np.ndarray,
+              periods: np.ndarray, t_ns: int, t: float) -> None:
+    """``mbsim.compiled.interpreter.run_due_tasks``, called from Python."""
+    run_due_tasks(tasks, firsts, stops, ticks, periods, t_ns, t)
+
+
+@jit
+def after_dynamics(b: SceneBundle, t: float, out: np.ndarray) -> tuple:
+    """After ``pin.aba`` (its ddq in pin's ``data.ddq``, which ``post`` views):
+    qacc in mbsim's layout (:func:`accelerations`), then the active
+    joint-constraint rows: ``(n, checksum)``. With n = 0 the evaluation is
+    finished (:func:`finish`, ydot also into ``out`` (nt,)) and checksum is its
+    non-finite checksum; with n > 0 the rows need ``pin.computeMinverse`` and
+    :func:`finish`."""
+    qacc, quat, fq, fl, oxv, v, ydot, ddq, _, _ = b.post
     accelerations(ddq, qacc, quat, fq, fl, oxv)
     active, rows, bufs, _, _, tail = b.cons
     n = 0
@@ -293,16 +418,17 @@ def after_dynamics(b: SceneBundle, ddq: np.ndarray, t: float, out: np.ndarray) -
                             bufs.unit)
     if n:
         return n, 0.0
-    return 0, finish(b, bufs.unit, 0, t, out)  # (M^-1 is not read without rows)
+    return 0, finish(b, 0, t, out)  # (M^-1 is not read without rows)
 
 
 @jit
-def finish(b: SceneBundle, minv_pin: np.ndarray, n: int, t: float, out: np.ndarray) -> float:
-    """The constraint forces on the ``n`` rows (``minv_pin``: pin's M^-1 (nv, nv),
-    upper triangle, when n > 0), as ``JointConstraints.apply``; ydot = [v,
-    qacc], also into ``out`` (nt,: a Runge-Kutta stage's row, or ydot itself);
-    returns the non-finite checksum."""
-    qacc, quat, fq, fl, oxv, v, ydot = b.post
+def finish(b: SceneBundle, n: int, t: float, out: np.ndarray) -> float:
+    """The constraint forces on the ``n`` rows (when n > 0, after
+    ``pin.computeMinverse``: pin's M^-1 (nv, nv), upper triangle, in
+    ``data.Minv``, which ``post`` views), as ``JointConstraints.apply``; ydot =
+    [v, qacc], also into ``out`` (nt,: a Runge-Kutta stage's row, or ydot
+    itself); returns the non-finite checksum."""
+    qacc, quat, fq, fl, oxv, v, ydot, _, minv_pin, _ = b.post
     active, rows, bufs, minv, minv_rows, tail = b.cons
     if active:
         if n:

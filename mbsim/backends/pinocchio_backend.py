@@ -39,6 +39,7 @@ linear acceleration back, ``a_N = R (a_B + omega x v_B)``.
 from __future__ import annotations
 
 import ctypes
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -46,15 +47,14 @@ import pinocchio as pin
 from mbsim.backends import _pinocchio_kernels as _k
 from mbsim.backends.base import MultibodyBackend, quat_to_dcm
 from mbsim.backends.fused import no_jit
-from mbsim.compiled.jit import as_python
+from mbsim.compiled.jit import entry_point
 from mbsim.compiled.layouts import Loads, MassChecks, Publish, Shift
 from mbsim.compiled.planner import PythonOnly
-from mbsim.compiled.scene_kernels import rk_arrays, rk_steps
+from mbsim.compiled.scene_kernels import rk_arrays
+from mbsim.dynamic_object import NS_PER_S
 from mbsim.errors import UnsupportedFeatureError
 
 __all__ = ["PinocchioBackend"]
-
-_rk_steps = as_python(rk_steps)
 
 
 def _vector_view(items: list[np.ndarray], width: int, what: str) -> np.ndarray:
@@ -142,6 +142,7 @@ class PinocchioBackend(MultibodyBackend):
             self._body_p_JB[b] = X.translation
         model.armature = np.array(self.vehicle.mj_model.dof_armature)
         self.model = model
+        self._static = np.zeros(4)
         for j in range(model.njoints):
             self._update_joint_inertia(j)
         self.data = model.createData()
@@ -177,6 +178,9 @@ class PinocchioBackend(MultibodyBackend):
         self._oMi = _vector_view([self.data.oMi[j].rotation for j in range(n)], 12, "data.oMi")
         self._vJ = _vector_view([self.data.v[j].vector for j in range(n)], 6, "data.v")
         self._fext_all = _vector_view([self._fext[j].vector for j in range(n)], 6, "fext")
+        # centerOfMass's outputs for the whole tree, views into pin's data.
+        self._com, self._vcom = self.data.com[0], self.data.vcom[0]
+        self._r_C, self._v_C = np.zeros(3), np.zeros(3)
 
     def _update_joint_inertia(self, j: int) -> None:
         """Sum the inertias of the bodies carried by pin joint j, in its frame."""
@@ -189,9 +193,10 @@ class PinocchioBackend(MultibodyBackend):
                                        self.body_inertia_C_B[b]))
         self.model.inertias[j] = total
         if j == 0:
-            # aba and centerOfMass skip the universe; system_com adds it back.
-            self._static_mass = total.mass
-            self._static_moment = total.mass * total.lever
+            # aba and centerOfMass skip the universe; system_com adds it back:
+            # [mass, mass times CoM (3)].
+            self._static[0] = total.mass
+            self._static[1:] = total.mass * total.lever
 
     def _mass_properties_changed(self, body_id: int) -> None:
         self._update_joint_inertia(int(self._body_joint[body_id]))
@@ -230,7 +235,8 @@ class PinocchioBackend(MultibodyBackend):
         if mass_inputs is not None and mass_inputs.bodies.size:
             return PythonOnly("the pinocchio backend's fused scene does not read "
                               "mass_properties_in_msg (the mujoco backend's does)")
-        return no_jit() or _CompiledScene(self, galilean, shift, publish, loads, constraints)
+        return no_jit() or _CompiledScene(self, galilean, shift, publish, loads, com,
+                                          constraints)
 
     def mass_matrix(self, out: np.ndarray | None = None) -> np.ndarray:
         if out is None:
@@ -302,34 +308,31 @@ class PinocchioBackend(MultibodyBackend):
         return out
 
     def system_com(self) -> tuple[np.ndarray, np.ndarray]:
-        data = self.data
-        pin.centerOfMass(self.model, data, self._q_pin, self._v_pin)
-        moving = data.mass[0]
-        total = moving + self._static_mass
-        if not total:  # an empty vehicle: CenterOfMassStateMsg defines the origin
-            return np.zeros(3), np.zeros(3)
-        if not moving:  # pin's CoM of no mass is NaN
-            return self._static_moment / total, np.zeros(3)
-        r = (moving * data.com[0] + self._static_moment) / total
-        return r, moving * data.vcom[0] / total
+        pin.centerOfMass(self.model, self.data, self._q_pin, self._v_pin)
+        _k.system_com(self.data.mass[0], self._com, self._vcom, self._static, self._r_C,
+                      self._v_C)
+        return self._r_C, self._v_C
 
 
 class _CompiledScene:
-    """:class:`~mbsim.backends.fused.FusedScene` on Pinocchio, evaluations only:
-    three compiled calls around ``pin.forwardKinematics`` and ``pin.aba`` (pin
-    cannot be called from compiled code), with every array in one
-    :class:`~mbsim.backends._pinocchio_kernels.SceneBundle`."""
+    """:class:`~mbsim.backends.fused.FusedScene` on Pinocchio: compiled calls
+    around ``pin.forwardKinematics`` and ``pin.aba`` (pin cannot be called from
+    compiled code), with every array in one
+    :class:`~mbsim.backends._pinocchio_kernels.SceneBundle`. The kernels are
+    called through their entry points for the bundle's types
+    (:func:`mbsim.compiled.jit.entry_point`): numba's dispatcher would type the
+    bundle anew at each call, ~0.7 us, more than most kernels take."""
 
-    # Runge-Kutta steps loop in Python around the pin calls; a tick's outputs
-    # and the tick loop are left to the scene's Python path.
+    # Runge-Kutta steps and the tick loop run in Python around the pin calls.
     propagates_rk = True
-    publishes = False
-    runs_ticks = False
-    summary = ("three compiled calls per evaluation around pin.forwardKinematics and "
-               "pin.aba, which only Python can call")
+    publishes = True
+    runs_ticks = True
+    tick_loop = "in Python around pin's calls, its arithmetic and the tasks compiled"
+    summary = ("two compiled calls per evaluation around pin.forwardKinematics and "
+               "one after pin.aba, which only Python can call")
 
     def __init__(self, be: PinocchioBackend, galilean: bool, shift: Shift, publish: Publish,
-                 loads: Loads, constraints: tuple) -> None:
+                 loads: Loads, com: tuple, constraints: tuple) -> None:
         self._be = be
         active, rows, buffers, minv_rows, tail = constraints
         self._cons = (active, rows, buffers, np.zeros((be.nv, be.nv)), minv_rows, tail)
@@ -342,64 +345,164 @@ class _CompiledScene:
                      be._quat, be._free_quat, be._free_lin, be._free_arm, be._omega_x_v)
         self._mid = (bool(be.nframes), frames, publish, loads, load_args)
         self._post_head = (be._qacc, be._quat, be._free_quat, be._free_lin, be._omega_x_v)
+        # pin's outputs of aba and computeMinverse, read in place (the views are
+        # checked to stay views, see _pin_views).
+        self._pin_out = _pin_views(be.data)
+        self._com = (be._com, be._vcom, be._static, np.zeros(3), np.zeros(3), *com)
+        self._kinematics = bool(be.nframes)  # aba computes its own otherwise
+        self._call = (be.model, be.data, be._q_pin, be._v_pin, be._tau_pin, be._fext)
         # The last bundle, and the arrays it was built from.
         self._cached: tuple[tuple, _k.SceneBundle] | None = None
-        self._call = (be.model, be.data, be._q_pin, be._v_pin)
 
     def bundle(self, program: tuple, v: np.ndarray, ydot: np.ndarray, manifold: tuple,
                state: np.ndarray, tableau: tuple, work: tuple) -> _k.SceneBundle:
-        key = (program, v, ydot, tableau, work)
+        key = (program, v, ydot, state, tableau, work)
         cached = self._cached
         if cached is None or any(a is not b for a, b in zip(key, cached[0])):
-            bundle = _k.scene_bundle(self._pre, self._mid, self._post_head + (v, ydot),
-                                     program, self._cons)
-            cached = self._cached = (key, bundle)
-            # rk_steps' arguments after (t0, h, n), the stages in the scene's state.
             K, dy, _, out = work
-            self._rk = (rk_arrays(tableau, K, dy, out, manifold), K, state, False)
+            rk = rk_arrays(tableau, K, dy, out, manifold)
+            b = _k.scene_bundle(self._pre, self._mid,
+                                self._post_head + (v, ydot) + self._pin_out, program,
+                                self._cons, rk, state, self._com)
+            cached = self._cached = (key, b)
+            # Each stage's row of K, and ydot: the outputs of an evaluation.
+            self._stage_rows = list(K)
             self._ydot = ydot
+            t, i = 0.0, 0
+            self._before = entry_point(_k.before_kinematics, b)
+            self._stage = entry_point(_k.stage_state, b, state, t, t, i)
+            self._step_end = entry_point(_k.step_end, b, state, t)
+            self._between = entry_point(_k.between, b, t, i)
+            self._after = entry_point(_k.after_dynamics, b, t, ydot)
+            self._finish = entry_point(_k.finish, b, i, t, ydot)
+            self._publish = entry_point(_k.publish, b, t, t)
         return cached[1]
 
-    def propagate_rk(self, bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float,
-                     n: int) -> int:
-        """``n`` Runge-Kutta steps from ``(t0, y)`` in place: ``rk_steps`` (the
-        stage loop of every path) as Python, each stage two compiled calls around
-        ``pin.forwardKinematics`` and one after ``pin.aba``. Returns -1, or the
-        evaluations done when one was non-finite (its state left in the scene's
-        state)."""
-        return _rk_steps(self._evaluate_stage, bundle, y, t0, h, n, *self._rk)
+    def publish(self, bundle: _k.SceneBundle, t: float) -> None:
+        """A tick's kinematics and CoM: pin.centerOfMass, which computes the
+        poses and velocities forwardKinematics does (bit for bit), between
+        two compiled calls."""
+        model, data, q, v, _, _ = self._call
+        self._before(bundle)
+        pin.centerOfMass(model, data, q, v)
+        self._publish(bundle, data.mass[0], t)
 
-    def _evaluate_stage(self, bundle: _k.SceneBundle, state: np.ndarray, t: float,
-                        k_out: np.ndarray, current: bool) -> float:
-        """A stage's evaluation at the scene's ``state`` into ``k_out`` (see
-        ``rk_steps``): :meth:`derivative`'s calls."""
-        self.before_models(bundle, t, _k.ALL)
-        return self._after_aba(bundle, t, k_out)
+    def propagate_rk(self, bundle: _k.SceneBundle, y: np.ndarray, t0: float, h: float,
+                     n: int, current: bool = False) -> int:
+        """``n`` Runge-Kutta steps from ``(t0, y)`` in place, each stage's state
+        one compiled call (``_k.stage_state``: ``rk_stage_state``, the stage
+        arithmetic of every path) and its evaluation :meth:`_evaluate`. With
+        ``current``, pin's data and the published kinematics are those of
+        ``(t0, y)`` already (a tick's outputs), and the first evaluation reuses
+        them. Returns -1, or the evaluations done when one was non-finite (its
+        state left in the scene's state)."""
+        if not y.flags.c_contiguous:  # the entry points take y as the integrator's arrays
+            y_c = np.ascontiguousarray(y)
+            done = self.propagate_rk(bundle, y_c, t0, h, n, current)
+            y[:] = y_c
+            return done
+        stage, evaluate, rows = self._stage, self._evaluate, self._stage_rows
+        n_eval = 0
+        for step in range(n):
+            t = t0 + step * h
+            for i, k_out in enumerate(rows):
+                if current and not n_eval:  # stage 0's state is (t0, y): the scene's
+                    ti, what = t, _k.PROGRAM | _k.LOADS
+                else:
+                    ti, what = stage(bundle, y, t, h, i), _k.ALL
+                n_eval += 1
+                if not math.isfinite(evaluate(bundle, ti, k_out, what)):
+                    return n_eval
+            self._step_end(bundle, y, h)
+        return -1
+
+    def run_ticks(self, bundle: _k.SceneBundle, y: np.ndarray, max_step: float,
+                  M: np.ndarray, M_slot: np.ndarray, scene_ns: int, until_ns: int,
+                  periods: np.ndarray, ticks: np.ndarray, firsts: np.ndarray,
+                  stops: np.ndarray, tasks: tuple) -> tuple[int, int, int, int]:
+        """``mbsim.simulation.Simulation.run`` for one scene and fully compiled
+        tasks, as ``_mujoco_kernels.run_ticks`` (its arguments and result; no
+        mass inputs here), in Python around the pin calls: per tick one call for
+        the interval, :meth:`propagate_rk`, one to accept its end, pin.crba and
+        pin.centerOfMass, one for the tick's outputs and the dynamics task, one
+        for the tasks due."""
+        model, data, q, v, _, _ = self._call
+        t = 0.0
+        next_interval = entry_point(_k.next_interval, bundle, y, ticks, periods, scene_ns,
+                                    max_step)
+        accept = entry_point(_k.accept, bundle, y)
+        tick_outputs = entry_point(_k.tick_outputs, bundle, M, M_slot, t, t)
+        run_tasks = entry_point(_k.run_tasks, tasks, firsts, stops, ticks, periods, scene_ns,
+                                t)
+        s = len(self._stage_rows)
+        n_eval, n_steps = 0, 0
+        # As in the MuJoCo loop: the kinematics published at a tick are those
+        # of the next interval's first evaluation, not so before the first one.
+        current = scene_ns < 0
+        while True:
+            t_ns, n, h = next_interval(bundle, y, ticks, periods, scene_ns, max_step)
+            if t_ns > until_ns:
+                return 0, scene_ns, n_eval, n_steps
+            t = t_ns / NS_PER_S
+            if n:
+                done = self.propagate_rk(bundle, y, scene_ns / NS_PER_S, h, n, current)
+                if done >= 0:
+                    return done, scene_ns, n_eval + done, n_steps
+                n_eval += n * s
+                n_steps += n
+                scene_ns = t_ns
+                accept(bundle, y)
+                # crba first: centerOfMass leaves the poses the next evaluation reuses.
+                pin.crba(model, data, q)
+                pin.centerOfMass(model, data, q, v)
+                tick_outputs(bundle, M, M_slot, data.mass[0], t)
+                current = True
+            run_tasks(tasks, firsts, stops, ticks, periods, t_ns, t)
 
     def derivative(self, bundle: _k.SceneBundle, t: float) -> float:
-        self.before_models(bundle, t, _k.ALL)
-        return self._after_aba(bundle, t, self._ydot)
+        self._before(bundle)
+        return self._evaluate(bundle, t, self._ydot, _k.ALL)
 
-    def before_models(self, bundle: _k.SceneBundle, t: float, what: int = _k.KINEMATICS
-                      ) -> None:
-        model, data, q, v = self._call
-        _k.before_kinematics(bundle)
-        if self._be.nframes:
+    def before_models(self, bundle: _k.SceneBundle, t: float) -> None:
+        model, data, q, v, _, _ = self._call
+        self._before(bundle)
+        if self._kinematics:
             pin.forwardKinematics(model, data, q, v)
-        _k.between(bundle, t, what)
+        self._between(bundle, t, _k.KINEMATICS)
 
-    def after_models(self, bundle: _k.SceneBundle, t: float, loads: bool = True) -> float:
-        if loads:
-            _k.between(bundle, t, _k.LOADS)
-        return self._after_aba(bundle, t, self._ydot)
+    def after_models(self, bundle: _k.SceneBundle, t: float) -> float:
+        return self._evaluate(bundle, t, self._ydot, _k.LOADS)
 
-    def _after_aba(self, bundle: _k.SceneBundle, t: float, out: np.ndarray) -> float:
-        """``pin.aba`` and the rest of the evaluation, ydot also into ``out``."""
-        model, data, q, v = self._call
-        be = self._be
-        n, checksum = _k.after_dynamics(bundle, pin.aba(model, data, q, v, be._tau_pin,
-                                                        be._fext), t, out)
+    def _evaluate(self, bundle: _k.SceneBundle, t: float, out: np.ndarray, what: int
+                  ) -> float:
+        """The evaluation at the state pin's q, v hold (``_k.before_kinematics``):
+        ``what`` says which parts of ``_k.between`` run (ALL: from the
+        kinematics on; PROGRAM | LOADS: pin's data and the published
+        kinematics are current; LOADS: after the Python models), then pin.aba
+        and the rest; ydot also into ``out``. Returns the non-finite checksum."""
+        model, data, q, v, tau, fext = self._call
+        if what & _k.KINEMATICS and self._kinematics:
+            pin.forwardKinematics(model, data, q, v)
+        self._between(bundle, t, what)
+        pin.aba(model, data, q, v, tau, fext)  # into data.ddq, which the bundle views
+        n, checksum = self._after(bundle, t, out)
         if not n:
             return checksum
         # M^-1 at the state aba used (pin's O(n) algorithm), for the active rows.
-        return _k.finish(bundle, pin.computeMinverse(model, data, q), n, t, out)
+        pin.computeMinverse(model, data, q)
+        return self._finish(bundle, n, t, out)
+
+
+def _pin_views(data: pin.Data) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Views of pin's ``data.ddq`` (nv,), ``data.Minv`` and ``data.M`` (nv, nv),
+    which aba, computeMinverse and crba fill; checked to be views (a Pinocchio
+    that copied them would leave the kernels reading stale values; empty ones,
+    of a tree without joints, are never read)."""
+    views = (data.ddq, data.Minv, data.M)
+    again = (data.ddq, data.Minv, data.M)
+    if any(a.size and a.ctypes.data != b.ctypes.data for a, b in zip(views, again)):
+        raise UnsupportedFeatureError(
+            f"Pinocchio {pin.__version__}: data.ddq, data.Minv or data.M is a copy, not a "
+            "view, so the fused path cannot read it; use backend='mujoco', or the Pinocchio "
+            "it is tested with (4.1)")
+    return views
