@@ -115,6 +115,10 @@ def _build(module: Any, counter: Any = None) -> dict:
     )
 
     msim, mscene, _ = build_setup(module, "mujoco")
+    if mscene.vehicle.composed_mjcf:
+        raise Unavailable("its vehicle is composed of several files (Scene.from_files) with "
+                          "mbsim's exact weld; the peer's MJScene loads one file and solves "
+                          "welds softly")
     if len(msim.tasks) != 1:
         raise Unavailable("the bridge handles one task; write a Basilisk port for this scenario")
     if mscene.dynamics_models:

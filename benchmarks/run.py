@@ -106,6 +106,13 @@ def log(msg: str) -> None:
     print(msg, flush=True)
 
 
+def _relative_to_repo(path: str) -> str:
+    try:
+        return str(Path(path).resolve().relative_to(REPO))
+    except ValueError:
+        return path
+
+
 def scenario(name: str, info: dict, mode: dict) -> dict:
     """All configurations of one scenario, one process each, in a fixed order."""
     x = info["full"] * (mode["quick_factor"] if mode["quick"] else 1.0)
@@ -140,10 +147,7 @@ def scenario(name: str, info: dict, mode: dict) -> dict:
                                    "min_reps": mode["min_reps"], "budget_s": mode["budget_s"]})
     long_run = first.get("wall_s", 0.0) > mode["reference_max_run_s"]
     do("reference", {**base, "job": "reference", "full_reference": not long_run})
-    try:
-        xml_rel = str(Path(info["xml"]).resolve().relative_to(REPO))
-    except ValueError:
-        xml_rel = info["xml"]
+    xml_rel = " + ".join(_relative_to_repo(part) for part in info["xml"].split(" + "))
     return {"info": {**info, "xml_rel": xml_rel}, "x": x, "x_short": x_short,
             "simulated_s": simulated, "configs": configs}
 
