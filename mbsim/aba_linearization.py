@@ -42,14 +42,19 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from numba import typeof, types
+from numba.experimental import structref
 
 from mbsim.actuators import SingleActuator
 from mbsim.backends import _pinocchio_kernels as _pk
 from mbsim.backends._pinocchio_kernels import _rotate
 from mbsim.backends.pinocchio_backend import PinocchioBackend
 from mbsim.compiled import scene_kernels as _k
-from mbsim.compiled.jit import jit
+from mbsim.backends.fused import no_jit
+from mbsim.compiled.borrow import borrowed, borrowed_type
+from mbsim.compiled.jit import jit, jit_inline
 from mbsim.errors import UnsupportedFeatureError
+from mbsim.linearization import rotation_chart
 
 if TYPE_CHECKING:
     from mbsim.scene import Scene
@@ -75,6 +80,37 @@ def forces_to_pin(tau: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
         _rotate(quat[free_quat[i]], tau[d], tau[d + 1], tau[d + 2], -1.0, tau_pin[d : d + 3])
 
 
+@jit_inline
+def _cols_times(src: np.ndarray, c0: int, K: np.ndarray, out: np.ndarray, o0: int,
+                add: bool) -> None:
+    """``out[:, o0 : o0 + 3]`` = (or += with ``add``) ``src[:, c0 : c0 + 3] @ K`` (K (3, 3))."""
+    for r in range(src.shape[0]):
+        a0, a1, a2 = src[r, c0], src[r, c0 + 1], src[r, c0 + 2]
+        for k in range(3):
+            value = a0 * K[0, k] + a1 * K[1, k] + a2 * K[2, k]
+            if add:
+                out[r, o0 + k] += value
+            else:
+                out[r, o0 + k] = value
+
+
+@jit_inline
+def _rows_rotated(R: np.ndarray, M: np.ndarray, d: int) -> None:
+    """``M[d : d + 3, :] = R @ M[d : d + 3, :]`` in place (R (3, 3))."""
+    for c in range(M.shape[1]):
+        a0, a1, a2 = M[d, c], M[d + 1, c], M[d + 2, c]
+        for k in range(3):
+            M[d + k, c] = R[k, 0] * a0 + R[k, 1] * a1 + R[k, 2] * a2
+
+
+@jit_inline
+def _mat3(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
+    """out (3, 3) = A @ B (out not A or B)."""
+    for r in range(3):
+        for c in range(3):
+            out[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c]
+
+
 @jit
 def to_mbsim(d_q: np.ndarray, d_v: np.ndarray, minv: np.ndarray, ddq: np.ndarray,
              v_pin: np.ndarray, tau_pin: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
@@ -83,42 +119,55 @@ def to_mbsim(d_q: np.ndarray, d_v: np.ndarray, minv: np.ndarray, ddq: np.ndarray
     """Pin's ``d_q, d_v, minv`` (nv, nv) and ``ddq`` (nv,) at ``v_pin`` under
     pin's force ``tau_pin`` (nv,) -> mbsim's ``dq, dv, mi`` (d qacc / d
     [x_q, v, tau]) and ``qacc``: the chain rule of the module docstring, per
-    free joint (quaternion ``quat[free_quat[i]]``, first dof ``free_lin[i]``)."""
+    free joint (quaternion ``quat[free_quat[i]]``, first dof ``free_lin[i]``).
+    Written out in 3-vectors: a matrix product's temporaries and BLAS call
+    cost more than its arithmetic at these sizes."""
     dq[:, :] = d_q
     dv[:, :] = d_v
     mi[:, :] = minv
     qacc[:] = ddq
-    R, X, Y, Z = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    t3 = np.empty(3)
+    R, RT, X, Y = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    Z, P, Q = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    t3, v_B, w = np.empty(3), np.empty(3), np.empty(3)
     for i in range(free_lin.size):
         d = free_lin[i]
         for k in range(3):
             t3[:] = 0.0
             t3[k] = 1.0
             _rotate(quat[free_quat[i]], t3[0], t3[1], t3[2], 1.0, R[:, k])
-        lin, rot = slice(d, d + 3), slice(d + 3, d + 6)
-        v_B = np.ascontiguousarray(v_pin[lin])
-        f_B = np.ascontiguousarray(tau_pin[lin])
+        for r in range(3):
+            for c in range(3):
+                RT[r, c] = R[c, r]
+        lin, rot = d, d + 3
+        v_B[:] = v_pin[lin : lin + 3]
+        t3[:] = tau_pin[lin : lin + 3]  # f_B
         # Columns: x_q, v and tau of mbsim into pin's.
         _cross_matrix(v_B, X)
-        _cross_matrix(f_B, Y)
-        dq[:, rot] += np.ascontiguousarray(d_v[:, lin]) @ X + np.ascontiguousarray(
-            minv[:, lin]) @ Y
-        dq[:, lin] = np.ascontiguousarray(d_q[:, lin]) @ R.T
-        dv[:, lin] = np.ascontiguousarray(d_v[:, lin]) @ R.T
-        mi[:, lin] = np.ascontiguousarray(minv[:, lin]) @ R.T
+        _cross_matrix(t3, Y)
+        _cols_times(d_v, lin, X, dq, rot, True)
+        _cols_times(minv, lin, Y, dq, rot, True)
+        _cols_times(d_q, lin, RT, dq, lin, False)
+        _cols_times(d_v, lin, RT, dv, lin, False)
+        _cols_times(minv, lin, RT, mi, lin, False)
         # Rows: a_N = R (a_B + omega x v_B).
-        omega = np.ascontiguousarray(v_pin[rot])
-        _cross_matrix(omega, Y)
-        w = ddq[lin] + Y @ v_B
-        qacc[lin] = R @ w
-        dq[lin, :] = R @ np.ascontiguousarray(dq[lin, :])
-        dv[lin, :] = R @ np.ascontiguousarray(dv[lin, :])
-        mi[lin, :] = R @ np.ascontiguousarray(mi[lin, :])
+        _cross_matrix(v_pin[rot : rot + 3], Y)
+        for k in range(3):
+            w[k] = ddq[lin + k] + Y[k, 0] * v_B[0] + Y[k, 1] * v_B[1] + Y[k, 2] * v_B[2]
+        for k in range(3):
+            qacc[lin + k] = R[k, 0] * w[0] + R[k, 1] * w[1] + R[k, 2] * w[2]
+        _rows_rotated(R, dq, lin)
+        _rows_rotated(R, dv, lin)
+        _rows_rotated(R, mi, lin)
         _cross_matrix(w, Z)
-        dq[lin, rot] += R @ (Y @ X - Z)
-        dv[lin, lin] += R @ Y @ R.T
-        dv[lin, rot] -= R @ X
+        _mat3(Y, X, P)
+        P -= Z
+        _mat3(R, P, Q)  # R ([omega x][v_B x] - [w x])
+        dq[lin : lin + 3, rot : rot + 3] += Q
+        _mat3(R, Y, P)
+        _mat3(P, RT, Q)  # R [omega x] R^T
+        dv[lin : lin + 3, lin : lin + 3] += Q
+        _mat3(R, X, Q)
+        dv[lin : lin + 3, rot : rot + 3] -= Q
 
 
 def _unsupported(scene: Scene) -> str:
@@ -305,19 +354,59 @@ def analytic_jacobians(scene: Scene, probe: Any) -> tuple[np.ndarray, np.ndarray
 
 # -- the exact case in two compiled calls around pin's ---------------------------------
 
+#: :func:`_fast_pre`'s outcomes besides READY (pin's call comes next).
+READY, MASS_CHANGED, FRAME_LOAD = 0, 1, 2
+
+
+@structref.register
+class AnalyticBundleType(types.StructRef):
+    """Numba type of :class:`AnalyticBundle`."""
+
+    def preprocess_fields(self, fields: tuple) -> tuple:
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class AnalyticBundle(structref.StructRefProxy):
+    """The ~50 arrays of :class:`FastAnalytic`'s two compiled calls, passed as one
+    object (numba unboxes an array argument at ~0.08 us, a structref once).
+    Fields: y (the operating state's own copy, which ``loads``' q and v view),
+    pre (as :func:`_pin_state`), loads (``assemble_loads``' arguments), post
+    (as :func:`_fast_post`), mass (the scene backend's and the private model's
+    mass tables), inputs (a placeholder, then a (1,) view of each input's
+    message field). Borrowed
+    arrays (:mod:`mbsim.compiled.borrow`), kept alive by ``keep_alive``."""
+
+
+structref.define_boxing(AnalyticBundleType, AnalyticBundle)
+
+_ANALYTIC_FIELDS = ("y", "pre", "loads", "post", "mass", "inputs")
+
+
 @jit
-def _fast_pre(q: np.ndarray, v: np.ndarray, galilean: bool, free_pos: np.ndarray,
-              free_vel: np.ndarray, qs: np.ndarray, vs: np.ndarray, origin: np.ndarray,
-              origin_v: np.ndarray, q_pin: np.ndarray, v_pin: np.ndarray, scalar_q: np.ndarray,
-              scalar_q0: np.ndarray, quat_idx: np.ndarray, quat: np.ndarray,
-              free_quat: np.ndarray, free_lin: np.ndarray, omega_x_v: np.ndarray,
-              tau_pin: np.ndarray, *loads: Any) -> bool:
-    """Pin's state of (q, v) seen from the co-moving origin (``qs``, ``vs``,
-    ``origin``, ``origin_v`` the shift's buffers, then ``set_state``'s arguments
-    after q, v), the loads (``assemble_loads``' arguments, q and v those given)
-    into ``tau_pin`` in pin's convention. False when a frame wrench acts (the
-    loads are then not exact). The arrays one by one: numba types a tuple of
-    them in Python, at ~100x an array's cost."""
+def _new_analytic_bundle(typ: types.TypeRef, y: np.ndarray, pre: tuple, loads: tuple,
+                         post: tuple, mass: tuple, inputs: tuple) -> AnalyticBundle:
+    b = structref.new(typ)
+    b.y, b.pre, b.loads, b.post = borrowed(y), borrowed(pre), borrowed(loads), borrowed(post)
+    b.mass, b.inputs = borrowed(mass), borrowed(inputs)
+    return b
+
+
+def analytic_bundle(*values: object) -> AnalyticBundle:
+    """An :class:`AnalyticBundle` of the values of its fields, in their order."""
+    typ = AnalyticBundleType(fields=[(n, borrowed_type(typeof(v)))
+                                     for n, v in zip(_ANALYTIC_FIELDS, values, strict=True)])
+    bundle = _new_analytic_bundle(typ, *values)
+    bundle.keep_alive = values  # its arrays are borrowed
+    return bundle
+
+
+@jit_inline
+def _pin_state(pre: tuple, q: np.ndarray, v: np.ndarray) -> None:
+    """Pin's state of (q, v) seen from the co-moving origin (``pre`` = (galilean,
+    free_pos, free_vel, the shift's buffers qs, vs, origin, origin_v, then
+    ``set_state``'s arguments after q, v))."""
+    (galilean, free_pos, free_vel, qs, vs, origin, origin_v, q_pin, v_pin, scalar_q,
+     scalar_q0, quat_idx, quat, free_quat, free_lin, omega_x_v) = pre
     if galilean:
         _k.shift_to_origin(q, v, free_pos, free_vel, qs, vs, origin, origin_v)
         _pk.set_state(qs, vs, q_pin, v_pin, scalar_q, scalar_q0, quat_idx, quat, free_quat,
@@ -325,29 +414,58 @@ def _fast_pre(q: np.ndarray, v: np.ndarray, galilean: bool, free_pos: np.ndarray
     else:
         _pk.set_state(q, v, q_pin, v_pin, scalar_q, scalar_q0, quat_idx, quat, free_quat,
                       free_lin, omega_x_v)
-    _k.assemble_loads(*loads)
-    wrench = loads[-1]
-    for i in range(wrench.shape[0]):
-        for k in range(6):
-            if wrench[i, k] != 0.0:
-                return False
-    forces_to_pin(loads[-2], quat, free_quat, free_lin, tau_pin)
-    return True
 
 
 @jit
-def _fast_post(d_q: np.ndarray, d_v: np.ndarray, minv: np.ndarray, ddq: np.ndarray,
-               v_pin: np.ndarray, tau_pin: np.ndarray, quat: np.ndarray, free_quat: np.ndarray,
-               free_lin: np.ndarray, damping: np.ndarray, stiff_v: np.ndarray,
-               stiff_k: np.ndarray, v: np.ndarray, u0: np.ndarray, dof: np.ndarray,
-               gear: np.ndarray, lo: np.ndarray, hi: np.ndarray, A: np.ndarray, B: np.ndarray,
-               f0: np.ndarray) -> None:
-    """A, B, f0 (without the chart's term) from pin's derivatives, the loads'
-    exact Jacobian (damping, springs; joint actuator ``j`` on ``dof[j]`` with
-    ``gear[j]`` while ``lo[j] < u0[j] < hi[j]``)."""
+def _fast_pre(b: AnalyticBundle, y0: np.ndarray) -> int:
+    """The operating state ``y0`` (n_y,) into the bundle and pin's state
+    (:func:`_pin_state`), the loads assembled there into pin's ``tau_pin``
+    (``post[0]``). Not READY: the scene's mass properties
+    are not the private model's (MASS_CHANGED: sync them and call again), or a
+    frame wrench acts (FRAME_LOAD: the loads are then not exact)."""
+    y, loads = b.y, b.loads
+    for i in range(y0.size):
+        y[i] = y0[i]
+    mass, com, inertia, pin_mass, pin_com, pin_inertia = b.mass
+    for i in range(mass.size):
+        if mass[i] != pin_mass[i]:
+            return MASS_CHANGED
+        for r in range(3):
+            if com[i, r] != pin_com[i, r]:
+                return MASS_CHANGED
+            for c in range(3):
+                if inertia[i, r, c] != pin_inertia[i, r, c]:
+                    return MASS_CHANGED
+    _pin_state(b.pre, loads.q, loads.v)
+    _k.assemble_loads(*loads)
+    wrench = loads.frame_wrench
+    for i in range(wrench.shape[0]):
+        for k in range(6):
+            if wrench[i, k] != 0.0:
+                return FRAME_LOAD
+    pre = b.pre
+    forces_to_pin(loads.tau, pre[12], pre[13], pre[14], b.post[0])
+    return READY
+
+
+@jit
+def _fast_post(b: AnalyticBundle) -> tuple:
+    """``(A, B, f0, u0)`` after pin's ``computeABADerivatives`` (whose outputs
+    ``post`` views): :func:`to_mbsim`, the loads' exact Jacobian (damping,
+    springs; input ``j`` a joint actuator on ``dof[j]`` with ``gear[j]`` while
+    ``lo[j] < u0[j] < hi[j]``) and the chart's term (``rotation_chart``)."""
+    (tau_pin, d_q, d_v, minv, ddq, v_pin, dof, gear, lo, hi, rot_v, n_t) = b.post
+    pre, loads = b.pre, b.loads
+    v, damping, stiff_v, stiff_k = loads.v, loads.damping, loads.stiff_v, loads.stiff_k
     nv = v.size
+    inputs = b.inputs
+    m = len(inputs) - 1
+    u0 = np.empty(m)
+    for j in range(m):
+        u0[j] = inputs[j + 1][0]
+    A, B, f0 = np.zeros((n_t, n_t)), np.zeros((n_t, m)), np.empty(n_t)
     mi = np.empty((nv, nv))
-    to_mbsim(d_q, d_v, minv, ddq, v_pin, tau_pin, quat, free_quat, free_lin, A[nv:, :nv],
+    to_mbsim(d_q, d_v, minv, ddq, v_pin, tau_pin, pre[12], pre[13], pre[14], A[nv:, :nv],
              A[nv:, nv:], mi, f0[nv:])
     for i in range(nv):
         A[i, nv + i] = 1.0
@@ -360,10 +478,12 @@ def _fast_post(d_q: np.ndarray, d_v: np.ndarray, minv: np.ndarray, ddq: np.ndarr
         c = stiff_v[s]
         for r in range(nv):
             A[nv + r, c] -= mi[r, c] * stiff_k[s]
-    for j in range(u0.size):
+    for j in range(m):
         if lo[j] < u0[j] < hi[j]:
             for r in range(nv):
                 B[nv + r, j] = mi[r, dof[j]] * gear[j]
+    rotation_chart(A, f0, rot_v)
+    return A, B, f0, u0
 
 
 class FastAnalytic:
@@ -371,51 +491,78 @@ class FastAnalytic:
     around ``pin.computeABADerivatives``: no dynamics-task models, every input a
     joint actuator, no frame wrench at the operating point (else ``__call__``
     returns None and the general path runs). Valid for one wiring of the scene
-    (the :class:`mbsim.linearization.Linearizer` builds it again when that changes)."""
+    (the :class:`mbsim.linearization.Linearizer` builds it again when that
+    changes); its bundle is built again when the scene's kernel arguments are."""
 
     def __init__(self, scene: Scene, inputs: Any) -> None:
         self.scene = scene
         acts = [act for act, _ in inputs.blocks]
-        self._dof = np.array([a.dof for a in acts], dtype=np.int64)
-        self._gear = np.array([float(a.gear) for a in acts])
-        self._lo = np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts])
-        self._hi = np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts])
+        be = _pin_model(scene)
         jl, nq, nv = scene._layout, scene.nq, scene.nv
-        self._free = (bool(jl.galilean), np.ascontiguousarray(jl.free_pos, dtype=np.int64),
-                      np.ascontiguousarray(jl.free_vel, dtype=np.int64))
-        self._shifted = (np.zeros(nq), np.zeros(nv), np.zeros(3), np.zeros(3))
-        self._tau_pin = np.zeros(nv)
-        self._quat_idx = np.ascontiguousarray(_pin_model(scene)._quat_idx, dtype=np.int64)
+        self._pre = (bool(jl.galilean), np.ascontiguousarray(jl.free_pos, dtype=np.int64),
+                     np.ascontiguousarray(jl.free_vel, dtype=np.int64), np.zeros(nq),
+                     np.zeros(nv), np.zeros(3), np.zeros(3), be._q_pin, be._v_pin, be._scalar_q,
+                     be._scalar_q0, np.ascontiguousarray(be._quat_idx, dtype=np.int64),
+                     be._quat, be._free_quat, be._free_lin, be._omega_x_v)
+        tau_pin = np.zeros(nv)
+        # pin returns views of its data's derivatives (the same arrays at every call).
+        d_q, d_v, minv = pin.computeABADerivatives(be.model, be.data, be._q_pin, be._v_pin,
+                                                   tau_pin)
+        self._post = (tau_pin, d_q, d_v, minv, be.data.ddq, be._v_pin,
+                      np.array([a.dof for a in acts], dtype=np.int64),
+                      np.array([float(a.gear) for a in acts]),
+                      np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts]),
+                      np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts]),
+                      np.ascontiguousarray(scene.manifold.rot_v, dtype=np.int64), scene.n_t)
+        sb = scene.backend
+        self._mass = (sb.body_mass, sb.body_com_B, sb.body_inertia_C_B, be.body_mass,
+                      be.body_com_B, be.body_inertia_C_B)
+        # (After a placeholder: numba cannot index an empty tuple.)
+        self._inputs = (np.zeros(1), *(view.reshape(-1) for view in inputs.views))
+        self._call = (be.model, be.data, be._q_pin, be._v_pin, tau_pin)
+        eqs = scene.vehicle.equalities
+        self._has_equalities = any(kind in ("weld", "connect") for kind in eqs.type)
+        self._args: Any = None
 
     @staticmethod
     def applies(scene: Scene, inputs: Any) -> bool:
-        """Whether this scene's wiring and ``inputs`` (a port) can take the fast path."""
-        return (not scene._dynamics_models and not _static_unsupported(scene)
+        """Whether this scene's wiring and ``inputs`` (a port) can take the fast path
+        (not under ``NUMBA_DISABLE_JIT=1``: its bundle exists in compiled code only)."""
+        return (no_jit() is None and not scene._dynamics_models
+                and not _static_unsupported(scene)
                 and all(isinstance(a, SingleActuator) and a.frame is None and s == 1
                         for a, s in inputs.blocks))
 
-    def __call__(self, y0: np.ndarray, u0: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """``(A, B, f0)`` at ``y0`` (n_y,) and the inputs ``u0`` (m,) the scene
-        reads, A without the chart's term; None when the loads are not exact."""
+    def _bundle(self) -> AnalyticBundle:
+        """The bundle on the scene's kernel arguments as they are now."""
+        plan = self.scene._plan
+        args = plan.args or plan.kernel_args()
+        if args is not self._args:
+            y = np.zeros(self.scene.n_y)
+            nq, nv = self.scene.nq, self.scene.nv
+            loads = args.loads._replace(q=y[:nq], v=y[nq : nq + nv])
+            self._b = analytic_bundle(y, self._pre, loads, self._post, self._mass,
+                                      self._inputs)
+            self._args = args
+        return self._b
+
+    def __call__(self, y0: np.ndarray) -> tuple[np.ndarray, ...] | None:
+        """``(A, B, f0, u0)`` at ``y0`` (n_y,) and the inputs ``u0`` (m,) the scene
+        reads, A with the chart's term; None when the loads are not exact or the
+        scene's present state is not covered (the general path then runs, or
+        raises saying why)."""
         scene = self.scene
-        if _dynamic_unsupported(scene):
-            return None  # (the general path raises, saying why)
-        be = _pin_model(scene)
-        nq, nv = scene.nq, scene.nv
-        q, v = y0[:nq], y0[nq : nq + nv]
+        if (scene._mass_inputs.active or (self._has_equalities and _dynamic_unsupported(scene))
+                or scene._constraints._contact.any()):
+            return None
         if scene._load_slots.needs_pull:
             scene._load_slots.pull()
-        loads = _loads(scene)._replace(q=q, v=v)
-        if not _fast_pre(q, v, *self._free, *self._shifted, be._q_pin, be._v_pin, be._scalar_q,
-                         be._scalar_q0, self._quat_idx, be._quat, be._free_quat, be._free_lin,
-                         be._omega_x_v, self._tau_pin, *loads):
+        b = self._bundle()
+        status = _fast_pre(b, y0)
+        if status == MASS_CHANGED:
+            _pin_model(scene)
+            status = _fast_pre(b, y0)
+        if status != READY:
             return None
-        d_q, d_v, minv = pin.computeABADerivatives(be.model, be.data, be._q_pin, be._v_pin,
-                                                   self._tau_pin)
-        n = scene.n_t
-        A, B, f0 = np.zeros((n, n)), np.zeros((n, len(u0))), np.empty(n)
-        _fast_post(d_q, d_v, minv, be.data.ddq, be._v_pin, self._tau_pin, be._quat,
-                   be._free_quat, be._free_lin, loads.damping, loads.stiff_v, loads.stiff_k, v,
-                   u0, self._dof, self._gear, self._lo, self._hi, A, B, f0)
-        return A, B, f0
+        pin.computeABADerivatives(*self._call)
+        return _fast_post(b)

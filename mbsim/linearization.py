@@ -293,9 +293,10 @@ def _check_operating_point(scene: Scene, y: Any, t: float | None
     return y0, t0
 
 
+@jit
 def rotation_chart(A: np.ndarray, f0: np.ndarray, rot_v: np.ndarray) -> None:
     """Add the chart's ``-[omega0 x] / 2`` to each rotation's block of A, in place."""
-    for j in rot_v.tolist():
+    for j in rot_v:
         x, y, z = 0.5 * f0[j], 0.5 * f0[j + 1], 0.5 * f0[j + 2]
         A[j, j + 1] += z
         A[j, j + 2] -= y
@@ -392,18 +393,26 @@ def _perturbed_states(y0: np.ndarray, steps: np.ndarray, eu_y: np.ndarray, eu_t:
         unit[j] = 0.0
 
 
-def _saturated(inputs: _Port, u0: np.ndarray) -> list[str]:
-    """A note for each single actuator whose operating input is at its ctrl_range."""
-    notes, col = [], 0
+def _ranged(inputs: _Port) -> list[tuple[SingleActuator, int]]:
+    """The single actuators of ``inputs`` with a ctrl_range, and their columns."""
+    ranged, col = [], 0
     for act, size in inputs.blocks:
         if isinstance(act, SingleActuator) and act.ctrl_range is not None:
-            lo, hi = act.ctrl_range
-            if not lo < u0[col] < hi:
-                notes.append(f"{act.name}.input = {u0[col]:g} is saturated at its ctrl_range "
-                             f"[{lo:g}, {hi:g}]: its column of B and D is not the unsaturated "
-                             "actuator's")
+            ranged.append((act, col))
         col += size
-    return notes
+    return ranged
+
+
+def _saturated(ranged: list[tuple[SingleActuator, int]], u0: np.ndarray) -> tuple[str, ...]:
+    """A note for each actuator of ``ranged`` whose operating input is at its ctrl_range."""
+    notes = []
+    for act, col in ranged:
+        lo, hi = act.ctrl_range  # type: ignore[misc]
+        if not lo < u0[col] < hi:
+            notes.append(f"{act.name}.input = {u0[col]:g} is saturated at its ctrl_range "
+                         f"[{lo:g}, {hi:g}]: its column of B and D is not the unsaturated "
+                         "actuator's")
+    return tuple(notes)
 
 
 class Linearizer:
@@ -426,15 +435,23 @@ class Linearizer:
 
     def _probe(self) -> _Probe:
         if self._version != wiring_version():
-            inputs = _inputs(self.scene, self._actuators)
-            self._probe_ = _Probe(self.scene, inputs, _outputs(self.scene, self._outputs))
+            scene = self.scene
+            inputs = _inputs(scene, self._actuators)
+            probe = self._probe_ = _Probe(scene, inputs, _outputs(scene, self._outputs))
+            # What every plant of this wiring shares: names, and the empty C and D
+            # (no elements to share) when there are no outputs.
+            self._names = (tuple(scene.tangent_names()), tuple(inputs.names),
+                           tuple(probe.outputs.names))
+            self._ranged = _ranged(inputs)
+            self._no_outputs = (np.zeros((0, scene.n_t)), np.zeros((0, len(inputs.names))),
+                                np.zeros(0))
             self._fast: Any = None
             if self.method == "analytic" and not self._outputs:
                 # Imported here: pinocchio loads only when it is asked for.
                 from mbsim.aba_linearization import FastAnalytic
 
-                if FastAnalytic.applies(self.scene, inputs):
-                    self._fast = FastAnalytic(self.scene, inputs)
+                if FastAnalytic.applies(scene, inputs):
+                    self._fast = FastAnalytic(scene, inputs)
             self._version = wiring_version()
         return self._probe_
 
@@ -443,13 +460,12 @@ class Linearizer:
         scene = self.scene
         y0, t0 = _check_operating_point(scene, y, t)
         probe = self._probe()
-        probe.at(y0, t0, self.step)
-        fast = self._fast(y0, probe.u0) if self._fast is not None else None
+        fast = self._fast(y0) if self._fast is not None else None
         if fast is not None:  # the scene untouched: its own backend's state stays
-            A, B, f0 = fast
-            rotation_chart(A, f0, scene.manifold.rot_v)
-            return self._plant(A, B, np.zeros((0, scene.n_t)), np.zeros((0, len(probe.u0))),
-                               t0, y0, f0, np.zeros(0))
+            A, B, f0, u0 = fast
+            C, D, out0 = self._no_outputs
+            return self._plant(A, B, C, D, t0, y0, f0, out0, u0)
+        probe.at(y0, t0, self.step)
         saved_y, saved_ydot = scene.y.copy(), scene.ydot.copy()
         with in_trial_stage():
             try:
@@ -458,12 +474,11 @@ class Linearizer:
                     from mbsim.aba_linearization import analytic_jacobians
 
                     A, B, f0 = analytic_jacobians(scene, probe)
-                    out0 = probe.outputs.read()
-                    if out0.size:
+                    if probe.outputs.views:
                         _, out0 = probe.evaluate(y0)
                         _, _, C, D = probe.jacobians()
                     else:
-                        C, D = np.zeros((0, scene.n_t)), np.zeros((0, len(probe.u0)))
+                        C, D, out0 = self._no_outputs
                 else:
                     f0, out0 = probe.evaluate(y0)
                     A, B, C, D = probe.jacobians()
@@ -473,15 +488,15 @@ class Linearizer:
                     probe.inputs.write(probe.u0)
                     scene.derivative(scene.time, saved_y)
                 scene.y[:], scene.ydot[:] = saved_y, saved_ydot
-        return self._plant(A, B, C, D, t0, y0, f0, out0)
+        return self._plant(A, B, C, D, t0, y0, f0, out0, probe.u0)
 
     def _plant(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, t0: float,
-               y0: np.ndarray, f0: np.ndarray, out0: np.ndarray) -> LinearPlant:
-        probe, scene = self._probe_, self.scene
-        return LinearPlant(A, B, C, D, tuple(scene.tangent_names()), tuple(probe.inputs.names),
-                           tuple(probe.outputs.names), t0, y0, probe.u0, f0, out0,
-                           self.method, scene.backend_name,
-                           tuple(_saturated(probe.inputs, probe.u0)))
+               y0: np.ndarray, f0: np.ndarray, out0: np.ndarray, u0: np.ndarray
+               ) -> LinearPlant:
+        states, inputs, outputs = self._names
+        return LinearPlant(A, B, C, D, states, inputs, outputs, t0, y0, u0, f0, out0,
+                           self.method, self.scene.backend_name,
+                           _saturated(self._ranged, u0) if self._ranged else ())
 
 
 def linearize(scene: Scene, inputs: Sequence[_Actuator] = (),
