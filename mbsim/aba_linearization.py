@@ -126,9 +126,10 @@ def to_mbsim(d_q: np.ndarray, d_v: np.ndarray, minv: np.ndarray, ddq: np.ndarray
     dv[:, :] = d_v
     mi[:, :] = minv
     qacc[:] = ddq
-    R, RT, X, Y = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    Z, P, Q = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    t3, v_B, w = np.empty(3), np.empty(3), np.empty(3)
+    work = np.empty((7, 3, 3))  # (one allocation: each costs more than its use here)
+    R, RT, X, Y, Z, P, Q = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
+    vectors = np.empty((3, 3))
+    t3, v_B, w = vectors[0], vectors[1], vectors[2]
     for i in range(free_lin.size):
         d = free_lin[i]
         for k in range(3):
@@ -355,7 +356,7 @@ def analytic_jacobians(scene: Scene, probe: Any) -> tuple[np.ndarray, np.ndarray
 # -- the exact case in two compiled calls around pin's ---------------------------------
 
 #: :func:`_fast_pre`'s outcomes besides READY (pin's call comes next).
-READY, MASS_CHANGED, FRAME_LOAD = 0, 1, 2
+READY, MASS_CHANGED, FRAME_LOAD, IN_CONTACT = 0, 1, 2, 3
 
 
 @structref.register
@@ -420,10 +421,15 @@ def _pin_state(pre: tuple, q: np.ndarray, v: np.ndarray) -> None:
 def _fast_pre(b: AnalyticBundle, y0: np.ndarray) -> int:
     """The operating state ``y0`` (n_y,) into the bundle and pin's state
     (:func:`_pin_state`), the loads assembled there into pin's ``tau_pin``
-    (``post[0]``). Not READY: the scene's mass properties
+    (``post[0]``). Not READY: a joint stop is in contact (IN_CONTACT,
+    ``post[-1]`` the scene's contact flags), the scene's mass properties
     are not the private model's (MASS_CHANGED: sync them and call again), or a
     frame wrench acts (FRAME_LOAD: the loads are then not exact)."""
     y, loads = b.y, b.loads
+    contact = b.post[-1]
+    for i in range(contact.size):
+        if contact[i]:
+            return IN_CONTACT
     for i in range(y0.size):
         y[i] = y0[i]
     mass, com, inertia, pin_mass, pin_com, pin_inertia = b.mass
@@ -454,7 +460,7 @@ def _fast_post(b: AnalyticBundle) -> tuple:
     ``post`` views): :func:`to_mbsim`, the loads' exact Jacobian (damping,
     springs; input ``j`` a joint actuator on ``dof[j]`` with ``gear[j]`` while
     ``lo[j] < u0[j] < hi[j]``) and the chart's term (``rotation_chart``)."""
-    (tau_pin, d_q, d_v, minv, ddq, v_pin, dof, gear, lo, hi, rot_v, n_t) = b.post
+    (tau_pin, d_q, d_v, minv, ddq, v_pin, dof, gear, lo, hi, rot_v, n_t, mi, _) = b.post
     pre, loads = b.pre, b.loads
     v, damping, stiff_v, stiff_k = loads.v, loads.damping, loads.stiff_v, loads.stiff_k
     nv = v.size
@@ -464,7 +470,6 @@ def _fast_post(b: AnalyticBundle) -> tuple:
     for j in range(m):
         u0[j] = inputs[j + 1][0]
     A, B, f0 = np.zeros((n_t, n_t)), np.zeros((n_t, m)), np.empty(n_t)
-    mi = np.empty((nv, nv))
     to_mbsim(d_q, d_v, minv, ddq, v_pin, tau_pin, pre[12], pre[13], pre[14], A[nv:, :nv],
              A[nv:, nv:], mi, f0[nv:])
     for i in range(nv):
@@ -513,7 +518,8 @@ class FastAnalytic:
                       np.array([float(a.gear) for a in acts]),
                       np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts]),
                       np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts]),
-                      np.ascontiguousarray(scene.manifold.rot_v, dtype=np.int64), scene.n_t)
+                      np.ascontiguousarray(scene.manifold.rot_v, dtype=np.int64), scene.n_t,
+                      np.empty((nv, nv)))  # M^-1 in mbsim's convention (work)
         sb = scene.backend
         self._mass = (sb.body_mass, sb.body_com_B, sb.body_inertia_C_B, be.body_mass,
                       be.body_com_B, be.body_inertia_C_B)
@@ -541,8 +547,8 @@ class FastAnalytic:
             y = np.zeros(self.scene.n_y)
             nq, nv = self.scene.nq, self.scene.nv
             loads = args.loads._replace(q=y[:nq], v=y[nq : nq + nv])
-            self._b = analytic_bundle(y, self._pre, loads, self._post, self._mass,
-                                      self._inputs)
+            self._b = analytic_bundle(y, self._pre, loads, (*self._post, args.rows.contact),
+                                      self._mass, self._inputs)
             self._args = args
         return self._b
 
@@ -552,8 +558,7 @@ class FastAnalytic:
         scene's present state is not covered (the general path then runs, or
         raises saying why)."""
         scene = self.scene
-        if (scene._mass_inputs.active or (self._has_equalities and _dynamic_unsupported(scene))
-                or scene._constraints._contact.any()):
+        if scene._mass_inputs.active or (self._has_equalities and _dynamic_unsupported(scene)):
             return None
         if scene._load_slots.needs_pull:
             scene._load_slots.pull()

@@ -59,6 +59,7 @@ C and D are central differences of the outputs for both methods.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -268,6 +269,14 @@ def _outputs(scene: Scene, outputs: Sequence[tuple[Message, str]]) -> _Port:
 
 # -- the linearization ----------------------------------------------------------------
 
+@jit
+def _finite(y: np.ndarray) -> bool:
+    for value in y:
+        if not math.isfinite(value):
+            return False
+    return True
+
+
 def _check_operating_point(scene: Scene, y: Any, t: float | None
                            ) -> tuple[np.ndarray, float]:
     if not scene._initialized:
@@ -275,7 +284,7 @@ def _check_operating_point(scene: Scene, y: Any, t: float | None
             f"{scene.name}.linearize: the scene has no state yet; call sim.initialize() first "
             "(or linearize after a run)")
     y0 = scene.y.copy() if y is None else np.array(y, dtype=float).reshape(-1)
-    if y0.shape != scene.y.shape or not np.all(np.isfinite(y0)):
+    if y0.shape != scene.y.shape or not _finite(y0):
         raise ConfigurationError(
             f"{scene.name}.linearize: y must be {scene.n_y} finite numbers in the layout of "
             f"scene.state_names(), got shape {np.shape(y)}")
@@ -288,7 +297,7 @@ def _check_operating_point(scene: Scene, y: Any, t: float | None
                     f"{scene.name}.linearize: quaternion {scene.state_names()[i]}.. has norm "
                     f"{norm:.12g}; give a unit quaternion")
     t0 = scene.time if t is None else float(t)
-    if not np.isfinite(t0):
+    if not math.isfinite(t0):
         raise ConfigurationError(f"{scene.name}.linearize: t must be finite seconds, got {t!r}")
     return y0, t0
 
