@@ -9,9 +9,9 @@ analytic method differences), no dynamics task, at a random state (seeded),
 inputs zero; the arm with its hinge motors only (the analytic method's compiled
 path: joint motors, no dynamics task); and the reaction-wheel scenario's scene
 (gravity on four bodies in the dynamics task, the three wheel motors). An fd
-call takes 2 (n + m) + 2 scene
-evaluations (n tangent states, m inputs; f0, and the scene's state restored):
-its cost per evaluation is shown beside one bare ``scene.derivative``. Each
+call at the scene's own state takes 2 (n + m) + 1 scene evaluations (n
+tangent states, m inputs, and f0, evaluated last: it restores the scene's
+messages): its cost per evaluation is shown beside one bare ``scene.derivative``. Each
 method runs as a prepared :class:`mbsim.linearization.Linearizer` (inputs resolved once). Columns:
 microseconds per call (median of ``repeats`` batches of ``calls``), scene
 evaluations per fd call, and the ratios (of medians) to the bare calls:
@@ -151,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         for backend in ("mujoco", "pinocchio"):
             scene, acts = make(backend)
             n_eval = 2 * (scene.n_t + sum(
-                inp.source.buffer.size - 1 for a in acts for inp in a.input_messages())) + 2
+                inp.source.buffer.size - 1 for a in acts for inp in a.input_messages())) + 1
             fd_runs = batches_us(Linearizer(scene, acts, method="fd").linearize, args.repeats,
                                  args.calls)
             an_runs = batches_us(Linearizer(scene, acts, method="analytic").linearize,

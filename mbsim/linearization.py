@@ -365,21 +365,26 @@ class _Probe:
         plus, minus = np.empty((n + m, n)), np.empty((n + m, n))
         out_plus, out_minus = np.empty((n + m, p)), np.empty((n + m, p))
         self.touched = True
-        derivative, t, outputs = scene.derivative, self.t, self.outputs
+        derivative, t, outputs, y0 = scene.derivative, self.t, self.outputs, self.y0
         man = scene.manifold
         states = np.empty((2, n, scene.n_y))  # y0 ⊕ +h_j e_j, y0 ⊕ -h_j e_j
-        _perturbed_states(self.y0, steps, man.eu_y, man.eu_t, man.rot_q, man.rot_v, states)
-        for j in range(n):
-            for y, rows, out_rows in ((states[0, j], plus, out_plus),
-                                      (states[1, j], minus, out_minus)):
-                rows[j] = derivative(t, y)
-                if p:
-                    out_rows[j] = outputs.read()
+        _perturbed_states(y0, steps, man.eu_y, man.eu_t, man.rot_q, man.rot_v, states)
+        # The loop's bookkeeping is ~1 us an evaluation against the evaluation's 5-11:
+        # rows (views) taken once, in the order evaluated.
+        probes = list(zip([*states[0], *states[1]], [*plus[:n], *minus[:n]],
+                          [*out_plus[:n], *out_minus[:n]]))
+        if p:
+            for y, row, out_row in probes:
+                row[:] = derivative(t, y)
+                out_row[:] = outputs.read()
+        else:
+            for y, row, _ in probes:
+                row[:] = derivative(t, y)
         for j in range(m):
             for h, rows, out_rows in ((u_steps[j], plus, out_plus),
                                       (-u_steps[j], minus, out_minus)):
                 self.inputs.set(j, self.u0[j] + h)
-                rows[n + j] = derivative(t, self.y0)
+                rows[n + j] = derivative(t, y0)
                 if p:
                     out_rows[n + j] = outputs.read()
             self.inputs.set(j, self.u0[j])
@@ -476,6 +481,9 @@ class Linearizer:
             return self._plant(A, B, C, D, t0, y0, f0, out0, u0)
         probe.at(y0, t0, self.step)
         saved_y, saved_ydot = scene.y.copy(), scene.ydot.copy()
+        # At the scene's own state and time the evaluation at the operating point is
+        # the one that restores the scene's messages (with the inputs at u0 again).
+        at_scene, restored = y is None and t is None, False
         with in_trial_stage():
             try:
                 if self.method == "analytic":
@@ -488,12 +496,16 @@ class Linearizer:
                         _, _, C, D = probe.jacobians()
                     else:
                         C, D, out0 = self._no_outputs
+                elif at_scene:  # f0 last: its evaluation leaves the scene's messages its own
+                    A, B, C, D = probe.jacobians()
+                    f0, out0 = probe.evaluate(y0)
+                    restored = True
                 else:
                     f0, out0 = probe.evaluate(y0)
                     A, B, C, D = probe.jacobians()
                 rotation_chart(A, f0, scene.manifold.rot_v)
             finally:
-                if probe.touched:
+                if probe.touched and not restored:
                     probe.inputs.write(probe.u0)
                     scene.derivative(scene.time, saved_y)
                 scene.y[:], scene.ydot[:] = saved_y, saved_ydot

@@ -385,12 +385,17 @@ def test_analytic_matches_finite_differences_on_a_second_free_body(backend):
 def test_linearize_leaves_the_scene_and_its_messages_as_they_were():
     scene, joint, motor = pendulum("mujoco", theta=0.2)
     y, state = scene.y.copy(), joint.state_out_msg.payload.state.copy()
+    ydot = scene.ydot.copy()
     other = y.copy()
     other[0] = -0.5
-    scene.linearize([motor], y=other)
-    np.testing.assert_array_equal(scene.y, y)
-    np.testing.assert_array_equal(joint.state_out_msg.payload.state, state)
-    assert float(motor.actuator_in_msg.read().input) == 0.0
+    # Elsewhere, and at the scene's own state (whose evaluation, the last, restores).
+    for y_op in (other, None):
+        for method in METHODS:
+            scene.linearize([motor], y=y_op, method=method)
+            np.testing.assert_array_equal(scene.y, y)
+            np.testing.assert_array_equal(scene.ydot, ydot)
+            np.testing.assert_array_equal(joint.state_out_msg.payload.state, state)
+            assert float(motor.actuator_in_msg.read().input) == 0.0
 
 
 def test_bad_requests_name_the_fix():
