@@ -48,9 +48,9 @@ from numba.experimental import structref
 from mbsim.actuators import SingleActuator
 from mbsim.backends import _pinocchio_kernels as _pk
 from mbsim.backends._pinocchio_kernels import _rotate
+from mbsim.backends.fused import no_jit
 from mbsim.backends.pinocchio_backend import PinocchioBackend
 from mbsim.compiled import scene_kernels as _k
-from mbsim.backends.fused import no_jit
 from mbsim.compiled.borrow import borrowed, borrowed_type
 from mbsim.compiled.jit import jit, jit_inline
 from mbsim.errors import UnsupportedFeatureError
@@ -384,19 +384,20 @@ _ANALYTIC_FIELDS = ("y", "pre", "loads", "post", "mass", "inputs")
 
 
 @jit
-def _new_analytic_bundle(typ: types.TypeRef, y: np.ndarray, pre: tuple, loads: tuple,
+def _new_analytic_bundle(typ: Any, y: np.ndarray, pre: tuple, loads: tuple,
                          post: tuple, mass: tuple, inputs: tuple) -> AnalyticBundle:
-    b = structref.new(typ)
+    # (Any: the fields are declared when the bundle is built, which mypy cannot follow.)
+    b: Any = structref.new(typ)  # type: ignore[call-arg]
     b.y, b.pre, b.loads, b.post = borrowed(y), borrowed(pre), borrowed(loads), borrowed(post)
     b.mass, b.inputs = borrowed(mass), borrowed(inputs)
     return b
 
 
-def analytic_bundle(*values: object) -> AnalyticBundle:
+def analytic_bundle(*values: Any) -> AnalyticBundle:
     """An :class:`AnalyticBundle` of the values of its fields, in their order."""
     typ = AnalyticBundleType(fields=[(n, borrowed_type(typeof(v)))
                                      for n, v in zip(_ANALYTIC_FIELDS, values, strict=True)])
-    bundle = _new_analytic_bundle(typ, *values)
+    bundle: Any = _new_analytic_bundle(typ, *values)
     bundle.keep_alive = values  # its arrays are borrowed
     return bundle
 
@@ -418,7 +419,7 @@ def _pin_state(pre: tuple, q: np.ndarray, v: np.ndarray) -> None:
 
 
 @jit
-def _fast_pre(b: AnalyticBundle, y0: np.ndarray) -> int:
+def _fast_pre(b: Any, y0: np.ndarray) -> int:
     """The operating state ``y0`` (n_y,) into the bundle and pin's state
     (:func:`_pin_state`), the loads assembled there into pin's ``tau_pin``
     (``post[0]``). Not READY: a joint stop is in contact (IN_CONTACT,
@@ -455,7 +456,7 @@ def _fast_pre(b: AnalyticBundle, y0: np.ndarray) -> int:
 
 
 @jit
-def _fast_post(b: AnalyticBundle) -> tuple:
+def _fast_post(b: Any) -> tuple:
     """``(A, B, f0, u0)`` after pin's ``computeABADerivatives`` (whose outputs
     ``post`` views): :func:`to_mbsim`, the loads' exact Jacobian (damping,
     springs; input ``j`` a joint actuator on ``dof[j]`` with ``gear[j]`` while

@@ -73,6 +73,7 @@ from mbsim.compiled.scene_kernels import manifold_step
 from mbsim.errors import ConfigurationError
 from mbsim.messages import Message, wiring_version
 from mbsim.recorder import in_trial_stage
+from mbsim.scene_plan import ONE_CALL
 
 if TYPE_CHECKING:
     from mbsim.scene import Scene
@@ -361,49 +362,75 @@ class _Probe:
         scene, n, m = self.scene, self.scene.n_t, len(self.u0)
         steps, u_steps = self.steps, self.u_steps
         p = self.outputs.read().size
-        # Row k of plus/minus: the evaluation at +/- the k-th step (states, then inputs).
-        plus, minus = np.empty((n + m, n)), np.empty((n + m, n))
-        out_plus, out_minus = np.empty((n + m, p)), np.empty((n + m, p))
+        # Rows 2k and 2k + 1: the evaluations at +/- the k-th step (states, then
+        # inputs: at y0, input j at u0[j] +/- its step).
+        rows, out_rows = np.empty((2 * (n + m), n)), np.empty((2 * (n + m), p))
         self.touched = True
-        derivative, t, outputs, y0 = scene.derivative, self.t, self.outputs, self.y0
         man = scene.manifold
-        states = np.empty((2, n, scene.n_y))  # y0 ⊕ +h_j e_j, y0 ⊕ -h_j e_j
-        _perturbed_states(y0, steps, man.eu_y, man.eu_t, man.rot_q, man.rot_v, states)
-        # The loop's bookkeeping is ~1 us an evaluation against the evaluation's 5-11:
-        # rows (views) taken once, in the order evaluated.
-        probes = list(zip([*states[0], *states[1]], [*plus[:n], *minus[:n]],
-                          [*out_plus[:n], *out_minus[:n]]))
-        if p:
-            for y, row, out_row in probes:
-                row[:] = derivative(t, y)
-                out_row[:] = outputs.read()
-        else:
-            for y, row, _ in probes:
-                row[:] = derivative(t, y)
-        for j in range(m):
-            for h, rows, out_rows in ((u_steps[j], plus, out_plus),
-                                      (-u_steps[j], minus, out_minus)):
-                self.inputs.set(j, self.u0[j] + h)
-                rows[n + j] = derivative(t, y0)
-                if p:
-                    out_rows[n + j] = outputs.read()
-            self.inputs.set(j, self.u0[j])
-        scale = 0.5 / np.r_[steps, u_steps]
-        AB = ((plus - minus) * scale[:, None]).T
-        CD = ((out_plus - out_minus) * scale[:, None]).T
+        states = np.empty((n + m, 2, scene.n_y))
+        states[n:] = self.y0
+        _perturbed_states(self.y0, steps, man.eu_y, man.eu_t, man.rot_q, man.rot_v, states)
+        u_probes = np.stack((self.u0 + u_steps, self.u0 - u_steps), axis=1).reshape(-1)
+        self._evaluate(states.reshape(2 * (n + m), -1), u_probes, rows, out_rows if p else None)
+        scale = 0.5 / np.concatenate((steps, u_steps))
+        AB = ((rows[0::2] - rows[1::2]) * scale[:, None]).T
+        CD = ((out_rows[0::2] - out_rows[1::2]) * scale[:, None]).T
         return AB[:, :n], AB[:, n:], CD[:, :n], CD[:, n:]
+
+    def _evaluate(self, states: np.ndarray, u_probes: np.ndarray, rows: np.ndarray,
+                  out_rows: np.ndarray | None) -> None:
+        """``rows[k]`` = the scene's derivative at ``(t, states[k])`` (states (k,
+        n_y)), ``out_rows[k]`` the outputs then (None: none); the last ``2 m`` with
+        input ``j`` at ``u_probes[2 j]`` and ``u_probes[2 j + 1]``, u0 after.
+        Where the scene's evaluation is one compiled call, that call alone per
+        probe (``scene.derivative``'s Python around it is ~1 us against the
+        call's 5-11); a non-finite one is evaluated again by ``scene.derivative``,
+        which applies a changed mass input or names the culprit."""
+        scene, t, inputs, u0, outputs = self.scene, self.t, self.inputs, self.u0, self.outputs
+        derivative, first_input = scene.derivative, len(states) - len(u_probes)
+        rows[0] = derivative(t, states[0])  # (scene.derivative makes its evaluation plan current)
+        if out_rows is not None:
+            out_rows[0] = outputs.read()
+        plan = scene._plan.evaluation
+        if plan is not None and plan[2] == ONE_CALL:
+            call, bundle, y, ydot = plan[3], plan[5], scene.y, scene.ydot
+
+            def evaluate(state: np.ndarray, row: np.ndarray) -> None:
+                y[:] = state
+                if not math.isfinite(call(bundle, t)):
+                    derivative(t, state)
+                row[:] = ydot
+        else:
+            def evaluate(state: np.ndarray, row: np.ndarray) -> None:
+                row[:] = derivative(t, state)
+
+        # Views taken in one go (list() of an array), then one call per probe.
+        state_list, row_list = list(states), list(rows)
+        out_list = list(out_rows) if out_rows is not None else None
+        for k in range(1, first_input):
+            evaluate(state_list[k], row_list[k])
+            if out_list is not None:
+                out_list[k][:] = outputs.read()
+        for i, value in enumerate(u_probes.tolist()):
+            j, k = i // 2, first_input + i
+            inputs.set(j, value)
+            evaluate(state_list[k], row_list[k])
+            if out_list is not None:
+                out_list[k][:] = outputs.read()
+            if i % 2:
+                inputs.set(j, float(u0[j]))
 
 
 @jit
 def _perturbed_states(y0: np.ndarray, steps: np.ndarray, eu_y: np.ndarray, eu_t: np.ndarray,
                       rot_q: np.ndarray, rot_v: np.ndarray, out: np.ndarray) -> None:
-    """``out[0, j] = y0 ⊕ steps[j] e_j``, ``out[1, j] = y0 ⊕ -steps[j] e_j`` (out (2, n, n_y))
-    by the manifold's step, in one call."""
+    """``out[j, 0] = y0 ⊕ steps[j] e_j``, ``out[j, 1] = y0 ⊕ -steps[j] e_j`` (out (>= n,
+    2, n_y)) by the manifold's step, in one call."""
     unit = np.zeros(steps.size)
     for j in range(steps.size):
         unit[j] = 1.0
-        manifold_step(y0, unit, steps[j], out[0, j], eu_y, eu_t, rot_q, rot_v)
-        manifold_step(y0, unit, -steps[j], out[1, j], eu_y, eu_t, rot_q, rot_v)
+        manifold_step(y0, unit, steps[j], out[j, 0], eu_y, eu_t, rot_q, rot_v)
+        manifold_step(y0, unit, -steps[j], out[j, 1], eu_y, eu_t, rot_q, rot_v)
         unit[j] = 0.0
 
 
