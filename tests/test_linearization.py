@@ -382,6 +382,27 @@ def test_analytic_matches_finite_differences_on_a_second_free_body(backend):
 
 # -- the scene is left as it was; errors name the fix ---------------------------------
 
+def test_a_prepared_analytic_linearizer_follows_changed_mass_properties():
+    """The compiled path's private Pinocchio model is synced when the scene's
+    mass properties change between calls: the plant after the change is fd's
+    at the new masses, not the old one."""
+    from mbsim.linearization import Linearizer
+
+    rng = np.random.default_rng(9)
+    for backend in BACKENDS:
+        scene, acts = chain_scene(chain_xml("free", rng), backend, np.zeros(6))
+        fast = Linearizer(scene, acts[1:], method="analytic")
+        before = fast.linearize()
+        assert fast._fast is not None
+        body = scene.get_body("c2")
+        mass, com, inertia = scene.backend.body_mass_properties(body.id)
+        body.set_mass_properties(2.0 * mass, com + 0.1, 1.5 * inertia)
+        after = fast.linearize()
+        fd = scene.linearize(acts[1:], method="fd")
+        assert rel(after.A, fd.A) < 1e-7 and rel(after.B, fd.B) < 1e-7
+        assert rel(before.B, fd.B) > 1e-3  # (the change is seen at all)
+
+
 def test_linearize_leaves_the_scene_and_its_messages_as_they_were():
     scene, joint, motor = pendulum("mujoco", theta=0.2)
     y, state = scene.y.copy(), joint.state_out_msg.payload.state.copy()
