@@ -456,21 +456,20 @@ def _fast_pre(b: Any, y0: np.ndarray) -> int:
 
 
 @jit
-def _fast_post(b: Any) -> tuple:
-    """``(A, B, f0, u0)`` after pin's ``computeABADerivatives`` (whose outputs
+def _fast_post(b: Any, A: np.ndarray, B: np.ndarray, f0: np.ndarray, u0: np.ndarray) -> None:
+    """``A`` (n_t, n_t) and ``B`` (n_t, m), zeros on entry, ``f0`` (n_t,) and the
+    inputs ``u0`` (m,) after pin's ``computeABADerivatives`` (whose outputs
     ``post`` views): :func:`to_mbsim`, the loads' exact Jacobian (damping,
     springs; input ``j`` a joint actuator on ``dof[j]`` with ``gear[j]`` while
     ``lo[j] < u0[j] < hi[j]``) and the chart's term (``rotation_chart``)."""
-    (tau_pin, d_q, d_v, minv, ddq, v_pin, dof, gear, lo, hi, rot_v, n_t, mi, _) = b.post
+    (tau_pin, d_q, d_v, minv, ddq, v_pin, dof, gear, lo, hi, rot_v, mi, _) = b.post
     pre, loads = b.pre, b.loads
     v, damping, stiff_v, stiff_k = loads.v, loads.damping, loads.stiff_v, loads.stiff_k
     nv = v.size
     inputs = b.inputs
     m = len(inputs) - 1
-    u0 = np.empty(m)
     for j in range(m):
         u0[j] = inputs[j + 1][0]
-    A, B, f0 = np.zeros((n_t, n_t)), np.zeros((n_t, m)), np.empty(n_t)
     to_mbsim(d_q, d_v, minv, ddq, v_pin, tau_pin, pre[12], pre[13], pre[14], A[nv:, :nv],
              A[nv:, nv:], mi, f0[nv:])
     for i in range(nv):
@@ -489,7 +488,6 @@ def _fast_post(b: Any) -> tuple:
             for r in range(nv):
                 B[nv + r, j] = mi[r, dof[j]] * gear[j]
     rotation_chart(A, f0, rot_v)
-    return A, B, f0, u0
 
 
 class FastAnalytic:
@@ -519,7 +517,7 @@ class FastAnalytic:
                       np.array([float(a.gear) for a in acts]),
                       np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts]),
                       np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts]),
-                      np.ascontiguousarray(scene.manifold.rot_v, dtype=np.int64), scene.n_t,
+                      np.ascontiguousarray(scene.manifold.rot_v, dtype=np.int64),
                       np.empty((nv, nv)))  # M^-1 in mbsim's convention (work)
         sb = scene.backend
         self._mass = (sb.body_mass, sb.body_com_B, sb.body_inertia_C_B, be.body_mass,
@@ -571,4 +569,8 @@ class FastAnalytic:
         if status != READY:
             return None
         pin.computeABADerivatives(*self._call)
-        return _fast_post(b)
+        # (Allocated here: cheaper than numba's allocation and return of them.)
+        n, m = self.scene.n_t, len(self._inputs) - 1
+        A, B, f0, u0 = np.zeros((n, n)), np.zeros((n, m)), np.empty(n), np.empty(m)
+        _fast_post(b, A, B, f0, u0)
+        return A, B, f0, u0
