@@ -525,6 +525,8 @@ class FastAnalytic:
         # (After a placeholder: numba cannot index an empty tuple.)
         self._inputs = (np.zeros(1), *(view.reshape(-1) for view in inputs.views))
         self._call = (be.model, be.data, be._q_pin, be._v_pin, tau_pin)
+        n, m = scene.n_t, len(acts)
+        self._shapes = ((n, n), (n, m), n, m)  # of A, B, f0, u0
         eqs = scene.vehicle.equalities
         self._has_equalities = any(kind in ("weld", "connect") for kind in eqs.type)
         self._args: Any = None
@@ -570,7 +572,7 @@ class FastAnalytic:
             return None
         pin.computeABADerivatives(*self._call)
         # (Allocated here: cheaper than numba's allocation and return of them.)
-        n, m = self.scene.n_t, len(self._inputs) - 1
-        A, B, f0, u0 = np.zeros((n, n)), np.zeros((n, m)), np.empty(n), np.empty(m)
+        shape_A, shape_B, n, m = self._shapes
+        A, B, f0, u0 = np.zeros(shape_A), np.zeros(shape_B), np.empty(n), np.empty(m)
         _fast_post(b, A, B, f0, u0)
         return A, B, f0, u0
