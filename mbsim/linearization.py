@@ -272,6 +272,7 @@ def _outputs(scene: Scene, outputs: Sequence[tuple[Message, str]]) -> _Port:
 
 @jit
 def _finite(y: np.ndarray) -> bool:
+    """Whether every component of ``y`` is finite."""
     for value in y:
         if not math.isfinite(value):
             return False
@@ -388,37 +389,39 @@ class _Probe:
         which applies a changed mass input or names the culprit."""
         scene, t, inputs, u0, outputs = self.scene, self.t, self.inputs, self.u0, self.outputs
         derivative, first_input = scene.derivative, len(states) - len(u_probes)
-        rows[0] = derivative(t, states[0])  # (scene.derivative makes its evaluation plan current)
-        if out_rows is not None:
-            out_rows[0] = outputs.read()
-        plan = scene._plan.evaluation
-        if plan is not None and plan[2] == ONE_CALL:
+
+        def evaluate(state: np.ndarray, row: np.ndarray) -> None:
+            row[:] = derivative(t, state)
+
+        def direct_call() -> Any:
+            """The scene's one compiled call per evaluation, when it has one (known
+            after a scene.derivative, which makes its evaluation plan current)."""
+            plan = scene._plan.evaluation
+            if plan is None or plan[2] != ONE_CALL:
+                return evaluate
             call, bundle, y, ydot = plan[3], plan[5], scene.y, scene.ydot
 
-            def evaluate(state: np.ndarray, row: np.ndarray) -> None:
+            def evaluate_directly(state: np.ndarray, row: np.ndarray) -> None:
                 y[:] = state
                 if not math.isfinite(call(bundle, t)):
                     derivative(t, state)
                 row[:] = ydot
-        else:
-            def evaluate(state: np.ndarray, row: np.ndarray) -> None:
-                row[:] = derivative(t, state)
+            return evaluate_directly
 
         # Views taken in one go (list() of an array), then one call per probe.
         state_list, row_list = list(states), list(rows)
         out_list = list(out_rows) if out_rows is not None else None
-        for k in range(1, first_input):
+        for k in range(len(states)):
+            i = k - first_input
+            if i >= 0:
+                inputs.set(i // 2, float(u_probes[i]))
             evaluate(state_list[k], row_list[k])
+            if not k:
+                evaluate = direct_call()
             if out_list is not None:
                 out_list[k][:] = outputs.read()
-        for i, value in enumerate(u_probes.tolist()):
-            j, k = i // 2, first_input + i
-            inputs.set(j, value)
-            evaluate(state_list[k], row_list[k])
-            if out_list is not None:
-                out_list[k][:] = outputs.read()
-            if i % 2:
-                inputs.set(j, float(u0[j]))
+            if i >= 0 and i % 2:
+                inputs.set(i // 2, float(u0[i // 2]))
 
 
 @jit
