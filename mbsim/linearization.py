@@ -59,6 +59,7 @@ C and D are central differences of the outputs for both methods.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -72,6 +73,7 @@ from mbsim.compiled.scene_kernels import manifold_step
 from mbsim.errors import ConfigurationError
 from mbsim.messages import Message, wiring_version
 from mbsim.recorder import in_trial_stage
+from mbsim.scene_plan import ONE_CALL
 
 if TYPE_CHECKING:
     from mbsim.scene import Scene
@@ -268,6 +270,15 @@ def _outputs(scene: Scene, outputs: Sequence[tuple[Message, str]]) -> _Port:
 
 # -- the linearization ----------------------------------------------------------------
 
+@jit
+def _finite(y: np.ndarray) -> bool:
+    """Whether every component of ``y`` is finite."""
+    for value in y:
+        if not math.isfinite(value):
+            return False
+    return True
+
+
 def _check_operating_point(scene: Scene, y: Any, t: float | None
                            ) -> tuple[np.ndarray, float]:
     if not scene._initialized:
@@ -275,7 +286,7 @@ def _check_operating_point(scene: Scene, y: Any, t: float | None
             f"{scene.name}.linearize: the scene has no state yet; call sim.initialize() first "
             "(or linearize after a run)")
     y0 = scene.y.copy() if y is None else np.array(y, dtype=float).reshape(-1)
-    if y0.shape != scene.y.shape or not np.all(np.isfinite(y0)):
+    if y0.shape != scene.y.shape or not _finite(y0):
         raise ConfigurationError(
             f"{scene.name}.linearize: y must be {scene.n_y} finite numbers in the layout of "
             f"scene.state_names(), got shape {np.shape(y)}")
@@ -288,14 +299,15 @@ def _check_operating_point(scene: Scene, y: Any, t: float | None
                     f"{scene.name}.linearize: quaternion {scene.state_names()[i]}.. has norm "
                     f"{norm:.12g}; give a unit quaternion")
     t0 = scene.time if t is None else float(t)
-    if not np.isfinite(t0):
+    if not math.isfinite(t0):
         raise ConfigurationError(f"{scene.name}.linearize: t must be finite seconds, got {t!r}")
     return y0, t0
 
 
+@jit
 def rotation_chart(A: np.ndarray, f0: np.ndarray, rot_v: np.ndarray) -> None:
     """Add the chart's ``-[omega0 x] / 2`` to each rotation's block of A, in place."""
-    for j in rot_v.tolist():
+    for j in rot_v:
         x, y, z = 0.5 * f0[j], 0.5 * f0[j + 1], 0.5 * f0[j + 2]
         A[j, j + 1] += z
         A[j, j + 2] -= y
@@ -351,59 +363,100 @@ class _Probe:
         scene, n, m = self.scene, self.scene.n_t, len(self.u0)
         steps, u_steps = self.steps, self.u_steps
         p = self.outputs.read().size
-        # Row k of plus/minus: the evaluation at +/- the k-th step (states, then inputs).
-        plus, minus = np.empty((n + m, n)), np.empty((n + m, n))
-        out_plus, out_minus = np.empty((n + m, p)), np.empty((n + m, p))
+        # Rows 2k and 2k + 1: the evaluations at +/- the k-th step (states, then
+        # inputs: at y0, input j at u0[j] +/- its step).
+        rows, out_rows = np.empty((2 * (n + m), n)), np.empty((2 * (n + m), p))
         self.touched = True
-        derivative, t, outputs = scene.derivative, self.t, self.outputs
         man = scene.manifold
-        states = np.empty((2, n, scene.n_y))  # y0 ⊕ +h_j e_j, y0 ⊕ -h_j e_j
+        states = np.empty((n + m, 2, scene.n_y))
+        states[n:] = self.y0
         _perturbed_states(self.y0, steps, man.eu_y, man.eu_t, man.rot_q, man.rot_v, states)
-        for j in range(n):
-            for y, rows, out_rows in ((states[0, j], plus, out_plus),
-                                      (states[1, j], minus, out_minus)):
-                rows[j] = derivative(t, y)
-                if p:
-                    out_rows[j] = outputs.read()
-        for j in range(m):
-            for h, rows, out_rows in ((u_steps[j], plus, out_plus),
-                                      (-u_steps[j], minus, out_minus)):
-                self.inputs.set(j, self.u0[j] + h)
-                rows[n + j] = derivative(t, self.y0)
-                if p:
-                    out_rows[n + j] = outputs.read()
-            self.inputs.set(j, self.u0[j])
-        scale = 0.5 / np.r_[steps, u_steps]
-        AB = ((plus - minus) * scale[:, None]).T
-        CD = ((out_plus - out_minus) * scale[:, None]).T
+        u_probes = np.stack((self.u0 + u_steps, self.u0 - u_steps), axis=1).reshape(-1)
+        self._evaluate(states.reshape(2 * (n + m), -1), u_probes, rows, out_rows if p else None)
+        scale = 0.5 / np.concatenate((steps, u_steps))
+        AB = ((rows[0::2] - rows[1::2]) * scale[:, None]).T
+        CD = ((out_rows[0::2] - out_rows[1::2]) * scale[:, None]).T
         return AB[:, :n], AB[:, n:], CD[:, :n], CD[:, n:]
+
+    def _evaluate(self, states: np.ndarray, u_probes: np.ndarray, rows: np.ndarray,
+                  out_rows: np.ndarray | None) -> None:
+        """``rows[k]`` = the scene's derivative at ``(t, states[k])`` (states (k,
+        n_y)), ``out_rows[k]`` the outputs then (None: none); the last ``2 m`` with
+        input ``j`` at ``u_probes[2 j]`` and ``u_probes[2 j + 1]``, u0 after.
+        Where the scene's evaluation is one compiled call, that call alone per
+        probe (``scene.derivative``'s Python around it is ~1 us against the
+        call's 5-11); a non-finite one is evaluated again by ``scene.derivative``,
+        which applies a changed mass input or names the culprit."""
+        scene, t, inputs, u0, outputs = self.scene, self.t, self.inputs, self.u0, self.outputs
+        derivative, first_input = scene.derivative, len(states) - len(u_probes)
+
+        def evaluate(state: np.ndarray, row: np.ndarray) -> None:
+            row[:] = derivative(t, state)
+
+        def direct_call() -> Any:
+            """The scene's one compiled call per evaluation, when it has one (known
+            after a scene.derivative, which makes its evaluation plan current)."""
+            plan = scene._plan.evaluation
+            if plan is None or plan[2] != ONE_CALL:
+                return evaluate
+            call, bundle, y, ydot = plan[3], plan[5], scene.y, scene.ydot
+
+            def evaluate_directly(state: np.ndarray, row: np.ndarray) -> None:
+                y[:] = state
+                if not math.isfinite(call(bundle, t)):
+                    derivative(t, state)
+                row[:] = ydot
+            return evaluate_directly
+
+        # Views taken in one go (list() of an array), then one call per probe.
+        state_list, row_list = list(states), list(rows)
+        out_list = list(out_rows) if out_rows is not None else None
+        for k in range(len(states)):
+            i = k - first_input
+            if i >= 0:
+                inputs.set(i // 2, float(u_probes[i]))
+            evaluate(state_list[k], row_list[k])
+            if not k:
+                evaluate = direct_call()
+            if out_list is not None:
+                out_list[k][:] = outputs.read()
+            if i >= 0 and i % 2:
+                inputs.set(i // 2, float(u0[i // 2]))
 
 
 @jit
 def _perturbed_states(y0: np.ndarray, steps: np.ndarray, eu_y: np.ndarray, eu_t: np.ndarray,
                       rot_q: np.ndarray, rot_v: np.ndarray, out: np.ndarray) -> None:
-    """``out[0, j] = y0 ⊕ steps[j] e_j``, ``out[1, j] = y0 ⊕ -steps[j] e_j`` (out (2, n, n_y))
-    by the manifold's step, in one call."""
+    """``out[j, 0] = y0 ⊕ steps[j] e_j``, ``out[j, 1] = y0 ⊕ -steps[j] e_j`` (out (>= n,
+    2, n_y)) by the manifold's step, in one call."""
     unit = np.zeros(steps.size)
     for j in range(steps.size):
         unit[j] = 1.0
-        manifold_step(y0, unit, steps[j], out[0, j], eu_y, eu_t, rot_q, rot_v)
-        manifold_step(y0, unit, -steps[j], out[1, j], eu_y, eu_t, rot_q, rot_v)
+        manifold_step(y0, unit, steps[j], out[j, 0], eu_y, eu_t, rot_q, rot_v)
+        manifold_step(y0, unit, -steps[j], out[j, 1], eu_y, eu_t, rot_q, rot_v)
         unit[j] = 0.0
 
 
-def _saturated(inputs: _Port, u0: np.ndarray) -> list[str]:
-    """A note for each single actuator whose operating input is at its ctrl_range."""
-    notes, col = [], 0
+def _ranged(inputs: _Port) -> list[tuple[SingleActuator, int]]:
+    """The single actuators of ``inputs`` with a ctrl_range, and their columns."""
+    ranged, col = [], 0
     for act, size in inputs.blocks:
         if isinstance(act, SingleActuator) and act.ctrl_range is not None:
-            lo, hi = act.ctrl_range
-            if not lo < u0[col] < hi:
-                notes.append(f"{act.name}.input = {u0[col]:g} is saturated at its ctrl_range "
-                             f"[{lo:g}, {hi:g}]: its column of B and D is not the unsaturated "
-                             "actuator's")
+            ranged.append((act, col))
         col += size
-    return notes
+    return ranged
+
+
+def _saturated(ranged: list[tuple[SingleActuator, int]], u0: np.ndarray) -> tuple[str, ...]:
+    """A note for each actuator of ``ranged`` whose operating input is at its ctrl_range."""
+    notes = []
+    for act, col in ranged:
+        lo, hi = act.ctrl_range  # type: ignore[misc]
+        if not lo < u0[col] < hi:
+            notes.append(f"{act.name}.input = {u0[col]:g} is saturated at its ctrl_range "
+                         f"[{lo:g}, {hi:g}]: its column of B and D is not the unsaturated "
+                         "actuator's")
+    return tuple(notes)
 
 
 class Linearizer:
@@ -426,15 +479,23 @@ class Linearizer:
 
     def _probe(self) -> _Probe:
         if self._version != wiring_version():
-            inputs = _inputs(self.scene, self._actuators)
-            self._probe_ = _Probe(self.scene, inputs, _outputs(self.scene, self._outputs))
+            scene = self.scene
+            inputs = _inputs(scene, self._actuators)
+            probe = self._probe_ = _Probe(scene, inputs, _outputs(scene, self._outputs))
+            # What every plant of this wiring shares: names, and the empty C and D
+            # (no elements to share) when there are no outputs.
+            self._names = (tuple(scene.tangent_names()), tuple(inputs.names),
+                           tuple(probe.outputs.names))
+            self._ranged = _ranged(inputs)
+            self._no_outputs = (np.zeros((0, scene.n_t)), np.zeros((0, len(inputs.names))),
+                                np.zeros(0))
             self._fast: Any = None
             if self.method == "analytic" and not self._outputs:
                 # Imported here: pinocchio loads only when it is asked for.
                 from mbsim.aba_linearization import FastAnalytic
 
-                if FastAnalytic.applies(self.scene, inputs):
-                    self._fast = FastAnalytic(self.scene, inputs)
+                if FastAnalytic.applies(scene, inputs):
+                    self._fast = FastAnalytic(scene, inputs)
             self._version = wiring_version()
         return self._probe_
 
@@ -443,14 +504,16 @@ class Linearizer:
         scene = self.scene
         y0, t0 = _check_operating_point(scene, y, t)
         probe = self._probe()
-        probe.at(y0, t0, self.step)
-        fast = self._fast(y0, probe.u0) if self._fast is not None else None
+        fast = self._fast(y0) if self._fast is not None else None
         if fast is not None:  # the scene untouched: its own backend's state stays
-            A, B, f0 = fast
-            rotation_chart(A, f0, scene.manifold.rot_v)
-            return self._plant(A, B, np.zeros((0, scene.n_t)), np.zeros((0, len(probe.u0))),
-                               t0, y0, f0, np.zeros(0))
+            A, B, f0, u0 = fast
+            C, D, out0 = self._no_outputs
+            return self._plant(A, B, C, D, t0, y0, f0, out0, u0)
+        probe.at(y0, t0, self.step)
         saved_y, saved_ydot = scene.y.copy(), scene.ydot.copy()
+        # At the scene's own state and time the evaluation at the operating point is
+        # the one that restores the scene's messages (with the inputs at u0 again).
+        at_scene, restored = y is None and t is None, False
         with in_trial_stage():
             try:
                 if self.method == "analytic":
@@ -458,30 +521,33 @@ class Linearizer:
                     from mbsim.aba_linearization import analytic_jacobians
 
                     A, B, f0 = analytic_jacobians(scene, probe)
-                    out0 = probe.outputs.read()
-                    if out0.size:
+                    if probe.outputs.views:
                         _, out0 = probe.evaluate(y0)
                         _, _, C, D = probe.jacobians()
                     else:
-                        C, D = np.zeros((0, scene.n_t)), np.zeros((0, len(probe.u0)))
+                        C, D, out0 = self._no_outputs
+                elif at_scene:  # f0 last: its evaluation leaves the scene's messages its own
+                    A, B, C, D = probe.jacobians()
+                    f0, out0 = probe.evaluate(y0)
+                    restored = True
                 else:
                     f0, out0 = probe.evaluate(y0)
                     A, B, C, D = probe.jacobians()
                 rotation_chart(A, f0, scene.manifold.rot_v)
             finally:
-                if probe.touched:
+                if probe.touched and not restored:
                     probe.inputs.write(probe.u0)
                     scene.derivative(scene.time, saved_y)
                 scene.y[:], scene.ydot[:] = saved_y, saved_ydot
-        return self._plant(A, B, C, D, t0, y0, f0, out0)
+        return self._plant(A, B, C, D, t0, y0, f0, out0, probe.u0)
 
     def _plant(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, t0: float,
-               y0: np.ndarray, f0: np.ndarray, out0: np.ndarray) -> LinearPlant:
-        probe, scene = self._probe_, self.scene
-        return LinearPlant(A, B, C, D, tuple(scene.tangent_names()), tuple(probe.inputs.names),
-                           tuple(probe.outputs.names), t0, y0, probe.u0, f0, out0,
-                           self.method, scene.backend_name,
-                           tuple(_saturated(probe.inputs, probe.u0)))
+               y0: np.ndarray, f0: np.ndarray, out0: np.ndarray, u0: np.ndarray
+               ) -> LinearPlant:
+        states, inputs, outputs = self._names
+        return LinearPlant(A, B, C, D, states, inputs, outputs, t0, y0, u0, f0, out0,
+                           self.method, self.scene.backend_name,
+                           _saturated(self._ranged, u0) if self._ranged else ())
 
 
 def linearize(scene: Scene, inputs: Sequence[_Actuator] = (),
