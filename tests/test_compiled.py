@@ -432,3 +432,18 @@ def test_joint_pid_in_a_dynamics_task_is_compiled_and_exact():
     assert scene._dynamics_sequence.program_args() is not None  # compiled
     assert pid.integral == pytest.approx(1e-3 * 10.0, rel=1e-13)
     assert pid.output_out_msg.payload.input == pytest.approx(2.0 * 1e-2, rel=1e-13)
+
+
+def test_every_file_with_kernels_is_guarded_by_the_cache_hash():
+    """A cached kernel has the kernels it calls compiled into it: a file of kernels
+    missing from KERNEL_FILES would keep running another file's old code after an edit."""
+    import re
+    from pathlib import Path
+
+    from mbsim.compiled import jit as jit_module
+
+    package = Path(jit_module.__file__).resolve().parents[1]
+    with_kernels = {p for p in package.rglob("*.py")
+                    if re.search(r"^@jit(_inline)?\b", p.read_text(), re.MULTILINE)}
+    assert with_kernels <= set(jit_module.KERNEL_FILES), sorted(
+        str(p.relative_to(package)) for p in with_kernels - set(jit_module.KERNEL_FILES))

@@ -25,7 +25,9 @@ KERNEL_FILES = (_PACKAGE / "compiled" / "scene_kernels.py",
                 _PACKAGE / "backends" / "_mujoco_kernels.py",
                 _PACKAGE / "backends" / "_pinocchio_kernels.py",
                 _PACKAGE / "effects" / "contact_law.py",
-                _PACKAGE / "effects" / "contact_kernels.py")
+                _PACKAGE / "effects" / "contact_kernels.py",
+                _PACKAGE / "linearization.py",
+                _PACKAGE / "aba_linearization.py")
 
 
 def _drop_stale_caches() -> None:
