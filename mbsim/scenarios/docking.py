@@ -222,9 +222,10 @@ def run(backend: str = "mujoco", duration: float = 400.0, **parameters: Any) -> 
     start = time.perf_counter()
     sim.run(duration)
     wall = time.perf_counter() - start
-    samples = [[SimpleNamespace(**{f: getattr(r, f)[k] for f in _FRAME_FIELDS})
-                for r in (rec["chaser"], rec["target"])] for k in range(len(rec["chaser"]))]
-    rows = [_relative(chaser, target) for chaser, target in samples]
+    # Each field's history once (a recorder's attribute is a new array at every access).
+    histories = [{f: getattr(r, f) for f in _FRAME_FIELDS} for r in (rec["chaser"], rec["target"])]
+    rows = [_relative(*(SimpleNamespace(**{f: h[f][k] for f in _FRAME_FIELDS})
+                        for h in histories)) for k in range(len(rec["chaser"]))]
     capture = setup["latch"].capture_time
     return {
         "backend": backend,
