@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from mbsim.attitude import dcm_to_mrp
+from mbsim.attitude import dcm_to_mrp, skew
 
 if TYPE_CHECKING:
     from mbsim.backends.base import MultibodyBackend
@@ -63,11 +63,6 @@ def equality_frames(vehicle: VehicleDescription, eq_id: int
                                                                 _IDENTITY.copy()), rotation
     return (obj1, data[0:3].copy(), _IDENTITY.copy()), (obj2, data[3:6].copy(),
                                                         _IDENTITY.copy()), False
-
-
-def _skew(x: np.ndarray) -> np.ndarray:
-    """[x]_x (3, 3): _skew(x) @ y = x cross y."""
-    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
 
 
 def _rotation_vector(rotation: np.ndarray) -> np.ndarray:
@@ -119,7 +114,7 @@ class EqualityRows:
             # angular momentum too while a pose error remains.
             d = r[fa] - r[fb]
             omega_B = dcm[fb] @ omega_F[fb]
-            jac[b, :3] -= _skew(d) @ jac[b, 3:]
+            jac[b, :3] -= skew(d) @ jac[b, 3:]
             bias[b, :3] += np.cross(bias[b, 3:], d) + np.cross(omega_B, np.cross(omega_B, d))
             buffers.unit[n : n + size] = jac[a, :size] - jac[b, :size]
             buffers.target[n : n + size] = bias[b, :size] - bias[a, :size]

@@ -44,6 +44,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from mbsim.attitude import skew
 from mbsim.backends import _pinocchio_kernels as _k
 from mbsim.backends.base import MultibodyBackend, quat_to_dcm
 from mbsim.backends.fused import no_jit
@@ -81,10 +82,6 @@ def _vector_view(items: list[np.ndarray], width: int, what: str) -> np.ndarray:
             f"Pinocchio {pin.__version__}: {what} element layout not understood, so this backend "
             "cannot read it; use backend='mujoco', or the Pinocchio it is tested with (4.1)")
     return view
-
-def _skew(x: np.ndarray) -> np.ndarray:
-    """[x]_x (3, 3): _skew(x) @ y = x cross y."""
-    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
 
 
 _UNIT_AXES = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
@@ -270,7 +267,7 @@ class PinocchioBackend(MultibodyBackend):
             j = int(self._frame_joint[f])
             lever = self.frame_r_N[f] - data.oMi[j].translation
             J = pin.getJointJacobian(model, data, j, world)
-            jac[r, :3] = J[:3] - _skew(lever) @ J[3:]
+            jac[r, :3] = J[:3] - skew(lever) @ J[3:]
             jac[r, 3:] = J[3:]
             _k.free_rows_to_world(jac[r].T, self._quat, self._free_quat, self._free_lin)
             acc = pin.getClassicalAcceleration(model, data, j, world)

@@ -21,16 +21,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mbsim.attitude import skew
 from mbsim.effects.thruster import MassFlowMsg
 from mbsim.errors import ConfigurationError
 from mbsim.messages import InMsg, MassPropertiesMsg
 from mbsim.model import Model
 
 __all__ = ["FuelTank"]
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class FuelTank(Model):
@@ -82,7 +79,7 @@ class FuelTank(Model):
     def _publish(self, m_p: float, t: float) -> None:
         m = self.dry_mass + m_p
         c = (self.dry_mass * self.dry_com_B + m_p * self.tank_position_B) / m
-        d_dry, d_tank = _skew(self.dry_com_B - c), _skew(self.tank_position_B - c)
+        d_dry, d_tank = skew(self.dry_com_B - c), skew(self.tank_position_B - c)
         inertia = (self.dry_inertia_B + self.dry_mass * d_dry.T @ d_dry
                    + (m_p / self.m_p0) * self.propellant_inertia_B + m_p * d_tank.T @ d_tank)
         self.mass_properties_out_msg.write(time=t, mass=m, c_B=c, I_B=inertia)
